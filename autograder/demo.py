@@ -1,0 +1,45 @@
+"""``lightlab demo``: the main job on the bundled defaults.
+
+1. grade the bundled sample class (``examples/class``) into ``OUT/grades`` — lightlab's reason
+   to exist: sandboxed, render-and-compare grading with a CSV, Gradescope JSON and HTML reports;
+2. draw the chapter's figures for sections 7.1–7.5 into ``OUT/figures``;
+3. render the chapter's reference images and contact sheet into ``OUT/renders``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def configure(parser) -> None:
+    parser.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
+    parser.add_argument("--jobs", type=int, default=2, help="parallel grading workers")
+
+
+def main(args) -> int:
+    from . import EXAMPLES_DIR
+    from .cli import main as cli_main
+    from .figures import write_figures
+    from .reference_renders import write_renders
+
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    print("1/3 grading the sample class in examples/class ...")
+    status = cli_main(
+        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(out / "grades"), "--jobs", str(args.jobs)]
+    )
+    if status != 0:
+        return status
+
+    print("2/3 drawing the figures of sections 7.1-7.5 ...")
+    figures = write_figures(out / "figures")
+
+    print("3/3 rendering the chapter's reference images ...")
+    renders = write_renders(out / "renders")
+
+    print()
+    print(f"grades:   {out / 'grades' / 'grades.csv'}  (reports: {out / 'grades'}/<student>/report.html)")
+    print(f"figures:  {out / 'figures'}  ({len(figures)} PNG)")
+    print(f"renders:  {out / 'renders'}  ({len(renders)} PNG, contact sheet included)")
+    return 0

@@ -1,0 +1,237 @@
+"""The stubs in chapters/ are generated from solutions/ and never drift."""
+
+from __future__ import annotations
+
+import ast
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder.cli import main as cli_main
+from autograder.stubs import (
+    BEGIN,
+    END,
+    MarkerError,
+    flat_solution,
+    generate,
+    make_stub,
+    stub_targets,
+)
+
+SAMPLE = textwrap.dedent(
+    '''\
+    """A module."""
+    import numpy as np
+    from .diffuse import normalize
+
+    ### BEGIN SOLUTION
+    def _helper(x):
+        return x * 2
+    ### END SOLUTION
+
+
+    def double(x, *, k=2):
+        """Twice x."""
+        x = np.asarray(x)
+        ### BEGIN SOLUTION multiply by k
+        return _helper(x) if k == 2 else k * x
+        ### END SOLUTION
+
+
+    class Box:
+        def area(self, w, h):
+            """w times h."""
+            if w < 0:
+                raise ValueError("w")
+            ### BEGIN SOLUTION
+            return w * h
+            ### END SOLUTION
+    '''
+)
+
+
+def _solution_lines(source: str) -> list[str]:
+    """The non-blank lines inside solution regions."""
+    out, inside = [], False
+    for line in source.splitlines():
+        s = line.strip()
+        if s.startswith(BEGIN):
+            inside = True
+        elif s.startswith(END):
+            inside = False
+        elif inside and s:
+            out.append(s)
+    return out
+
+
+def _outside_lines(source: str) -> set[str]:
+    """The stripped lines of the reference that sit outside every solution region."""
+    out, inside = set(), False
+    for line in source.splitlines():
+        s = line.strip()
+        if s.startswith(BEGIN):
+            inside = True
+        elif s.startswith(END):
+            inside = False
+        elif not inside:
+            out.add(s)
+    return out
+
+
+def test_region_becomes_stub_at_marker_indentation():
+    stub = make_stub(SAMPLE, "sample.py")
+    assert "\n    # YOUR CODE HERE\n    raise NotImplementedError('double: multiply by k')\n" in (
+        stub.replace('"', "'")
+    )
+    assert "\n        raise NotImplementedError('area: not implemented yet')\n" in stub
+    # code outside regions (validation, docstrings) survives
+    assert 'raise ValueError("w")' in stub and '"""Twice x."""' in stub
+
+
+def test_module_level_region_is_removed_whole():
+    stub = make_stub(SAMPLE, "sample.py")
+    assert "_helper" not in stub
+    for line in _solution_lines(SAMPLE):
+        assert line not in stub
+
+
+def test_relative_imports_become_flat():
+    assert "from diffuse import normalize" in make_stub(SAMPLE, "sample.py")
+    flat = flat_solution(SAMPLE, "sample.py")
+    assert "from diffuse import normalize" in flat and "from .diffuse" not in flat
+    assert "return w * h" in flat and BEGIN not in flat and END not in flat
+
+
+@pytest.mark.parametrize(
+    ("source", "line", "what"),
+    [
+        ("def f():\n    ### BEGIN SOLUTION\n    ### BEGIN SOLUTION\n    ### END SOLUTION\n", 3, "nested"),
+        ("def f():\n    ### BEGIN SOLUTION\n    return 1\n", 2, "unterminated"),
+        ("def f():\n    return 1\n    ### END SOLUTION\n", 3, "without a matching"),
+        ("def f():\n    ### BEGIN SOLUTION\n    return 1\n### END SOLUTION\n", 4, "indented differently"),
+        ("def f():\n    ## BEGIN SOLUTION\n    return 1\n", 2, "malformed"),
+        ("from . import diffuse\n", 1, "sibling module"),
+    ],
+)
+def test_bad_markers_name_file_and_line(source, line, what):
+    with pytest.raises(MarkerError, match=rf"^bad\.py:{line}: .*{what}"):
+        make_stub(source, "bad.py")
+
+
+def test_a_stub_that_would_not_parse_is_refused():
+    # valid reference code whose region cuts a block in half: the stub would not parse
+    source = (
+        "def f(x):\n    ### BEGIN SOLUTION\n    for i in range(3):\n    ### END SOLUTION\n"
+        "        x += i\n    return x\n"
+    )
+    ast.parse(source)
+    with pytest.raises(MarkerError, match="does not parse"):
+        make_stub(source, "broken.py")
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_real_stub_keeps_interface_and_drops_solutions(name):
+    src_path = SOLUTIONS_DIR / f"{name}.py"
+    if not src_path.exists():
+        pytest.skip(f"solutions/{name}.py not written yet")
+    source = src_path.read_text()
+    stub = (CHAPTERS_DIR / f"{name}.py").read_text()
+    assert BEGIN not in stub and END not in stub
+    regions = _solution_lines(source)
+    assert regions, f"solutions/{name}.py has no solution region"
+    outside = _outside_lines(source)
+    stub_lines = {line.strip() for line in stub.splitlines()}
+    leaked = [ln for ln in regions if len(ln) > 12 and ln in stub_lines and ln not in outside]
+    assert not leaked, f"solution text left in chapters/{name}.py: {leaked[:3]}"
+    ref = {
+        n.name: (ast.unparse(n.args), ast.get_docstring(n))
+        for n in ast.parse(source).body
+        if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")
+    }
+    got = {
+        n.name: (ast.unparse(n.args), ast.get_docstring(n))
+        for n in ast.parse(stub).body
+        if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")
+    }
+    assert got == ref
+
+
+CALL_EVERY_FUNCTION = r"""
+import inspect, json, sys
+sys.path.insert(0, sys.argv[1])
+import importlib
+out = {}
+mod = importlib.import_module(sys.argv[2])
+for name, fn in vars(mod).items():
+    if name.startswith("_") or not inspect.isfunction(fn) or fn.__module__ != mod.__name__:
+        continue
+    params = inspect.signature(fn).parameters.values()
+    args = [None for p in params if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    kwargs = {p.name: None for p in params if p.default is p.empty and p.kind is p.KEYWORD_ONLY}
+    try:
+        fn(*args, **kwargs)
+        out[name] = "returned"
+    except NotImplementedError as exc:
+        out[name] = "stub: " + str(exc)
+    except Exception as exc:
+        out[name] = type(exc).__name__ + ": " + str(exc)
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_every_stub_function_raises_not_implemented(name, stub_submission):
+    if not (stub_submission / f"{name}.py").exists():
+        pytest.skip(f"chapters/{name}.py not generated yet")
+    proc = subprocess.run(
+        [sys.executable, "-I", "-c", CALL_EVERY_FUNCTION, str(stub_submission), name],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads(proc.stdout.splitlines()[-1])
+    assert results, f"no public function in chapters/{name}.py"
+    not_stubbed = {k: v for k, v in results.items() if not v.startswith("stub: ")}
+    assert not not_stubbed, not_stubbed
+
+
+def test_committed_stubs_match_a_fresh_generation():
+    assert generate(SOLUTIONS_DIR, CHAPTERS_DIR, check=True) == []
+
+
+def test_check_command_reports_drift_and_regeneration_fixes_it(tmp_path, capsys, monkeypatch):
+    if not stub_targets(SOLUTIONS_DIR, CHAPTERS_DIR):
+        pytest.skip("no solutions yet")
+    sol, chap = tmp_path / "solutions", tmp_path / "chapters"
+    shutil.copytree(SOLUTIONS_DIR, sol, ignore=shutil.ignore_patterns("__pycache__"))
+    chap.mkdir()
+    import autograder
+
+    monkeypatch.setattr(autograder, "SOLUTIONS_DIR", sol)
+    monkeypatch.setattr(autograder, "CHAPTERS_DIR", chap)
+    assert cli_main(["stubs", "--check"]) == 1
+    assert "out of date" in capsys.readouterr().out
+    assert cli_main(["stubs"]) == 0
+    assert cli_main(["stubs", "--check"]) == 0
+    first = next(chap.glob("*.py"))
+    first.write_text(first.read_text() + "\n# hand edit\n")
+    assert cli_main(["stubs", "--check"]) == 1
+    assert first.name in capsys.readouterr().out
+
+
+def test_marker_error_is_one_line_through_the_cli(tmp_path, capsys, monkeypatch):
+    sol, chap = tmp_path / "solutions", tmp_path / "chapters"
+    sol.mkdir()
+    chap.mkdir()
+    (sol / "color.py").write_text("def f():\n    ### BEGIN SOLUTION\n    return 1\n")
+    import autograder
+
+    monkeypatch.setattr(autograder, "SOLUTIONS_DIR", sol)
+    monkeypatch.setattr(autograder, "CHAPTERS_DIR", chap)
+    assert cli_main(["stubs"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "solutions/color.py:2: unterminated" in err
