@@ -1,0 +1,357 @@
+"""7.2 Normals: of a triangle, of every face of a mesh, smooth per-vertex normals, and outward
+winding.
+
+A triangle ``(p0, p1, p2)`` faces the side from which its corners run counter-clockwise; its
+normal is ``cross(p1 - p0, p2 - p0)`` made unit length. A mesh is ``vertices (V, 3)`` float and
+``faces (F, 3)`` integer indices into ``vertices``.
+
+Degenerate input gives zero, never NaN, inf or a NumPy warning: a zero-area triangle has the
+zero normal and a vertex used by no face has the zero vertex normal. NaN in the input is the
+caller's problem and may propagate. float32 input gives float32 output (computed in float64
+internally); inputs are never modified.
+
+Accuracy. Each component of the normal is a difference of two products of edge components.
+For a thin (nearly collinear) triangle those products are large and almost cancel, so the
+textbook formula can lose most of its digits; far from the origin, where the corners'
+coordinates are large next to the edges, even forming the edges rounds. An accurate version
+(this one) (1) forms each edge exactly, as a float plus its rounding error, (2) crosses the two
+shortest edges (any two edges of a triangle give the same vector in exact arithmetic, and
+shorter edges make smaller products and smaller errors), (3) evaluates each difference of
+products without losing the cancelled digits (Dekker's error-free products, as pbrt-v4's
+``DifferenceOfProducts`` does with a fused multiply-add), and (4) rescales the edges by a power
+of two first, so tiny and huge triangles neither underflow nor overflow. The result is the
+exact normal of the given float corners to a few units in the last place, also at 1e8 from the
+origin. Coordinates must be finite.
+
+:func:`orient_outward` expects closed, orientable meshes (each edge shared by two faces). It
+makes the winding consistent by walking across shared edges, component by component, and then
+turns each connected component so that its signed volume is positive. A component nested
+inside another (the wall of a cavity) is turned outward on its own, like a separate body, as
+trimesh's ``fix_normals`` does; open meshes get a consistent winding and the side whose signed
+volume, measured from the component's centroid, is positive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _as_points(x, name):
+    """``x`` as a float array of shape ``(..., 3)``; integers become float64."""
+    a = np.asarray(x)
+    if a.dtype.kind in "iu":
+        a = a.astype(np.float64)
+    elif a.dtype.kind != "f":
+        raise TypeError(f"{name}: expected real numbers, got an array of dtype {a.dtype}")
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise ValueError(f"{name}: expected an array-like of shape (..., 3), got shape {a.shape}")
+    return a
+
+
+def _as_mesh(vertices, faces):
+    """Validated ``(vertices (V, 3) float, faces (F, 3) int64)``."""
+    vertices = _as_points(vertices, "vertices")
+    if vertices.ndim != 2:
+        raise ValueError(f"vertices: expected shape (V, 3), got shape {vertices.shape}")
+    f = np.asarray(faces)
+    if f.size == 0:
+        f = np.zeros((0, 3), dtype=np.int64)  # [] (float by default in NumPy): no faces
+    if f.dtype.kind not in "iu":
+        raise TypeError(f"faces: expected integer vertex indices, got an array of dtype {f.dtype}")
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise ValueError(f"faces: expected shape (F, 3), got shape {f.shape}")
+    outside = (f < 0) | (f >= len(vertices))
+    if np.any(outside):
+        raise ValueError(
+            f"faces: expected indices in 0..{len(vertices) - 1}, got {f[outside][0]!r}"
+        )
+    return vertices, f.astype(np.int64)
+
+
+def _result_dtype(*arrays):
+    """float32 when every input is float32 (or smaller), float64 otherwise."""
+    return np.float32 if np.result_type(*arrays) in (np.float16, np.float32) else np.float64
+
+
+### BEGIN SOLUTION module-level helpers of the reference: exact edges, error-free products
+# Veltkamp's constant for float64: splitting a double into two halves of 26 bits each, whose
+# products are exact.
+_SPLITTER = 2.0**27 + 1.0
+
+
+def _two_diff(a, b):
+    """``a - b`` as ``(d, e)`` with ``d + e == a - b`` exactly (Knuth's TwoSum)."""
+    d = a - b
+    bb = a - d
+    e = (a - (d + bb)) - (b - bb)
+    return d, e
+
+
+def _split(a):
+    c = _SPLITTER * a
+    hi = c - (c - a)
+    return hi, a - hi
+
+
+def _two_product(a, b):
+    """``a * b`` as ``(p, e)`` with ``p + e == a * b`` exactly (Dekker's TwoProduct)."""
+    p = a * b
+    a_hi, a_lo = _split(a)
+    b_hi, b_lo = _split(b)
+    e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+    return p, e
+
+
+def _difference_of_products(a, b, c, d):
+    """``a * b - c * d`` with a relative error of about one rounding (pbrt's careful version)."""
+    ab, ab_err = _two_product(a, b)
+    cd, cd_err = _two_product(c, d)
+    s, s_err = _two_diff(ab, cd)
+    return s + ((ab_err - cd_err) + s_err)
+
+
+def _area_vectors(p0, p1, p2, *, common_scale=False):
+    """``cross(p1 - p0, p2 - p0)`` (twice the area, along the normal), carefully, in float64,
+    times a power of two.
+
+    Shapes ``(..., 3)`` broadcast. The edges are first scaled by a power of two (exactly) so
+    their largest component is about 1: the products then neither overflow nor underflow,
+    whether the triangle is 1e-200 or 1e200 across. With ``common_scale`` one power of two
+    serves all triangles (their areas keep their ratios, as vertex normals need); otherwise
+    each triangle gets its own (only the direction is then meaningful).
+    """
+    p = np.broadcast_arrays(*(np.asarray(q, dtype=np.float64) for q in (p0, p1, p2)))
+    # The three edges, each exactly as value + rounding error. Going round the triangle,
+    # cross(e0, e1) == cross(e1, e2) == cross(e2, e0) == the normal, in exact arithmetic.
+    diffs = [_two_diff(p[(i + 1) % 3], p[i]) for i in range(3)]
+    value = np.stack([d for d, _ in diffs], axis=-2)  # (..., 3 edges, 3 coordinates)
+    error = np.stack([e for _, e in diffs], axis=-2)
+    biggest = np.max(np.abs(value), axis=(-2, -1), keepdims=True)
+    if common_scale:
+        biggest = np.max(biggest, initial=0.0)
+    _, exponent = np.frexp(biggest)
+    value, error = np.ldexp(value, -exponent), np.ldexp(error, -exponent)
+    # Leave out the longest edge: cross e_{k+1} with e_{k+2} where e_k is the longest.
+    longest = np.argmax(np.sum(value * value, axis=-1), axis=-1)[..., np.newaxis, np.newaxis]
+
+    def pick(arr, shift):
+        return np.take_along_axis(arr, (longest + shift) % 3, axis=-2)[..., 0, :]
+
+    a, a_err = pick(value, 1), pick(error, 1)
+    b, b_err = pick(value, 2), pick(error, 2)
+    out = np.zeros(a.shape)
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        main = _difference_of_products(a[..., j], b[..., k], a[..., k], b[..., j])
+        # First-order terms of the edges' rounding errors; the products of two errors are a
+        # rounding error smaller still and are left out.
+        fix = (a[..., j] * b_err[..., k] + a_err[..., j] * b[..., k]) - (
+            a[..., k] * b_err[..., j] + a_err[..., k] * b[..., j]
+        )
+        out[..., i] = main + fix
+    return out
+
+
+def _unit(v):
+    """Rows of ``v`` scaled to unit length; zero rows stay zero (no under- or overflow)."""
+    biggest = np.max(np.abs(v), axis=-1, keepdims=True)
+    out = np.zeros_like(v)
+    nonzero = biggest > 0
+    with np.errstate(under="ignore"):
+        scaled = np.divide(v, biggest, out=np.zeros_like(v), where=nonzero)
+        length = np.sqrt(np.sum(scaled * scaled, axis=-1, keepdims=True))
+        return np.divide(scaled, length, out=out, where=nonzero)
+
+
+def _signed_volumes(vertices, faces, component, n_components):
+    """Signed volume of each component, measured from the component's centroid."""
+    corners = vertices[faces]  # (F, 3, 3)
+    centroid = np.zeros((n_components, 3))
+    np.add.at(centroid, component, corners.mean(axis=1))  # mean of the face centres
+    centroid /= np.maximum(np.bincount(component, minlength=n_components), 1)[:, np.newaxis]
+    rel = corners - centroid[component][:, np.newaxis, :]
+    # (r0 . (r1 x r2)) / 6 is the signed volume of the tetrahedron (centroid, p0, p1, p2).
+    tet = np.sum(rel[:, 0] * np.cross(rel[:, 1], rel[:, 2]), axis=-1) / 6.0
+    return np.bincount(component, weights=tet, minlength=n_components)
+
+
+def _face_adjacency(faces):
+    """Faces sharing an edge: ``(face, other, same_direction)`` pairs, each listed both ways.
+
+    ``same_direction`` is True where both faces run along the shared edge the same way, which
+    means their windings disagree and one of them must be flipped.
+    """
+    n_faces = len(faces)
+    start = faces.reshape(-1)
+    end = faces[:, [1, 2, 0]].reshape(-1)
+    owner = np.repeat(np.arange(n_faces), 3)
+    keep = start != end  # an edge from a vertex to itself (a degenerate face) joins nothing
+    start, end, owner = start[keep], end[keep], owner[keep]
+    lo, hi = np.minimum(start, end), np.maximum(start, end)
+    forward = start < end
+    order = np.lexsort((owner, hi, lo))
+    lo, hi, owner, forward = lo[order], hi[order], owner[order], forward[order]
+    # Link every half-edge to the first half-edge of its group (two per edge on a manifold).
+    new_group = np.ones(len(lo), dtype=bool)
+    new_group[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
+    first = np.maximum.accumulate(np.where(new_group, np.arange(len(lo)), 0))
+    linked = ~new_group
+    f, g = owner[first[linked]], owner[linked]
+    same = forward[first[linked]] == forward[linked]
+    return np.concatenate([f, g]), np.concatenate([g, f]), np.concatenate([same, same])
+
+
+def _consistent_flips(faces):
+    """Per face, whether to flip it so windings agree; and each face's connected component."""
+    n_faces = len(faces)
+    face, other, same = _face_adjacency(faces)
+    order = np.argsort(face, kind="stable")
+    other, same = other[order].tolist(), same[order].tolist()
+    bounds = np.searchsorted(face[order], np.arange(n_faces + 1)).tolist()
+    flip = [False] * n_faces
+    component = [-1] * n_faces
+    n_components = 0
+    for seed in range(n_faces):
+        if component[seed] >= 0:
+            continue
+        component[seed] = n_components
+        stack = [seed]
+        while stack:  # walk the component across shared edges, deciding each face once
+            f = stack.pop()
+            for j in range(bounds[f], bounds[f + 1]):
+                g = other[j]
+                if component[g] < 0:
+                    component[g] = n_components
+                    flip[g] = flip[f] != same[j]
+                    stack.append(g)
+        n_components += 1
+    return np.array(flip, dtype=bool), np.array(component, dtype=np.int64), n_components
+
+
+### END SOLUTION
+
+
+def triangle_normal(p0, p1, p2):
+    """Unit normal of triangles given by their corners.
+
+    Parameters
+    ----------
+    p0, p1, p2 : array_like of shape (..., 3), float
+        The corners; the shapes broadcast against each other.
+
+    Returns
+    -------
+    ndarray of shape broadcast(p0, p1, p2), float
+        ``cross(p1 - p0, p2 - p0)`` scaled to unit length: the normal on the side from which
+        ``p0 -> p1 -> p2`` runs counter-clockwise. Exactly zero for a degenerate triangle
+        (repeated or collinear corners). Accurate to a few units in the last place also for
+        nearly collinear corners and far from the origin (see the module docstring).
+    """
+    ### BEGIN SOLUTION cross two edges (carefully), then normalise
+    p0, p1, p2 = (_as_points(p, name) for p, name in ((p0, "p0"), (p1, "p1"), (p2, "p2")))
+    dtype = _result_dtype(p0, p1, p2)
+    return _unit(_area_vectors(p0, p1, p2)).astype(dtype, copy=False)
+    ### END SOLUTION
+
+
+def face_normals(vertices, faces):
+    """Unit normal of every face of a triangle mesh.
+
+    Parameters
+    ----------
+    vertices : array_like of shape (V, 3), float
+        Vertex positions.
+    faces : array_like of shape (F, 3), int
+        Each row the indices of one triangle's corners, counter-clockwise seen from the front.
+
+    Returns
+    -------
+    ndarray of shape (F, 3), float
+        ``triangle_normal`` of each face; zero for a degenerate face.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For arrays of the wrong shape or dtype, or an index outside ``0..V-1``.
+    """
+    ### BEGIN SOLUTION each face's corners, then triangle_normal
+    vertices, faces = _as_mesh(vertices, faces)
+    corners = vertices[faces]  # (F, 3 corners, 3 coordinates)
+    return triangle_normal(corners[:, 0], corners[:, 1], corners[:, 2])
+    ### END SOLUTION
+
+
+def vertex_normals(vertices, faces):
+    """Smooth per-vertex normals: the area-weighted average of the incident faces' normals.
+
+    Parameters
+    ----------
+    vertices : array_like of shape (V, 3), float
+        Vertex positions.
+    faces : array_like of shape (F, 3), int
+        Triangles as indices into ``vertices``, counter-clockwise seen from the front.
+
+    Returns
+    -------
+    ndarray of shape (V, 3), float
+        For each vertex the sum of ``cross(p1 - p0, p2 - p0)`` over the faces that use it (a
+        vector along the face normal whose length is twice the face's area, so big faces count
+        more than small ones), scaled to unit length. Zero for a vertex in no face (or only in
+        degenerate ones).
+
+    Raises
+    ------
+    ValueError, TypeError
+        For arrays of the wrong shape or dtype, or an index outside ``0..V-1``.
+    """
+    ### BEGIN SOLUTION sum faces' cross products per vertex, normalise
+    vertices, faces = _as_mesh(vertices, faces)
+    dtype = _result_dtype(vertices)
+    corners = vertices[faces]
+    # (F, 3): along each face's normal, lengths proportional to the faces' areas.
+    area = _area_vectors(corners[:, 0], corners[:, 1], corners[:, 2], common_scale=True)
+    total = np.zeros((len(vertices), 3))
+    # np.add.at accumulates repeated indices (total[faces[:, c]] += area would keep only one).
+    for corner in range(3):
+        np.add.at(total, faces[:, corner], area)
+    return _unit(total).astype(dtype, copy=False)
+    ### END SOLUTION
+
+
+def orient_outward(vertices, faces):
+    """Faces rewound so that the windings agree and the normals point out of the mesh.
+
+    Parameters
+    ----------
+    vertices : array_like of shape (V, 3), float
+        Vertex positions of a closed mesh (it may have several connected parts).
+    faces : array_like of shape (F, 3), int
+        Triangles as indices into ``vertices``, in any mixture of windings.
+
+    Returns
+    -------
+    ndarray of shape (F, 3), int64
+        A new array: each row is the input row, possibly with two corners swapped, so that
+        neighbouring faces run along their shared edge in opposite directions and each
+        connected part has positive signed volume (its face normals point outward). This works
+        for any closed mesh, convex or not (a torus, a U shape), because it never looks at
+        directions from a centre point.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For arrays of the wrong shape or dtype, or an index outside ``0..V-1``.
+    """
+    ### BEGIN SOLUTION agree windings over shared edges, then fix volume
+    vertices, faces = _as_mesh(vertices, faces)
+    # 1. Walk each connected part across shared edges; a neighbour that runs along the shared
+    #    edge in the same direction as the current face is wound the other way: flip it.
+    flip, component, n_components = _consistent_flips(faces)
+    out = faces.copy()
+    out[flip] = out[flip][:, [0, 2, 1]]
+    # 2. Consistent winding leaves two choices per part; pick the one with positive volume.
+    volume = _signed_volumes(vertices.astype(np.float64), out, component, n_components)
+    inside_out = (volume < 0)[component]
+    out[inside_out] = out[inside_out][:, [0, 2, 1]]
+    return out
+    ### END SOLUTION
