@@ -1,0 +1,233 @@
+"""The check model: small declarative objects, and the helpers that judge returned arrays.
+
+A :class:`Check` names its section (= the student's module), its points (from
+:mod:`autograder.rubric`), whether it is public (``lightlab check`` runs it) and a *build*
+function. Building (once, lazily, in the grader process) generates the inputs from the rubric's
+seed, computes the expected values with the reference in ``solutions/`` and returns a
+:class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
+the ``evaluate`` function that turns the returned :class:`~autograder.sandbox.CallResult` objects
+into an :class:`Outcome` ``(fraction, message)``. Expected values never leave this process.
+
+A chained check (the 7.6 end-to-end image feeds the student's matrices into the student's
+``project``, its pixels into ``rasterize`` ...) returns :class:`More` from ``evaluate``: more
+calls to send, and the function that evaluates their results.
+"""
+
+from __future__ import annotations
+
+import threading
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import rubric
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a check went: the share of its points earned and why."""
+
+    #: fraction of the check's points earned, in [0, 1]
+    fraction: float
+    #: plain-language explanation for the student (expected vs got)
+    message: str
+    #: images for the report: name -> srgb8 (H, W, 3) uint8 ("reference", "student", "difference")
+    images: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class More:
+    """A chained check's next step: send ``calls``, then ``evaluate`` their results."""
+
+    calls: tuple
+    evaluate: Callable[[Sequence], "Outcome | More"]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The calls a check sends and how it judges their results."""
+
+    calls: tuple
+    evaluate: Callable[[Sequence], "Outcome | More"]
+
+
+class Check:
+    """One graded check (see the module docstring)."""
+
+    def __init__(self, section: str, name: str, title: str, build: Callable[[], Plan], *,
+                 public: bool = False):
+        self.section = section
+        self.name = name
+        self.title = title
+        self.public = public
+        self.points = rubric.points(section, name)
+        self._build = build
+        self._plan: Plan | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def id(self) -> str:
+        return f"{self.section}.{self.name}"
+
+    def plan(self) -> Plan:
+        """Build once (thread-safe); the plan is deterministic (rubric.SEED)."""
+        with self._lock:
+            if self._plan is None:
+                plan = self._build()
+                if isinstance(plan, tuple):
+                    plan = Plan(tuple(plan[0]), plan[1])
+                self._plan = plan
+            return self._plan
+
+    @property
+    def calls(self) -> tuple:
+        return self.plan().calls
+
+    def evaluate(self, results: Sequence) -> Outcome | More:
+        return self.plan().evaluate(results)
+
+    def __repr__(self) -> str:
+        return f"Check({self.id!r}, points={self.points}, public={self.public})"
+
+
+#: section -> checks, filled by the ``@check`` decorator as the section modules are imported
+REGISTRY: dict[str, list[Check]] = {}
+
+
+def check(section: str, name: str, title: str, *, public: bool = False):
+    """Decorator: register ``build() -> Plan | (calls, evaluate)`` as a check."""
+
+    def deco(build):
+        c = Check(section, name, title, build, public=public)
+        REGISTRY.setdefault(section, []).append(c)
+        return c
+
+    return deco
+
+
+def rng_for(check_id: str) -> np.random.Generator:
+    """A generator seeded by the rubric's seed and the check's id (stable across runs)."""
+    return np.random.default_rng([rubric.SEED, zlib.crc32(check_id.encode())])
+
+
+# --------------------------------------------------------------------------------------------
+# Judging returned values
+# --------------------------------------------------------------------------------------------
+
+
+class Fail(Exception):
+    """A case did not pass; the message says what was expected and what came."""
+
+
+def fmt(x, limit: int = 6) -> str:
+    """A short, readable rendering of a value for messages."""
+    a = np.asarray(x)
+    if a.ndim == 0:
+        v = a.item()
+        return f"{v:.6g}" if isinstance(v, float) else repr(v)
+    if a.size <= limit:
+        with np.printoptions(precision=6, suppress=True):
+            return np.array2string(a, separator=", ").replace("\n", "")
+    return f"array of shape {a.shape}"
+
+
+def value(result, index: int = 0, what: str = "the result") -> np.ndarray:
+    """The ``index``-th returned array of a CallResult, or :class:`Fail` explaining why not."""
+    if result is None:
+        raise Fail(f"{what}: not run")
+    if getattr(result, "timed_out", False):
+        raise Fail(f"{what}: the call ran out of time (limit {rubric.CALL_TIMEOUT_S:g} s)")
+    if not result.ok:
+        err = (result.error or "failed").strip().splitlines()
+        raise Fail(f"{what}: {err[-1] if err else 'failed'}")
+    vals = result.values
+    if len(vals) <= index:
+        raise Fail(f"{what}: expected at least {index + 1} returned value(s), got {len(vals)}")
+    return np.asarray(vals[index])
+
+
+def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
+                 atol: float | None = None, what: str = "result", dtype64: bool = True) -> None:
+    """Raise :class:`Fail` unless ``got`` matches ``expected`` in shape, dtype kind and value.
+
+    kind: "f" floating (compared with tolerances), "iu" integers or "b" booleans (exact).
+    For float kinds with ``dtype64`` the result must be float64 (the contract for float64 input);
+    with ``dtype64=False`` float32 is accepted too and the float32 tolerances apply to it.
+    """
+    got = np.asarray(got)
+    exp = np.asarray(expected)
+    if got.shape != exp.shape:
+        raise Fail(f"{what}: expected shape {exp.shape}, got shape {got.shape}")
+    if got.dtype.kind not in kind:
+        names = {"f": "floating point", "iu": "integer", "ui": "integer", "b": "boolean"}
+        raise Fail(f"{what}: expected {names.get(kind, kind)} values, got dtype {got.dtype}")
+    if kind == "f":
+        if dtype64 and got.dtype != np.float64:
+            raise Fail(f"{what}: expected float64 for float64 input, got {got.dtype}")
+        if got.dtype.itemsize < 8:
+            rt = rubric.RTOL32 if rtol is None else max(rtol, rubric.RTOL32)
+            at = rubric.ATOL32 if atol is None else max(atol, rubric.ATOL32)
+        else:
+            rt = rubric.RTOL64 if rtol is None else rtol
+            at = rubric.ATOL64 if atol is None else atol
+        g = got.astype(np.float64)
+        e = exp.astype(np.float64)
+        bad_finite = ~np.isfinite(g) & np.isfinite(e)
+        if bad_finite.any():
+            idx = tuple(int(i) for i in np.argwhere(bad_finite)[0])
+            raise Fail(f"{what}: NaN or inf at index {idx} (expected {fmt(e[idx])}); "
+                       f"{int(bad_finite.sum())} non-finite values in all")
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isclose(g, e, rtol=rt, atol=at, equal_nan=True)
+    else:
+        bad = got != exp
+    if np.any(bad):
+        if exp.ndim == 0:
+            raise Fail(f"{what}: expected {fmt(exp)}, got {fmt(got)}")
+        if exp.size <= 6:
+            raise Fail(f"{what}: expected {fmt(exp)}, got {fmt(got)}")
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise Fail(f"{what}: {int(np.sum(bad))} of {bad.size} values differ; first at index "
+                   f"{idx}: expected {fmt(exp[idx])}, got {fmt(got[idx])}")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One call and how to judge its result (``judge(result)`` raises Fail or returns)."""
+
+    label: str
+    call: object
+    judge: Callable[[object], None]
+
+
+def close_case(label: str, call, expected, *, index: int = 0, **kw) -> Case:
+    """A case that passes when returned value ``index`` matches ``expected`` (see expect_array)."""
+
+    def judge(res):
+        expect_array(value(res, index, label), expected, what=label, **kw)
+
+    return Case(label, call, judge)
+
+
+def cases_plan(cases: Sequence[Case]) -> Plan:
+    """A plan sending one call per case; the fraction is the share of passing cases."""
+    cases = tuple(cases)
+
+    def evaluate(results):
+        failures = []
+        for case, res in zip(cases, results, strict=True):
+            try:
+                case.judge(res)
+            except Fail as exc:
+                failures.append(str(exc))
+        passed = len(cases) - len(failures)
+        if not failures:
+            return Outcome(1.0, f"all {len(cases)} cases correct")
+        shown = "; ".join(failures[:3])
+        more = f" (and {len(failures) - 3} more)" if len(failures) > 3 else ""
+        return Outcome(passed / len(cases), f"{passed} of {len(cases)} cases correct. "
+                                            f"{shown}{more}")
+
+    return Plan(tuple(c.call for c in cases), evaluate)

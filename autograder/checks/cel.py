@@ -1,0 +1,90 @@
+"""Checks of 7.5 (cel shading): the outline, the tones, cel_shade and two renders."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solutions import cel as ref
+
+from ..sandbox import Call
+from . import scenes
+from .base import cases_plan, check, close_case, rng_for
+from .diffuse import unit_vectors
+from .render import render_plan
+
+S = "cel"
+
+
+@check(S, "outline_mask", "outline_mask: abs(n . v) < width, boolean, n-d", public=True)
+def _outline_mask():
+    rng = rng_for("cel.outline_mask")
+    n, v = unit_vectors(rng, (4, 6)), unit_vectors(rng, (4, 6))
+    up = np.array([0.0, 0.0, 1.0])
+    vs = np.array([[0.0, 0.995, 0.1], [0.0, 0.995, -0.1], [0.0, 0.8, 0.6], [0.0, 0.0, 1.0]])
+    return cases_plan([
+        close_case("outline_mask for n . v = 0.1, -0.1, 0.6, 1 (width 0.2)",
+                   Call("outline_mask", (up, vs, 0.2)), np.array([True, True, False, False]),
+                   kind="b"),
+        close_case("outline_mask on (4, 6, 3), width 0.3", Call("outline_mask", (n, v, 0.3)),
+                   ref.outline_mask(n, v, 0.3), kind="b"),
+        close_case("outline_mask with the default width", Call("outline_mask", (n, v)),
+                   ref.outline_mask(n, v), kind="b"),
+    ])
+
+
+@check(S, "tone_index", "tone_index: floor, clip, the cap at n_tones - 1, integer", public=True)
+def _tone_index():
+    rng = rng_for("cel.tone_index")
+    x = np.array([-0.5, 0.0, 0.2, 1 / 3 - 1e-9, 0.5, 2 / 3 + 1e-9, 0.999, 1.0, 3.0])
+    nd = rng.uniform(-0.2, 1.2, size=(3, 4, 5))
+    # the expected tones are worked out by hand for 3 tones: [0, 1/3) [1/3, 2/3) [2/3, 1]
+    return cases_plan([
+        close_case(f"tone_index({np.round(x, 4).tolist()}, 3)", Call("tone_index", (x, 3)),
+                   np.array([0, 0, 0, 0, 1, 2, 2, 2, 2]), kind="iu"),
+        close_case("tone_index(1.0, 2) is 1 (capped)", Call("tone_index", (1.0, 2)),
+                   np.array(1), kind="iu"),
+        close_case("tone_index on (3, 4, 5), 4 tones", Call("tone_index", (nd, 4)),
+                   ref.tone_index(nd, 4), kind="iu"),
+        close_case("tone_index with 1 tone is always 0", Call("tone_index", (nd, 1)),
+                   np.zeros(nd.shape, int), kind="iu"),
+    ])
+
+
+@check(S, "cel_shade", "cel_shade: line colour on the outline, flat tones elsewhere")
+def _cel_shade():
+    rng = rng_for("cel.cel_shade")
+    n, l, v = (unit_vectors(rng, (5, 6)) for _ in range(3))
+    albedo = rng.uniform(0, 1, size=(5, 6, 3))
+    kw = dict(albedo=albedo, n_tones=4, width=0.3, line_color=np.array([0.1, 0.2, 0.3]))
+    return cases_plan([
+        close_case("cel_shade on (5, 6, 3) buffers, 4 tones, width 0.3",
+                   Call("cel_shade", (n, l, v), kw), ref.cel_shade(n, l, v, **kw)),
+        close_case("cel_shade with the defaults",
+                   Call("cel_shade", (n, l, v), {"albedo": albedo}),
+                   ref.cel_shade(n, l, v, albedo=albedo)),
+    ])
+
+
+def _cel_render(scn, what):
+    def calls(b):
+        m = b.material
+        return [Call("cel_shade", (b.n, b.l, b.v),
+                     {"albedo": np.asarray(m.albedo), "n_tones": int(m.n_tones),
+                      "width": float(m.outline_width), "line_color": np.asarray(m.line_color)})]
+
+    def compose(b, vals):
+        # cel shading is not lit by the light's colour (the tones are fractions of the albedo)
+        return vals[0]
+
+    return render_plan(scn, ref, calls, compose, need_v=True, what=what)
+
+
+@check(S, "render_cel", "render: a cel-shaded torus (3 tones) and sphere (4 tones), white line")
+def _render_cel():
+    return _cel_render(scenes.cel(), "cel shading")
+
+
+@check(S, "render_cel_two_tones", "render: two tones and a dark line on a light background",
+       public=True)
+def _render_cel_two():
+    return _cel_render(scenes.cel_two_tones(), "cel shading with two tones")

@@ -1,0 +1,167 @@
+"""``lightlab grade SUBMISSIONS_DIR --out OUT_DIR [--jobs N] [--force]``: grade a class.
+
+For every submission (a folder or a .zip, see :mod:`autograder.intake`): take it in to a clean
+private folder, run every check through the sandbox (:mod:`autograder.checks`), and write
+``OUT/<student>/`` (images, ``report.html``, then ``results.json``) and rebuild
+``OUT/grades.csv``. Properties:
+
+* **resumable**: a student with a complete ``results.json`` is skipped unless ``--force``;
+  ``grades.csv`` is rebuilt from the results files, so an interrupted run loses at most the
+  students in flight (see :mod:`autograder.results`).
+* **deterministic**: inputs come from the rubric's seed and nothing time-dependent is written,
+  so grading the same class twice gives identical grades (and results.json files).
+* **parallel**: ``--jobs N`` grades N submissions at once in threads; each check's student
+  code runs in its own sandbox worker process, and the grader's comparisons release the GIL
+  in NumPy for most of their time.
+* **robust**: a submission that cannot be taken in, crashes, hangs or returns garbage scores
+  zero where it fails and never stops the class. Bad arguments give one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def configure(parser) -> None:
+    parser.add_argument("submissions", metavar="SUBMISSIONS_DIR",
+                        help="folder with one sub-folder or .zip per student")
+    parser.add_argument("--out", required=True, metavar="OUT_DIR",
+                        help="where grades.csv and one folder per student are written")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="submissions graded at the same time (default 1)")
+    parser.add_argument("--force", action="store_true",
+                        help="grade again students that already have a complete results.json")
+
+
+def _check_arguments(args):
+    from .cli import CommandError
+
+    subs = Path(args.submissions)
+    if not subs.exists():
+        raise CommandError(f"submissions folder {subs} does not exist")
+    if not subs.is_dir():
+        raise CommandError(f"submissions folder {subs} is not a folder")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {out} exists and is not a folder")
+    rs, ro = subs.resolve(), out.resolve()
+    if ro == rs or rs in ro.parents:
+        raise CommandError(f"--out {out} lies inside the submissions folder {subs}; choose a "
+                           f"folder outside it")
+    if args.jobs is None or args.jobs < 1:
+        raise CommandError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    return subs, out
+
+
+def discover_submissions(subs: Path, warn) -> list[tuple[str, Path]]:
+    """intake.discover; when one entry is unacceptable, grade the others and warn about it."""
+    from . import intake
+
+    try:
+        return intake.discover(subs)
+    except intake.IntakeError:
+        pass
+    found: dict[str, list[Path]] = {}
+    real = subs.resolve()
+    for entry in sorted(subs.iterdir()):
+        if entry.name.startswith("."):
+            continue
+        is_zip = entry.is_file() and entry.suffix.lower() == ".zip"
+        if not (entry.is_dir() or is_zip):
+            continue
+        if entry.is_symlink() and real not in entry.resolve().parents:
+            warn(f"skipped {entry.name!r}: symlink pointing outside {subs}")
+            continue
+        try:
+            sid = intake.student_id(entry)
+        except intake.IntakeError as exc:
+            warn(f"skipped: {exc}")
+            continue
+        found.setdefault(sid, []).append(entry)
+    out = []
+    for sid, entries in sorted(found.items()):
+        if len(entries) > 1:
+            warn(f"skipped {sid!r}: two submissions ({', '.join(e.name for e in entries)})")
+            continue
+        out.append((sid, entries[0]))
+    return out
+
+
+def zero_run(checks, message: str):
+    """A SubmissionRun scoring every check zero with ``message`` (submission not taken in)."""
+    from .checks import CheckResult, SubmissionRun
+
+    results = tuple(CheckResult(c.id, c.section, c.name, c.title, c.public, c.points, 0.0,
+                                message) for c in checks)
+    return SubmissionRun(results, "none", {}, {}, 0.0)
+
+
+def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
+              run_module=None) -> dict:
+    """Take in, grade and write one student; return its results object (never raises for a
+    student's sake)."""
+    import tempfile
+
+    from . import intake
+    from .checks import run_checks
+    from .results import write_student
+
+    error = None
+    with tempfile.TemporaryDirectory(prefix="lightlab-intake-") as tmp:
+        try:
+            folder = intake.prepare_submission(path, Path(tmp))
+        except intake.IntakeError as exc:
+            error = str(exc).splitlines()[0] if str(exc) else "could not be taken in"
+            run = zero_run(checks, f"not graded: {error}")
+        else:
+            run = run_checks(folder, checks, limits=limits, run_module=run_module)
+    return write_student(out_dir, student, run, error=error)
+
+
+def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, checks=None,
+                limits=None, progress: bool = True, warn=None) -> dict:
+    """Grade every submission in ``subs`` into ``out``; returns counts for the summary line."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from tqdm import tqdm
+
+    from .checks import all_checks, prepare
+    from .results import is_complete, write_grades_csv
+
+    warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
+    out.mkdir(parents=True, exist_ok=True)
+    students = discover_submissions(subs, warn)
+    ids = [sid for sid, _ in students]
+    todo = [(sid, p) for sid, p in students if force or not is_complete(out, sid)]
+    checks = all_checks() if checks is None else checks
+    prepare(checks)  # reference values and renders once, before the threads start
+    failed = 0
+    write_grades_csv(out, ids)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits): sid
+                   for sid, p in todo}
+        bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
+                   file=sys.stderr, desc="grading")
+        for fut in as_completed(futures):
+            sid = futures[fut]
+            try:
+                fut.result()
+            except Exception as exc:  # noqa: BLE001 - a grader failure on one student
+                failed += 1
+                warn(f"{sid}: could not be graded ({type(exc).__name__}: {exc})")
+            write_grades_csv(out, ids)
+            bar.update(1)
+        bar.close()
+    write_grades_csv(out, ids)
+    return {"students": len(ids), "graded": len(todo) - failed, "skipped": len(ids) - len(todo),
+            "failed": failed}
+
+
+def main(args) -> int:
+    subs, out = _check_arguments(args)
+    counts = grade_class(subs, out, jobs=args.jobs, force=args.force)
+    print(f"lightlab grade: {counts['graded']} graded, {counts['skipped']} already graded "
+          f"(--force to redo), {counts['failed']} failed, of {counts['students']} submissions; "
+          f"grades in {out / 'grades.csv'}")
+    return 0

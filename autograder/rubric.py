@@ -1,0 +1,205 @@
+"""Every point weight, tolerance and grading limit of the autograder, with the reason for each.
+
+Nothing else in the grader holds a number that decides a grade: the checks in
+:mod:`autograder.checks` look their points up here (:func:`points`) and import the tolerances by
+name. Changing the rubric is editing this one module; ``tests/test_checks.py`` proves that the
+weights of every section add up to the section's column in ``grades.csv`` (:data:`SECTION_MAX`).
+
+Scoring rules
+-------------
+* A check is worth :func:`points` and earns ``points * fraction`` with ``fraction`` in [0, 1].
+* Unit checks (7.1-7.6) send a few *cases* (inputs generated from :data:`SEED`); a case passes
+  when the returned array has the expected shape, dtype kind and values within the tolerances
+  below. The check's fraction is the share of its cases that pass, so one failing extreme costs
+  only its share.
+* Render-and-compare checks (7.3-7.5 and the 7.6 end-to-end image): both images are encoded to
+  sRGB8 with the reference ``encode_srgb8`` and compared per pixel with CIEDE2000. A pixel
+  *matches* when its difference is under :data:`DELTA_E_JND`. The check is full when at least
+  :data:`RENDER_PASS_FRACTION` of the covered pixels match, zero at or below
+  :data:`RENDER_PARTIAL_FLOOR`, and linear in between (partial credit for an image that is
+  nearly right, e.g. wrong only along the terminator).
+* A missing module, an import error, a missing function, an exception, a time-out or a value of
+  the wrong shape scores zero for the cases that need it and nothing else.
+"""
+
+from __future__ import annotations
+
+#: Seed of every generated input (``np.random.default_rng``): the same class graded twice gets
+#: the same inputs and therefore identical grades.
+SEED = 20240607
+
+# --------------------------------------------------------------------------------------------
+# Points
+# --------------------------------------------------------------------------------------------
+
+#: Maximum points per section: the columns of ``grades.csv`` (total 100). The weights follow the
+#: effort each section asks for: 7.4 (two specular models, shade) and 7.6 (a whole rasterizer)
+#: are the longest exercises.
+SECTION_MAX: dict[str, float] = {
+    "color": 15.0,
+    "normals": 15.0,
+    "diffuse": 15.0,
+    "specular": 20.0,
+    "cel": 15.0,
+    "pipeline": 20.0,
+}
+
+#: Points of each check, by section. Render checks weigh more than a single unit check because
+#: they are what a student's function is for; the unit checks keep the extremes that a render
+#: cannot see (negative values clipped away by the encoder, NaN on degenerate input, dtypes).
+POINTS: dict[str, dict[str, float]] = {
+    "color": {
+        "scale_rgb_chapter": 2.0,
+        "scale_rgb_rounding": 2.0,
+        "srgb_to_linear": 2.0,
+        "linear_to_srgb": 2.0,
+        "encode_srgb8": 2.0,
+        "decode_srgb8": 1.0,
+        "luminance": 1.0,
+        "brighten": 3.0,
+    },
+    "normals": {
+        "triangle_normal_basic": 2.0,
+        "triangle_normal_degenerate": 2.0,
+        "triangle_normal_precision": 2.0,
+        "face_normals": 2.0,
+        "vertex_normals": 3.0,
+        "orient_outward_convex": 2.0,
+        "orient_outward_nonconvex": 2.0,
+    },
+    "diffuse": {
+        "normalize": 2.0,
+        "light_vectors": 2.0,
+        "lambert": 2.0,
+        "spot_light_factor": 2.0,
+        "render_lambert_directional": 2.0,
+        "render_lambert_point": 2.0,
+        "render_spot": 3.0,
+    },
+    "specular": {
+        "reflect": 2.0,
+        "half_vector": 2.0,
+        "phong": 2.0,
+        "blinn_phong": 2.0,
+        "highlight_angle": 2.0,
+        "shade": 2.0,
+        "render_phong": 2.0,
+        "render_blinn": 3.0,
+        "render_shade": 3.0,
+    },
+    "cel": {
+        "outline_mask": 2.0,
+        "tone_index": 3.0,
+        "cel_shade": 3.0,
+        "render_cel": 4.0,
+        "render_cel_two_tones": 3.0,
+    },
+    "pipeline": {
+        "look_at": 2.0,
+        "perspective": 2.0,
+        "project": 3.0,
+        "edge_function": 1.0,
+        "rasterize_coverage": 3.0,
+        "rasterize_depth": 2.0,
+        "rasterize_mesh": 2.0,
+        "perspective_correct": 2.0,
+        "render_pipeline": 3.0,
+    },
+}
+
+
+def points(section: str, name: str) -> float:
+    """Points of check ``name`` of ``section``; a KeyError names what is missing."""
+    try:
+        return POINTS[section][name]
+    except KeyError:
+        raise KeyError(f"rubric.POINTS has no entry for check {section}.{name}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# Value tolerances (unit checks)
+# --------------------------------------------------------------------------------------------
+
+#: Relative / absolute tolerance for float64 results. Correct implementations in other styles
+#: (einsum, loops, ``v / norm`` versus ``v * (1 / norm)``) differ from the reference by a few
+#: ulp; ``x ** 1e6`` amplifies a relative error by 1e6, so 1e-6 still leaves margin of 1e3 over
+#: the worst legitimate rounding while every formula mistake is off by far more.
+RTOL64 = 1e-6
+ATOL64 = 1e-9
+
+#: The same for float32 inputs, where the contract lets the result stay float32 (24-bit
+#: mantissa, ~6e-8; a few operations in a row and a power amplify it).
+RTOL32 = 2e-4
+ATOL32 = 1e-5
+
+#: The chapter prints its angles to two decimals (36.87, 12.06 degrees).
+CHAPTER_ANGLE_ATOL_DEG = 0.005
+
+#: Unit normals far from the origin or of nearly collinear triangles: the angle (radians)
+#: between the student's normal and the reference. A careful ``cross(p1 - p0, p2 - p0)`` is off by
+#: ~1e-10 here; the cancellation-prone ``p0 x p1 + p1 x p2 + p2 x p0`` is off by whole degrees.
+NORMAL_ANGLE_TOL_RAD = 1e-6
+
+#: Matrices (look_at, perspective) entries and projected pixel coordinates: float64 products of
+#: a handful of terms; 1e-7 absolute is far above rounding and far below any convention error
+#: (half a pixel, a sign, a swapped axis).
+MATRIX_ATOL = 1e-7
+PIXEL_ATOL = 1e-6
+
+#: Screen-space barycentrics and depths returned by rasterize, where the face matches the
+#: reference: the edge function may be evaluated in a different but equivalent order.
+BARY_ATOL = 1e-6
+DEPTH_ATOL = 1e-9
+
+#: Share of pixels whose face id must match the reference rasterizer on a random mesh. Pixel
+#: centres within rounding distance of an edge may legitimately go either way when an equivalent
+#: edge function is evaluated in another order; everything else is determined by the contract.
+FACE_ID_MATCH_FRACTION = 0.998
+
+# --------------------------------------------------------------------------------------------
+# Render-and-compare
+# --------------------------------------------------------------------------------------------
+
+#: CIEDE2000 difference under which two sRGB8 colours count as the same: 1.0 is the customary
+#: just-noticeable difference (Sharma et al. 2005), and one sRGB8 code step in the mid tones is
+#: about 0.3-0.6, so encoding noise stays well under it.
+DELTA_E_JND = 1.0
+
+#: Share of covered pixels that must match for full marks: a render passes when nearly all its
+#: pixels pass (the shape of Mitsuba's render tests, which use 99.75 %); 0.5 % leaves room for
+#: pixels on the terminator and at silhouettes where an equivalent formula rounds to the other
+#: code value.
+RENDER_PASS_FRACTION = 0.995
+
+#: At or below this share of matching pixels a render earns nothing; linear between the floor
+#: and the pass fraction (an image wrong on a thin band still earns most of its points).
+RENDER_PARTIAL_FLOOR = 0.90
+
+#: The ΔE00 mapped to the brightest colour of the difference heatmap in the report.
+HEATMAP_MAX_DELTA_E = 10.0
+
+# --------------------------------------------------------------------------------------------
+# Sandbox limits while grading
+# --------------------------------------------------------------------------------------------
+
+#: Seconds one call may take. The reference needs milliseconds on the largest buffer (192 x 192);
+#: a correct plain-Python loop over rows or a per-triangle rasterizer needs well under a second,
+#: so 5 s is generous without letting an endless loop cost a class minutes.
+CALL_TIMEOUT_S = 5.0
+
+#: Seconds one module's whole run may take (import plus all its calls).
+MODULE_TIMEOUT_S = 60.0
+
+#: Characters of a student's captured output kept in results.json and the HTML report.
+OUTPUT_CHARS = 4000
+
+# --------------------------------------------------------------------------------------------
+# Gradescope visibility
+# --------------------------------------------------------------------------------------------
+
+#: Public checks (the ones ``lightlab check`` runs) are visible at once; hidden checks show
+#: after the due date; the grader's own stdout is for the instructor only.
+PUBLIC_VISIBILITY = "visible"
+HIDDEN_VISIBILITY = "after_due_date"
+RESULTS_VISIBILITY = "visible"
+STDOUT_VISIBILITY = "hidden"

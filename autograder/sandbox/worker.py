@@ -1,0 +1,204 @@
+"""The sandbox worker: the one process in which student code runs.
+
+Run by path as ``python -I -S -B worker.py CONFIG_JSON`` by :mod:`autograder.sandbox.runner`,
+never imported by the grader. It is self-contained on purpose (standard library and NumPy only):
+nothing of ``autograder`` must be importable, or even present, where student code runs.
+
+Order of events, all before any student code runs:
+
+1. drop from root to the run's private uid (root-started runs only), set no-new-privileges and
+   the resource limits (``RLIMIT_NPROC`` last, since it counts per uid);
+2. import NumPy from the site-packages directory named in the config, *before* the student's
+   folder goes on ``sys.path`` (a student ``numpy.py`` cannot replace the worker's NumPy);
+3. send a hello frame, then serve requests one at a time: ``import`` (module name), then ``call``
+   (function name and arguments), each answered by exactly one reply frame.
+
+Wire format (little endian; the grader's parser is :mod:`autograder.sandbox.protocol`)::
+
+    request  = b"LLQ1" u32 header_len  header_json  { u64 blob_len  npy_bytes }*
+    reply    = b"LLR1" u64 request_id  u8 status  u32 count  payload
+      status 0 (values): count x { u64 len  npy_bytes }      (np.save, allow_pickle=False)
+      status 1 (error) : count = 1, { u32 len  utf-8 one-line message }
+      status 2 (hello) : count = 0
+
+Student code runs in this very process, so it can read every variable here, write to the
+results descriptor and replace these functions. Nothing here is a secret: the grader sends only
+inputs, expects exactly one reply per request, and validates every byte it receives.
+"""
+
+import io
+import json
+import os
+import resource
+import struct
+import sys
+
+REQUEST_MAGIC = b"LLQ1"
+REPLY_MAGIC = b"LLR1"
+STATUS_VALUES, STATUS_ERROR, STATUS_HELLO = 0, 1, 2
+#: Longest error message sent back; the grader shows it to the student as one line.
+MAX_MESSAGE_CHARS = 500
+#: Most arrays one call may return (a tuple return gives one array per element).
+MAX_VALUES = 64
+#: dtype kinds that count as numeric: bool, signed, unsigned, float.
+NUMERIC_KINDS = "biuf"
+
+
+def _read_exact(fd, n):
+    chunks = []
+    while n > 0:
+        chunk = os.read(fd, min(n, 1 << 20))
+        if not chunk:
+            raise EOFError("request pipe closed")
+        chunks.append(chunk)
+        n -= len(chunk)
+    return b"".join(chunks)
+
+
+def _write_all(fd, data):
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _one_line(text):
+    text = " ".join(str(text).split())
+    return text if len(text) <= MAX_MESSAGE_CHARS else text[: MAX_MESSAGE_CHARS - 3] + "..."
+
+
+def _describe(exc):
+    try:
+        name = type(exc).__name__
+        detail = str(exc)
+    except BaseException:  # a hostile __str__; keep the worker alive
+        return "exception (unprintable)"
+    return _one_line(f"{name}: {detail}" if detail else name)
+
+
+def _send(fd, request_id, status, blobs):
+    parts = [REPLY_MAGIC, struct.pack("<QBI", request_id, status, len(blobs))]
+    for blob in blobs:
+        if status == STATUS_ERROR:
+            parts.append(struct.pack("<I", len(blob)))
+        else:
+            parts.append(struct.pack("<Q", len(blob)))
+        parts.append(blob)
+    _write_all(fd, b"".join(parts))
+
+
+def _send_error(fd, request_id, message):
+    _send(fd, request_id, STATUS_ERROR, [_one_line(message).encode("utf-8", "replace")])
+
+
+def _apply_limits(config):
+    uid = config.get("uid")
+    if uid is not None:
+        os.setgroups([])
+        os.setresgid(uid, uid, uid)
+        os.setresuid(uid, uid, uid)
+    try:  # no setuid binary or file capability can raise privileges again
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(38, 1, 0, 0, 0)  # PR_SET_NO_NEW_PRIVS
+    except (OSError, AttributeError):
+        pass
+    for name, value in config.get("rlimits", {}).items():
+        limit = getattr(resource, name)
+        soft, hard = (value, value) if isinstance(value, int) else value
+        resource.setrlimit(limit, (soft, hard))
+
+
+def _decode_args(header, blobs, np):
+    def value(spec):
+        if spec["t"] == "a":
+            return np.load(io.BytesIO(blobs[spec["i"]]), allow_pickle=False)
+        if spec["t"] == "f":
+            return float.fromhex(spec["v"])
+        return spec["v"]
+
+    args = tuple(value(spec) for spec in header.get("args", []))
+    kwargs = {key: value(spec) for key, spec in header.get("kwargs", {}).items()}
+    return args, kwargs
+
+
+def _to_blobs(result, np):
+    """The return value as .npy blobs, or a one-line reason why it is not numeric."""
+    items = tuple(result) if isinstance(result, (tuple, list)) else (result,)
+    if len(items) > MAX_VALUES:
+        return None, f"returned {len(items)} values; at most {MAX_VALUES} are accepted"
+    blobs = []
+    for index, item in enumerate(items):
+        where = f"value {index}" if len(items) > 1 else "the return value"
+        try:
+            array = np.asarray(item)
+        except BaseException as exc:
+            return None, f"{where} ({type(item).__name__}) is not array-like: {_describe(exc)}"
+        dtype = array.dtype
+        if dtype.kind not in NUMERIC_KINDS or dtype.fields is not None or dtype.subdtype:
+            return None, (
+                f"{where} ({type(item).__name__}, dtype {dtype}) is not a numeric array"
+            )
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, array, allow_pickle=False)
+        blobs.append(buf.getvalue())
+    return blobs, None
+
+
+def main(argv):
+    config = json.loads(argv[1])
+    req_fd, res_fd = config["req"], config["res"]
+    _apply_limits(config)
+    sys.dont_write_bytecode = True
+    sys.path.append(config["site"])
+    import importlib
+
+    import numpy as np
+
+    sys.path.insert(0, config["path"])
+    _send(res_fd, 0, STATUS_HELLO, [])
+    module = None
+    while True:
+        try:
+            head = _read_exact(req_fd, 8)
+        except EOFError:
+            return 0
+        if head[:4] != REQUEST_MAGIC:
+            return 3
+        (header_len,) = struct.unpack("<I", head[4:])
+        header = json.loads(_read_exact(req_fd, header_len))
+        blobs = []
+        for _ in range(header.get("blobs", 0)):
+            (size,) = struct.unpack("<Q", _read_exact(req_fd, 8))
+            blobs.append(_read_exact(req_fd, size))
+        request_id = header["id"]
+        if header["op"] == "import":
+            try:
+                module = importlib.import_module(header["module"])
+            except BaseException as exc:  # SystemExit and KeyboardInterrupt too
+                _send_error(res_fd, request_id, _describe(exc))
+                module = None
+                continue
+            _send(res_fd, request_id, STATUS_VALUES, [])
+            continue
+        if module is None:
+            _send_error(res_fd, request_id, "module is not imported")
+            continue
+        try:
+            function = getattr(module, header["function"])
+            if not callable(function):
+                raise TypeError(f"{header['function']} is not a function")
+            args, kwargs = _decode_args(header, blobs, np)
+            result = function(*args, **kwargs)
+            out, problem = _to_blobs(result, np)
+        except BaseException as exc:
+            _send_error(res_fd, request_id, _describe(exc))
+            continue
+        if problem is not None:
+            _send_error(res_fd, request_id, problem)
+        else:
+            _send(res_fd, request_id, STATUS_VALUES, out)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

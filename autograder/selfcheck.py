@@ -1,0 +1,65 @@
+"""``lightlab check [FOLDER]``: run the public checks on your own code.
+
+The same checks, the same sandbox and the same rubric as the instructor's grader, restricted to
+the checks marked public (the hidden ones add more cases and scenes). FOLDER (default: the
+current folder) holds your ``color.py`` ... ``pipeline.py``; missing modules are reported and
+skipped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def configure(parser) -> None:
+    parser.add_argument("folder", nargs="?", default=".", metavar="FOLDER",
+                        help="folder with your modules (default: the current folder)")
+    parser.add_argument("--section", action="append", metavar="NAME",
+                        help="only this section (color, normals, diffuse, specular, cel, "
+                             "pipeline); may be repeated")
+
+
+def format_run(run, checks) -> str:
+    """The terminal text for a run of the public checks."""
+    from . import SECTIONS
+
+    number = dict((n, num) for num, n in SECTIONS)
+    lines = []
+    current = None
+    for r in run.results:
+        if r.section != current:
+            current = r.section
+            lines.append(f"\n{number.get(r.section, '')} {r.section}")
+        mark = "PASS" if r.score >= r.max_points else ("PART" if r.score > 0 else "FAIL")
+        lines.append(f"  {mark} {r.score:5.2f} / {r.max_points:4.1f}  {r.title}")
+        if mark != "PASS":
+            lines.append(f"       {r.message}")
+    got = sum(r.score for r in run.results)
+    mx = sum(r.max_points for r in run.results)
+    lines.append(f"\npublic checks: {got:.2f} / {mx:.1f} points "
+                 f"(the grader also runs hidden checks)")
+    for module, msg in sorted(run.module_errors.items()):
+        lines.append(f"note: {msg}")
+    lines.append(f"your code ran in isolation: {run.isolation}")
+    return "\n".join(lines).lstrip("\n")
+
+
+def main(args) -> int:
+    from . import MODULES
+    from .checks import public_checks, run_checks
+    from .cli import CommandError
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise CommandError(f"{folder}: no such folder")
+    present = [m for m in MODULES if (folder / f"{m}.py").is_file()]
+    if not present:
+        raise CommandError(f"{folder}: none of {', '.join(m + '.py' for m in MODULES)} found")
+    sections = args.section or present
+    for s in sections:
+        if s not in MODULES:
+            raise CommandError(f"--section: expected one of {', '.join(MODULES)}, got {s!r}")
+    checks = public_checks(sections)
+    run = run_checks(folder, checks)
+    print(format_run(run, checks))
+    return 0

@@ -1,0 +1,178 @@
+"""Small helpers the lighting notebooks use to stay friendly while your code is unfinished.
+
+The exercise modules you receive (``color.py``, ``diffuse.py``, ...) start as *stubs*: every
+function raises ``NotImplementedError("name: hint")``. A notebook cell that calls such a function
+would normally end in a long traceback. The helpers here turn that into one line::
+
+    `lambert` is still a stub: clamp the dot product at zero
+
+and skip the rest of the cell (so a plot is simply not drawn yet).
+
+``stub_guard``
+    a context manager around a cell's work: a stub inside it prints the message above and ends
+    the block quietly. Any other error is a real bug in your code and is raised as usual.
+``try_call``
+    call one function; return its result, or ``None`` (after the message) when it is a stub.
+``SelfCheck``
+    the checks at the end of every notebook: each check runs on its own, a stub is reported as
+    "still a stub", a wrong answer as "FAILED" with a hint, and ``done()`` prints the summary.
+``display_encoder``
+    the function the notebooks use to turn linear colours into displayable 8-bit ones: your own
+    ``encode_srgb8`` from 7.1 once it works, plain clipping before that.
+
+Only the standard library is needed here (matplotlib is used when it is already loaded).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+
+__all__ = ["stub_message", "stub_guard", "try_call", "SelfCheck", "display_encoder"]
+
+
+def stub_message(exc: NotImplementedError, name: str | None = None) -> str:
+    """The one-line message for a stub that raised ``exc``.
+
+    The generated stubs raise ``NotImplementedError("<function>: <hint>")``; the function name is
+    taken from there, falling back to ``name`` (or "this code") for any other message.
+    """
+    text = str(exc).strip()
+    head, sep, hint = text.partition(": ")
+    if sep and head.isidentifier():
+        return f"`{head}` is still a stub: {hint}"
+    who = f"`{name}`" if name else "this code"
+    return f"{who} is still a stub: {text}" if text else f"{who} is still a stub"
+
+
+def _close_new_figures(before: set[int]) -> None:
+    """Close the matplotlib figures a half-finished cell opened, so no empty plot is shown."""
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is None:
+        return
+    for number in set(plt.get_fignums()) - before:
+        plt.close(number)
+
+
+def _figure_numbers() -> set[int]:
+    plt = sys.modules.get("matplotlib.pyplot")
+    return set(plt.get_fignums()) if plt is not None else set()
+
+
+@contextlib.contextmanager
+def stub_guard(name: str | None = None):
+    """Run a block; when a stub raises ``NotImplementedError`` print one line and skip the rest.
+
+    Parameters
+    ----------
+    name : str, optional
+        What the block needs, used in the message when the exception does not name a function.
+
+    Examples
+    --------
+    >>> with stub_guard():                                     # doctest: +SKIP
+    ...     plots.lambert_lights(diffuse.lambert, diffuse.point_light_vector)
+    `lambert` is still a stub: clamp the dot product at zero
+    """
+    before = _figure_numbers()
+    try:
+        yield
+    except NotImplementedError as exc:
+        _close_new_figures(before)
+        print(stub_message(exc, name) + "  (this cell is skipped until then)")
+
+
+def try_call(func, *args, **kwargs):
+    """``func(*args, **kwargs)``, or ``None`` after a one-line message when ``func`` is a stub."""
+    try:
+        return func(*args, **kwargs)
+    except NotImplementedError as exc:
+        print(stub_message(exc, getattr(func, "__name__", None)))
+        return None
+
+
+class SelfCheck:
+    """A list of small public checks, each run on its own.
+
+    Use one instance per notebook::
+
+        check = SelfCheck("7.3 diffuse")
+        with check("light straight above gives intensity 1"):
+            assert abs(lambert((0, 0, 1), (0, 0, 1)) - 1) < 1e-12, "n·l should be 1 here"
+        check.done()
+
+    Inside a ``with check(...)`` block a ``NotImplementedError`` counts as "still a stub", an
+    ``AssertionError`` as a failed check (its message is shown) and any other exception as an
+    error. :meth:`done` prints the tally and raises ``AssertionError`` when a check failed or
+    errored, so "Run All" ends in red only for real mistakes, never for unfinished work.
+    """
+
+    def __init__(self, title: str):
+        self.title = title
+        self.passed: list[str] = []
+        self.stubs: list[str] = []
+        self.failed: list[str] = []
+
+    @contextlib.contextmanager
+    def __call__(self, description: str):
+        try:
+            yield
+        except NotImplementedError as exc:
+            self.stubs.append(description)
+            print(f"  ...  {description}: {stub_message(exc)}")
+        except AssertionError as exc:
+            self.failed.append(description)
+            print(f"  FAILED  {description}: {exc or 'the values are not what they should be'}")
+        except Exception as exc:  # noqa: BLE001 - a student's bug is reported, not raised here
+            self.failed.append(description)
+            print(f"  ERROR  {description}: {type(exc).__name__}: {exc}")
+        else:
+            self.passed.append(description)
+            print(f"  ok  {description}")
+
+    def done(self) -> None:
+        """Print the tally; raise ``AssertionError`` when any check failed."""
+        total = len(self.passed) + len(self.stubs) + len(self.failed)
+        if not self.failed and not self.stubs:
+            print(f"{self.title}: all {total} self-checks passed.")
+            return
+        parts = [f"{len(self.passed)} of {total} self-checks passed"]
+        if self.stubs:
+            parts.append(f"{len(self.stubs)} still a stub")
+        if self.failed:
+            parts.append(f"{len(self.failed)} failed")
+        print(f"{self.title}: " + ", ".join(parts) + ".")
+        if self.failed:
+            raise AssertionError(
+                f"{len(self.failed)} self-check(s) failed: " + "; ".join(self.failed)
+            )
+
+
+def display_encoder(encode_srgb8):
+    """The linear-to-8-bit function for showing images: yours when it works, else plain clipping.
+
+    Parameters
+    ----------
+    encode_srgb8 : callable
+        Your ``color.encode_srgb8`` (linear floats ``(..., 3)`` to sRGB-encoded ``uint8``).
+
+    Returns
+    -------
+    callable
+        ``encode_srgb8`` itself when it runs on a test colour; otherwise a stand-in that shows
+        the *linear* values clipped to 0..255 (images then look darker than they should; a note
+        says so).
+    """
+    try:
+        encode_srgb8(((0.0, 0.5, 1.0),))
+    except NotImplementedError as exc:
+        print(stub_message(exc) + "  (images are shown in linear light meanwhile)")
+
+        def clip_only(linear):
+            import numpy as np
+
+            clipped = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
+            return (clipped * 255.0 + 0.5).astype(np.uint8)  # truncation = rounding here
+
+        return clip_only
+    return encode_srgb8

@@ -1,0 +1,1072 @@
+"""7.6 The render pipeline: from triangles in the world to a lit image.
+
+The stages, in the order an image is made:
+
+1. **Model-view-projection.** :func:`look_at` moves the world into the camera's frame (the
+   camera at the origin looking down its own -z, y up, as in OpenGL) and :func:`perspective`
+   maps the viewing frustum to *clip space*: homogeneous 4-vectors ``(x, y, z, w)`` with
+   ``w = -z_camera``.
+2. **Clipping.** :func:`clip_near` cuts every triangle against the near plane ``z = -w`` while
+   it is still in clip space, so no vertex behind the eye ever reaches the divide.
+3. **Perspective divide and viewport.** :func:`perspective_divide` gives normalised device
+   coordinates (NDC, each axis in [-1, 1] inside the frustum) and :func:`viewport` turns them
+   into pixel coordinates. The viewport is the one place where y flips: NDC y points up, image
+   rows count down. :func:`project` runs the three steps for a list of vertices.
+4. **Rasterization.** :func:`rasterize` finds, for every pixel centre, the triangles that cover
+   it (three :func:`edge_function` signs), keeps the nearest (the z-buffer) and returns its
+   screen-space barycentric weights.
+5. **Interpolation.** :func:`perspective_correct` turns screen-space weights into weights of the
+   surface point itself, so positions and normals are interpolated correctly under perspective.
+6. **Shading.** :func:`gbuffer` stores, per pixel, what lighting needs (position, normal, which
+   object); :func:`shade_gbuffer` evaluates the 7.3-7.5 shading functions once on those whole
+   buffers (deferred shading). :func:`render` runs everything and returns a linear image.
+
+Conventions
+-----------
+- Pixel coordinates: x to the right, y down; the pixel in row ``i`` and column ``j`` has its
+  centre at ``(j + 0.5, i + 0.5)``. Images are ``(H, W, ...)`` arrays, row 0 at the top.
+- Depth is the NDC z mapped to [0, 1] (0 on the near plane, 1 on the far plane); smaller is
+  nearer. Fragments beyond the far plane (depth > 1) are discarded by :func:`gbuffer`; this is
+  exactly what clipping against the far plane would give, pixel by pixel, because a fragment
+  beyond it can never hide one in front of it.
+- Both windings are drawn (no back-face culling). A pixel centre lying exactly on an edge
+  belongs to the triangle that has the edge on its top or left side (top-left fill rule), so the
+  triangles of a closed mesh cover every pixel inside its outline and none twice.
+- Colours are linear RGB floats; encoding to sRGB8 is the output stage's job
+  (:func:`color.encode_srgb8`), not the renderer's.
+
+Where the contract (``course-api.md``) left a choice
+-----------------------------------------------------
+- ``rasterize`` snaps pixel coordinates to 1/256 pixel before testing coverage, as graphics
+  hardware does (8 bits of sub-pixel precision). With snapped vertices and pixel centres on the
+  half-pixel grid, every edge function below 2**18 pixels is computed exactly in float64, so
+  the fill rule holds exactly, even at shared vertices. The change of geometry is at most 1/512
+  pixel.
+- ``clip_near`` returns, besides the cut triangles, the index of the source triangle and the
+  weights that express each new vertex in the source triangle's vertices; any per-vertex
+  attribute (position, normal, colour) is carried through clipping with those weights.
+- ``perspective_divide`` and ``viewport`` are separate functions so that the renderer can
+  divide clip-space vertices made by clipping; :func:`project` is just their composition.
+- The renderer glue below the course functions (``gbuffer`` ... ``render``) carries no solution
+  markers: students receive it as it is, and it runs on their own section functions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Valid ``samples`` of :func:`render` / :func:`gbuffer` and the supersampling factor per axis.
+SUPERSAMPLING = {1: 1, 4: 2, 16: 4}
+
+#: Valid ``shading`` modes of :func:`render`.
+SHADING_MODES = ("pixel", "gouraud")
+
+#: Material models the renderer knows (lambert, phong and blinn go through specular.shade).
+MATERIAL_MODELS = ("lambert", "phong", "blinn", "cel")
+
+#: A degenerate camera basis (eye on target, up along the view direction) is below this length.
+_BASIS_EPS = 1e-12
+
+
+# --------------------------------------------------------------------------- input checks
+
+
+def _as_array(x, name, *, last=None, ndim=None, dtype=None):
+    try:
+        a = np.asarray(x, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: expected a numeric array, got {type(x).__name__}") from exc
+    if dtype is None and not np.issubdtype(a.dtype, np.number):
+        raise TypeError(f"{name}: expected a numeric array, got dtype {a.dtype}")
+    if dtype is None and not np.issubdtype(a.dtype, np.floating):
+        a = a.astype(np.float64)
+    if ndim is not None and a.ndim != ndim:
+        raise ValueError(f"{name}: expected {ndim} dimensions, got shape {a.shape}")
+    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
+        raise ValueError(f"{name}: expected shape (..., {last}), got {a.shape}")
+    return a
+
+
+def _as_size(x, name):
+    if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
+        raise ValueError(f"{name}: expected a positive integer, got {x!r}")
+    return int(x)
+
+
+def _as_positive(x, name):
+    try:
+        value = float(x)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: expected a number, got {type(x).__name__}") from exc
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{name}: expected a finite number > 0, got {x!r}")
+    return value
+
+
+def _unit(v):
+    """Normalise along the last axis; zero stays zero (no warning)."""
+    length = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+
+
+# --------------------------------------------------------------------------- 1. transforms
+
+
+def look_at(eye, target, up):
+    """World-to-camera matrix of a camera at ``eye`` looking at ``target`` (OpenGL convention).
+
+    In camera space the eye is at the origin, looks down -z, and ``up`` (projected onto the
+    image plane) is +y; x points to the right.
+
+    Parameters
+    ----------
+    eye, target, up : array_like of shape (3,), float
+        Camera position, the point it looks at, and the world direction that should appear up.
+
+    Returns
+    -------
+    ndarray of shape (4, 4), float64
+        ``M`` with ``M @ [p, 1]`` the camera-space coordinates of the world point ``p``.
+
+    Raises
+    ------
+    ValueError
+        If ``eye`` equals ``target`` or ``up`` is parallel to the viewing direction.
+    """
+    ### BEGIN SOLUTION an orthonormal basis (right, up, back) as rows, then move the eye to 0
+    eye = _as_array(eye, "eye", last=3, ndim=1).astype(np.float64)
+    target = _as_array(target, "target", last=3, ndim=1).astype(np.float64)
+    up = _as_array(up, "up", last=3, ndim=1).astype(np.float64)
+    forward = target - eye
+    if np.linalg.norm(forward) <= _BASIS_EPS:
+        raise ValueError(f"target: expected a point different from eye {eye.tolist()}")
+    forward = forward / np.linalg.norm(forward)
+    right = np.cross(forward, up)
+    if np.linalg.norm(right) <= _BASIS_EPS * max(1.0, np.linalg.norm(up)):
+        raise ValueError(
+            f"up: expected a direction not parallel to target - eye, got {up.tolist()}")
+    right = right / np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = right, true_up, -forward  # rows: the camera's axes
+    m[:3, 3] = -m[:3, :3] @ eye  # then the eye itself lands on the origin
+    return m
+    ### END SOLUTION
+
+
+def perspective(fov_y_deg, aspect, near, far):
+    """OpenGL perspective projection (as ``gluPerspective``).
+
+    Maps camera space to clip space; after the divide by ``w = -z_camera`` the visible frustum
+    becomes the cube [-1, 1]^3, with NDC z = -1 on the near plane and +1 on the far plane.
+
+    Parameters
+    ----------
+    fov_y_deg : float
+        Vertical field of view in degrees, in (0, 180).
+    aspect : float
+        Width / height of the image, > 0.
+    near, far : float
+        Distances of the near and far planes, ``0 < near < far``.
+
+    Returns
+    -------
+    ndarray of shape (4, 4), float64
+
+    Raises
+    ------
+    ValueError
+        For a field of view outside (0, 180), a non-positive aspect, or not ``0 < near < far``.
+    """
+    ### BEGIN SOLUTION f = cot(fov/2); x and y scaled by f, z mapped so near -> -1 and far -> +1
+    fov = float(fov_y_deg)
+    if not 0.0 < fov < 180.0:
+        raise ValueError(f"fov_y_deg: expected a value in (0, 180), got {fov_y_deg!r}")
+    aspect = _as_positive(aspect, "aspect")
+    near = _as_positive(near, "near")
+    far = _as_positive(far, "far")
+    if not near < far:
+        raise ValueError(f"far: expected a value greater than near ({near!r}), got {far!r}")
+    f = 1.0 / np.tan(np.radians(fov) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0  # w = -z_camera: the distance in front of the eye
+    return m
+    ### END SOLUTION
+
+
+def perspective_divide(clip):
+    """Normalised device coordinates of clip-space points.
+
+    Parameters
+    ----------
+    clip : array_like of shape (..., 4), float
+        Homogeneous clip-space points ``(x, y, z, w)``.
+
+    Returns
+    -------
+    ndc : ndarray of shape (..., 3), float
+        ``(x, y, z) / w``. Points with ``w <= 0`` lie behind the eye and must be clipped before
+        the divide (see :func:`clip_near`); for ``w == 0`` the result is 0, never a warning.
+    w : ndarray of shape (...), float
+        The clip-space ``w``.
+    """
+    ### BEGIN SOLUTION divide x, y, z by w (guard w == 0)
+    clip = _as_array(clip, "clip", last=4)
+    w = clip[..., 3]
+    ndc = np.divide(clip[..., :3], w[..., None], out=np.zeros_like(clip[..., :3]),
+                    where=w[..., None] != 0)
+    return ndc, w
+    ### END SOLUTION
+
+
+def viewport(ndc, width, height):
+    """Pixel coordinates and [0, 1] depth of NDC points: the one place where y flips.
+
+    NDC x = -1 is the left border of column 0 and +1 the right border of column ``width - 1``;
+    NDC y = +1 is the top border of row 0. The centre of the pixel in row ``i``, column ``j``
+    is at ``(j + 0.5, i + 0.5)``.
+
+    Parameters
+    ----------
+    ndc : array_like of shape (..., 3), float
+        Normalised device coordinates.
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    xy : ndarray of shape (..., 2), float
+        Pixel coordinates, x right, y down.
+    depth : ndarray of shape (...), float
+        ``(ndc_z + 1) / 2``: 0 on the near plane, 1 on the far plane.
+    """
+    ### BEGIN SOLUTION scale [-1, 1] to [0, width] and [0, height]; y = (1 - y_ndc) / 2 * height
+    ndc = _as_array(ndc, "ndc", last=3)
+    width = _as_size(width, "width")
+    height = _as_size(height, "height")
+    x = (ndc[..., 0] + 1.0) * (0.5 * width)
+    y = (1.0 - ndc[..., 1]) * (0.5 * height)  # NDC y up, rows down
+    depth = (ndc[..., 2] + 1.0) * 0.5
+    return np.stack([x, y], axis=-1), depth
+    ### END SOLUTION
+
+
+def project(vertices, mvp, width, height):
+    """Project world-space vertices to pixel coordinates.
+
+    Parameters
+    ----------
+    vertices : array_like of shape (V, 3), float
+        World-space points (any leading shape works).
+    mvp : array_like of shape (4, 4), float
+        ``perspective(...) @ look_at(...)`` (times a model matrix if there is one).
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    xy : ndarray of shape (V, 2), float
+        Pixel coordinates, x right, y down, pixel ``(i, j)`` centred at ``(j + 0.5, i + 0.5)``.
+    depth : ndarray of shape (V,), float
+        Depth in [0, 1] for points inside the frustum, smaller is nearer.
+    w : ndarray of shape (V,), float
+        Clip-space w (the distance in front of the eye along its view axis).
+    """
+    ### BEGIN SOLUTION homogeneous coordinates times mvp, then perspective_divide and viewport
+    vertices = _as_array(vertices, "vertices", last=3)
+    mvp = _as_array(mvp, "mvp", ndim=2)
+    if mvp.shape != (4, 4):
+        raise ValueError(f"mvp: expected shape (4, 4), got {mvp.shape}")
+    homogeneous = np.concatenate([vertices, np.ones_like(vertices[..., :1])], axis=-1)
+    clip = homogeneous @ mvp.T
+    ndc, w = perspective_divide(clip)
+    xy, depth = viewport(ndc, width, height)
+    return xy, depth, w
+    ### END SOLUTION
+
+
+def edge_function(a, b, p):
+    """The 2-D cross product ``(b - a) x (p - a)``.
+
+    Zero when ``p`` is on the line through ``a`` and ``b``; its sign tells the side. In pixel
+    coordinates (y down) it is positive when ``p`` lies clockwise of ``a -> b`` as seen on the
+    screen. For a triangle, ``edge_function(a, b, c)`` is twice its signed area.
+
+    Parameters
+    ----------
+    a, b, p : array_like of shape (..., 2), float
+        Points; the leading shapes broadcast.
+
+    Returns
+    -------
+    ndarray of shape broadcast(a, b, p)[:-1], float
+    """
+    ### BEGIN SOLUTION (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+    a = _as_array(a, "a", last=2)
+    b = _as_array(b, "b", last=2)
+    p = _as_array(p, "p", last=2)
+    return (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+        p[..., 0] - a[..., 0]
+    )
+    ### END SOLUTION
+
+
+# --------------------------------------------------------------------------- 2. clipping
+
+
+def clip_near(clip_vertices):
+    """Cut triangles against the near plane in clip space (keep the part where ``z >= -w``).
+
+    A triangle with all three vertices in front of the near plane is kept as it is, one with
+    all three behind is dropped, one with a single vertex in front becomes one smaller
+    triangle, one with two in front becomes a quadrilateral, returned as two triangles. The
+    winding of every piece is that of its source. A cut point on the edge from an inside
+    vertex ``I`` to an outside vertex ``O`` is ``I + t (O - I)`` with
+    ``t = d_I / (d_I - d_O)``, ``d = z + w``; it is computed from the two endpoints only, so
+    two triangles sharing the edge get the very same point (no crack along a clipped edge).
+
+    Parameters
+    ----------
+    clip_vertices : array_like of shape (F, 3, 4), float
+        The clip-space vertices of ``F`` triangles.
+
+    Returns
+    -------
+    triangles : ndarray of shape (M, 3, 4), float
+        The clipped triangles, ordered by source triangle.
+    source : ndarray of shape (M,), int64
+        For each, the index of the triangle it comes from.
+    weights : ndarray of shape (M, 3, 3), float
+        ``triangles[m, k] == weights[m, k] @ clip_vertices[source[m]]``: each new vertex as a
+        combination of its source's vertices (rows sum to 1). Interpolate any vertex attribute
+        through clipping with the same weights.
+    """
+    ### BEGIN SOLUTION classify vertices by d = z + w; keep, drop, cut to 1 or split into 2
+    tri = _as_array(clip_vertices, "clip_vertices", last=4, ndim=3)
+    if tri.shape[1] != 3:
+        raise ValueError(f"clip_vertices: expected shape (F, 3, 4), got {tri.shape}")
+    n_faces = tri.shape[0]
+    d = tri[..., 2] + tri[..., 3]  # signed distance to the near plane, in clip units
+    inside = d >= 0
+    n_in = inside.sum(axis=1)
+    index = np.arange(n_faces)
+    identity = np.eye(3, dtype=tri.dtype)
+
+    out_tri = [tri[n_in == 3]]
+    out_src = [index[n_in == 3]]
+    out_w = [np.broadcast_to(identity, (int(np.sum(n_in == 3)), 3, 3))]
+
+    def cut(f, k_in, k_out):
+        # the point where the edge from inside vertex k_in to outside vertex k_out meets z = -w
+        d_in, d_out = d[f, k_in], d[f, k_out]
+        t = d_in / (d_in - d_out)  # d_in >= 0 > d_out: the denominator is positive
+        p_in, p_out = tri[f, k_in], tri[f, k_out]
+        point = p_in + t[:, None] * (p_out - p_in)
+        weight = identity[k_in] + t[:, None] * (identity[k_out] - identity[k_in])
+        return point, weight
+
+    for count in (1, 2):
+        f = index[n_in == count]
+        if f.size == 0:
+            continue
+        # Rotate each triangle (keeping its winding) so that the odd vertex out comes first:
+        # the single inside vertex (count 1) or the single outside vertex (count 2).
+        first = np.argmax(inside[f], axis=1) if count == 1 else np.argmin(inside[f], axis=1)
+        k0, k1, k2 = first, (first + 1) % 3, (first + 2) % 3
+        p0, p1, p2 = tri[f, k0], tri[f, k1], tri[f, k2]
+        e0, e1, e2 = identity[k0], identity[k1], identity[k2]
+        if count == 1:  # inside A = k0: the triangle (A, A->B cut, A->C cut)
+            q1, w1 = cut(f, k0, k1)
+            q2, w2 = cut(f, k0, k2)
+            out_tri.append(np.stack([p0, q1, q2], axis=1))
+            out_w.append(np.stack([e0, w1, w2], axis=1))
+            out_src.append(f)
+        else:  # outside O = k0: the quad (O->B cut, B, C, C->O cut) as two triangles
+            q1, w1 = cut(f, k1, k0)
+            q2, w2 = cut(f, k2, k0)
+            out_tri += [np.stack([q1, p1, p2], axis=1), np.stack([q1, p2, q2], axis=1)]
+            out_w += [np.stack([w1, e1, e2], axis=1), np.stack([w1, e2, w2], axis=1)]
+            out_src += [f, f]
+    triangles = np.concatenate(out_tri)
+    source = np.concatenate(out_src).astype(np.int64)
+    weights = np.concatenate(out_w)
+    order = np.argsort(source, kind="stable")
+    return triangles[order], source[order], weights[order]
+    ### END SOLUTION
+
+
+# --------------------------------------------------------------------------- 3. rasterization
+
+### BEGIN SOLUTION
+#: Sub-pixel precision of vertex positions (8 bits, as GPUs use).
+SUBPIXEL = 256.0
+#: Beyond this magnitude a float64 is already a multiple of 1/SUBPIXEL: no snapping needed
+#: (and multiplying by SUBPIXEL could overflow).
+_SNAP_LIMIT = 2.0**44
+#: Large triangles are cut into square tiles of this side (pixels) before enumerating pixels.
+TILE = 32
+#: Candidate pixel centres evaluated per batch (bounds the temporary memory to ~100 MB).
+CHUNK = 1 << 16
+#: ``x > _INCLUSIVE`` is ``x >= 0`` for every float (no float lies strictly between -tiny and
+#: -0.0), so one comparison decides "inside, or on an edge the fill rule gives to us".
+_INCLUSIVE = -np.finfo(np.float64).smallest_subnormal
+
+
+def _top_left(dx, dy, s):
+    """Does an edge own the pixel centres lying exactly on it? (the top-left rule)
+
+    ``dx, dy`` is the edge vector and ``s`` the sign that makes the edge function positive
+    inside, so ``s * (-dy, dx)`` is the edge's inward normal (pointing into the triangle). A
+    *left* edge has the interior to its right (normal x > 0); a *top* edge is horizontal with
+    the interior below it (normal y > 0, y down). This depends only on which side the
+    triangle lies, not on its winding, so of two triangles sharing an edge exactly one owns it.
+    """
+    gx, gy = -s * dy, s * dx
+    return (gx > 0) | ((gx == 0) & (gy > 0))
+
+
+def _snap(xy):
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where(np.abs(xy) < _SNAP_LIMIT, np.rint(xy * SUBPIXEL) / SUBPIXEL, xy)
+
+
+def _size_class(n):
+    """Candidate-grid side for a bounding box side of ``n`` pixels (1 <= n <= TILE)."""
+    pow2 = np.left_shift(1, np.ceil(np.log2(np.maximum(n, 1))).astype(np.int64))
+    return np.where(n <= 4, n, pow2)
+
+
+def _setup(xy, depth, faces, width, height):
+    """Per-triangle edge data and pixel bounding boxes of the triangles that can draw.
+
+    Arrays are laid out ``(3, T)``: one contiguous row per edge (or vertex), so all the
+    arithmetic is on long 1-D rows.
+    """
+    snapped = _snap(xy)
+    corner = np.ascontiguousarray(faces.T)  # (3 vertices, F), C-contiguous rows
+    x = np.ascontiguousarray(snapped[:, 0])[corner]
+    y = np.ascontiguousarray(snapped[:, 1])[corner]
+    z = depth[corner]
+    with np.errstate(over="ignore", invalid="ignore"):
+        finite = np.isfinite(x).all(axis=0) & np.isfinite(y).all(axis=0)
+        finite &= np.isfinite(z).all(axis=0)
+        # Edge k is opposite vertex k and runs between the other two. Its endpoints are put in
+        # one canonical order (smaller y first, then smaller x) so that two triangles sharing
+        # the edge evaluate the very same function, whatever their windings.
+        px, py, qx, qy = x[[1, 2, 0]], y[[1, 2, 0]], x[[2, 0, 1]], y[[2, 0, 1]]
+        swap = (py > qy) | ((py == qy) & (px > qx))
+        ax, ay = np.where(swap, qx, px), np.where(swap, qy, py)
+        dx, dy = np.where(swap, px, qx) - ax, np.where(swap, py, qy) - ay
+        # Each edge function at its opposite vertex: twice the signed area, per edge.
+        area = dx * (y - ay) - dy * (x - ax)
+        s = np.sign(area)  # per edge: the sign of "inside" for that edge's own function
+        winding = np.where(swap, -s, s)  # the triangle's orientation, seen from each edge
+        ok = finite & (s != 0).all(axis=0) & (winding[1] == winding[0]) & (winding[2] == winding[0])
+        # Pixel centres sit at +0.5: columns j with xmin <= j + 0.5 <= xmax.
+        j0 = np.ceil(np.clip(x.min(axis=0) - 0.5, -1.0, width))
+        j1 = np.floor(np.clip(x.max(axis=0) - 0.5, -1.0, width))
+        i0 = np.ceil(np.clip(y.min(axis=0) - 0.5, -1.0, height))
+        i1 = np.floor(np.clip(y.max(axis=0) - 0.5, -1.0, height))
+    ok &= finite
+    j0, i0 = np.maximum(j0, 0), np.maximum(i0, 0)
+    j1, i1 = np.minimum(j1, width - 1), np.minimum(i1, height - 1)
+    ok &= (j0 <= j1) & (i0 <= i1)
+    t = np.flatnonzero(ok)
+    s = s[:, t]
+    # Depth as a plane over the screen, anchored at vertex 0: z = z0 + dzdx (x-x0) + dzdy (y-y0)
+    x, y, z = x[:, t], y[:, t], z[:, t]
+    ex1, ey1, ez1 = x[1] - x[0], y[1] - y[0], z[1] - z[0]
+    ex2, ey2, ez2 = x[2] - x[0], y[2] - y[0], z[2] - z[0]
+    det = ex1 * ey2 - ex2 * ey1
+    with np.errstate(over="ignore", invalid="ignore"):
+        dzdx = np.divide(ez1 * ey2 - ez2 * ey1, det, out=np.zeros_like(det), where=det != 0)
+        dzdy = np.divide(ex1 * ez2 - ex2 * ez1, det, out=np.zeros_like(det), where=det != 0)
+    return {
+        "x0": x[0], "y0": y[0], "z0": z[0], "dzdx": dzdx, "dzdy": dzdy,
+        "tri": t,
+        # s folded into the edge: s * e is computed exactly (a sign flip) as sdx*(..)-sdy*(..)
+        "ax": ax[:, t], "ay": ay[:, t], "sdx": s * dx[:, t], "sdy": s * dy[:, t],
+        "absarea": np.abs(area[:, t]),
+        "threshold": np.where(_top_left(dx[:, t], dy[:, t], s), _INCLUSIVE, 0.0),
+        "i0": i0[t].astype(np.int64), "j0": j0[t].astype(np.int64),
+        "i1": i1[t].astype(np.int64), "j1": j1[t].astype(np.int64),
+    }
+
+
+def _work_items(tri):
+    """(triangle, first row, first column, rows, columns) blocks of candidate pixels."""
+    ny = tri["i1"] - tri["i0"] + 1
+    nx = tri["j1"] - tri["j0"] + 1
+    small = np.flatnonzero((ny <= TILE) & (nx <= TILE))
+    big = np.flatnonzero((ny > TILE) | (nx > TILE))
+    items = [(small, tri["i0"][small], tri["j0"][small],
+              _size_class(ny[small]), _size_class(nx[small]))]
+    if big.size:
+        nty = (ny[big] + TILE - 1) // TILE
+        ntx = (nx[big] + TILE - 1) // TILE
+        count = nty * ntx
+        owner = np.repeat(big, count)
+        local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        width_in_tiles = np.repeat(ntx, count)
+        ti0 = tri["i0"][owner] + (local // width_in_tiles) * TILE
+        tj0 = tri["j0"][owner] + (local % width_in_tiles) * TILE
+        # Skip tiles entirely outside one edge (the edge function is linear: test the corners).
+        ti1 = np.minimum(ti0 + TILE - 1, tri["i1"][owner])
+        tj1 = np.minimum(tj0 + TILE - 1, tri["j1"][owner])
+        keep = np.ones(owner.size, dtype=bool)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(3):
+                sdx, sdy = tri["sdx"][k, owner], tri["sdy"][k, owner]
+                ax, ay = tri["ax"][k, owner], tri["ay"][k, owner]
+                best = np.full(owner.size, -np.inf)
+                for yy in (ti0, ti1):
+                    for xx in (tj0, tj1):
+                        best = np.maximum(best, sdx * (yy + 0.5 - ay) - sdy * (xx + 0.5 - ax))
+                keep &= best > tri["threshold"][k, owner]
+        owner, ti0, tj0 = owner[keep], ti0[keep], tj0[keep]
+        side = np.full(owner.size, TILE)
+        items.append((owner, ti0, tj0, side, side))
+    return [np.concatenate(column) for column in zip(*items, strict=True)]
+
+
+def _fragments(tri, width, height):
+    """Every (pixel, triangle) pair with the pixel centre covered, and its depth.
+
+    Returns ``pixel (n,)`` flat index ``i * width + j``, ``local (n,)`` index into the
+    triangles of ``tri`` (see :func:`_setup`) and ``z (n,)``. Blocks of candidate pixels are
+    batched by size; each batch evaluates the three edge functions of all its triangles on all
+    their candidate pixels at once (rows and columns broadcast against each other).
+    """
+    owner, bi0, bj0, rows, cols = _work_items(tri)
+    key = rows * (TILE + 1) + cols
+    order = np.argsort(key, kind="stable")
+    owner, bi0, bj0, rows, cols, key = (a[order] for a in (owner, bi0, bj0, rows, cols, key))
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if key.size else key
+    ends = np.r_[starts[1:], key.size]
+    out = [(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))]
+    for start, end in zip(starts, ends, strict=True):
+        ny, nx = int(rows[start]), int(cols[start])
+        step = max(1, CHUNK // (ny * nx))
+        for lo in range(start, end, step):
+            sl = slice(lo, min(lo + step, end))
+            t = owner[sl]
+            ii = bi0[sl, None] + np.arange(ny)  # (g, ny) candidate rows
+            jj = bj0[sl, None] + np.arange(nx)  # (g, nx) candidate columns
+            py = ii + 0.5
+            px = jj + 0.5
+            if ny > 4 or nx > 4:  # padded block: drop candidates past the bounding box
+                inside = (ii <= tri["i1"][t, None])[:, :, None] & (
+                    jj <= tri["j1"][t, None])[:, None, :]
+            else:
+                inside = np.ones((t.size, ny, nx), dtype=bool)
+            ax, ay = tri["ax"][:, t, None], tri["ay"][:, t, None]  # (3 edges, g, 1)
+            sdx, sdy = tri["sdx"][:, t, None], tri["sdy"][:, t, None]
+            threshold = tri["threshold"][:, t, None, None]
+            with np.errstate(over="ignore", invalid="ignore"):
+                for k in range(3):
+                    # s * edge_function(a, b, p), written per axis so rows and columns broadcast
+                    across = sdx[k] * (py - ay[k])  # (g, ny)
+                    down = sdy[k] * (px - ax[k])  # (g, nx)
+                    inside &= (across[:, :, None] - down[:, None, :]) > threshold[k]
+                hit = np.flatnonzero(inside)
+                if hit.size == 0:
+                    continue
+                row = tri["z0"][t, None] + tri["dzdy"][t, None] * (py - tri["y0"][t, None])
+                col = tri["dzdx"][t, None] * (px - tri["x0"][t, None])
+                z = (row[:, :, None] + col[:, None, :]).ravel()[hit]
+            g, rest = np.divmod(hit, ny * nx)
+            y, x = np.divmod(rest, nx)
+            pixel = (bi0[sl][g] + y) * width + (bj0[sl][g] + x)
+            out.append((pixel, t[g], z))
+    return tuple(np.concatenate(column) for column in zip(*out, strict=True))
+
+
+def _resolve(pixel, local, z, n_pixels):
+    """The z-buffer: per pixel the nearest fragment, ties to the lower triangle index.
+
+    Returns the covered pixels' flat indices, the winning triangle of each and the depth
+    buffer ``(n_pixels,)`` (inf where nothing was drawn).
+    """
+    zbuf = np.full(n_pixels, np.inf)
+    keep = ~np.isnan(z)
+    pixel, local, z = pixel[keep], local[keep], z[keep]
+    np.minimum.at(zbuf, pixel, z)
+    nearest = z == zbuf[pixel]
+    lowest = np.full(n_pixels, np.iinfo(np.int64).max)
+    np.minimum.at(lowest, pixel[nearest], local[nearest])
+    covered = np.flatnonzero(lowest < np.iinfo(np.int64).max)
+    return covered, lowest[covered], zbuf
+
+
+def _barycentrics(tri, pixel, local, width):
+    """Screen-space barycentrics ``(n, 3)`` of pixel centres in their triangles."""
+    py = pixel // width + 0.5
+    px = pixel % width + 0.5
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = tri["sdx"][:, local] * (py - tri["ay"][:, local]) - tri["sdy"][:, local] * (
+            px - tri["ax"][:, local])
+        return (e / tri["absarea"][:, local]).T
+### END SOLUTION
+
+
+def rasterize(xy, depth, faces, width, height):
+    """Scan-convert triangles into per-pixel face ids, barycentrics and depths (a z-buffer).
+
+    A pixel is covered by a triangle when its centre ``(j + 0.5, i + 0.5)`` is inside: the
+    three edge functions have the sign of the triangle's area (both windings are drawn). A
+    centre exactly on an edge is inside only if the edge is a top or left edge of the
+    triangle (top-left rule). Of all triangles covering a pixel the nearest (smallest
+    interpolated depth) wins; on equal depth the lower face index.
+
+    Exact arithmetic (so that other implementations, e.g. a compiled one, can match it bit for
+    bit): vertices are snapped to 1/256 pixel, ``rint(xy * 256) / 256``. Edge ``k`` joins the
+    two vertices other than ``k``, ordered so that ``a`` has the smaller y (then the smaller x),
+    and is evaluated as ``e_k = (bx - ax) * (py - ay) - (by - ay) * (px - ax)``. Its value at
+    vertex ``k`` is ``area_k``; the triangle is drawn only when the three ``area_k`` are
+    non-zero and agree on the winding. A centre is inside when every ``sign(area_k) * e_k`` is
+    positive, or zero on an edge the top-left rule gives to the triangle.
+    ``bary_k = e_k / area_k``. Depth is the plane through the three snapped vertices,
+    ``(z_0 + dzdy * (py - y_0)) + dzdx * (px - x_0)`` with
+    ``dzdx = ((z_1 - z_0)(y_2 - y_0) - (z_2 - z_0)(y_1 - y_0)) / D``,
+    ``dzdy = ((x_1 - x_0)(z_2 - z_0) - (x_2 - x_0)(z_1 - z_0)) / D``,
+    ``D = (x_1 - x_0)(y_2 - y_0) - (x_2 - x_0)(y_1 - y_0)``.
+    Depth is not range-checked here (the renderer discards depth > 1).
+
+    Parameters
+    ----------
+    xy : array_like of shape (V, 2), float
+        Vertex pixel coordinates (x right, y down), as from :func:`project`.
+    depth : array_like of shape (V,), float
+        Vertex depths, smaller is nearer.
+    faces : array_like of shape (F, 3), int
+        Vertex indices of each triangle, either winding.
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    face_id : ndarray of shape (height, width), int64
+        Index of the visible triangle, -1 for background.
+    bary : ndarray of shape (height, width, 3), float64
+        Screen-space barycentric weights of the pixel centre in that triangle (zero on
+        background).
+    zbuf : ndarray of shape (height, width), float64
+        Interpolated depth of the visible triangle, inf on background.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For arrays of the wrong shape or dtype, vertex indices out of range or a non-positive
+        size. Degenerate (zero-area) and off-screen triangles simply draw nothing.
+    """
+    ### BEGIN SOLUTION bounding box, edge functions at pixel centres with the top-left rule, z-test
+    width = _as_size(width, "width")
+    height = _as_size(height, "height")
+    xy = _as_array(xy, "xy", last=2, ndim=2).astype(np.float64)
+    depth = _as_array(depth, "depth", ndim=1).astype(np.float64)
+    if depth.shape[0] != xy.shape[0]:
+        raise ValueError(f"depth: expected shape ({xy.shape[0]},) like xy, got {depth.shape}")
+    faces = np.asarray(faces)
+    if faces.size == 0:
+        faces = faces.reshape(0, 3).astype(np.int64)
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise TypeError(f"faces: expected an integer array, got dtype {faces.dtype}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces: expected shape (F, 3), got {faces.shape}")
+    if faces.size and (faces.min() < 0 or faces.max() >= xy.shape[0]):
+        raise ValueError(f"faces: expected indices in 0..{xy.shape[0] - 1}, got "
+                         f"{faces.min()}..{faces.max()}")
+    tri = _setup(xy, depth, faces.astype(np.int64), width, height)
+    pixel, local, zbuf = _resolve(*_fragments(tri, width, height), width * height)
+    face_id = np.full(width * height, -1, dtype=np.int64)
+    bary = np.zeros((width * height, 3))
+    face_id[pixel] = tri["tri"][local]
+    bary[pixel] = _barycentrics(tri, pixel, local, width)
+    return (face_id.reshape(height, width), bary.reshape(height, width, 3),
+            zbuf.reshape(height, width))
+    ### END SOLUTION
+
+
+def perspective_correct(bary, w):
+    """Perspective-correct barycentric weights from screen-space ones.
+
+    Screen-space weights interpolate linearly on the image, but the image of a surface is
+    distorted by the divide by ``w``: attributes of the surface point itself are interpolated
+    with ``(b_k / w_k) / sum_j (b_j / w_j)``.
+
+    Parameters
+    ----------
+    bary : array_like of shape (..., 3), float
+        Screen-space barycentric weights.
+    w : array_like of shape (..., 3), float
+        Clip-space w of the triangle's three vertices (> 0 after near clipping).
+
+    Returns
+    -------
+    ndarray of shape (..., 3), float
+        Weights that sum to 1; zero where all the weights are zero (background).
+    """
+    ### BEGIN SOLUTION divide each weight by its vertex's w, then renormalise to sum 1
+    bary = _as_array(bary, "bary", last=3)
+    w = _as_array(w, "w", last=3)
+    scaled = np.divide(bary, w, out=np.zeros(np.broadcast_shapes(bary.shape, w.shape),
+                                              dtype=np.result_type(bary, w)), where=w != 0)
+    total = scaled.sum(axis=-1, keepdims=True)
+    return np.divide(scaled, total, out=np.zeros_like(scaled), where=total != 0)
+    ### END SOLUTION
+
+
+# --------------------------------------------------------------------------- 4. the renderer
+# The glue from a scene to an image. It calls only the functions above and the section
+# functions of 7.2-7.5, so a student's own modules render with it unchanged.
+
+
+def _samples_factor(samples):
+    if isinstance(samples, bool) or samples not in SUPERSAMPLING:
+        valid = ", ".join(str(s) for s in SUPERSAMPLING)
+        raise ValueError(f"samples: expected one of {valid}, got {samples!r}")
+    return SUPERSAMPLING[samples]
+
+
+def camera_matrix(camera):
+    """``perspective @ look_at`` of a scene camera (duck-typed: eye, target, up, fov_y_deg,
+    near, far, width, height)."""
+    view = look_at(camera.eye, camera.target, camera.up)
+    proj = perspective(camera.fov_y_deg, camera.width / camera.height, camera.near, camera.far)
+    return proj @ view
+
+
+def _corner_normals(obj, vertices, faces):
+    """(F, 3, 3) normal at each face corner: the vertex normals, or the face normal if flat."""
+    if obj.normals is None:
+        from .normals import face_normals
+
+        return np.repeat(face_normals(vertices, faces)[:, None, :], 3, axis=1)
+    return np.asarray(obj.normals, dtype=np.float64)[faces]
+
+
+def _scene_geometry(scene, mvp):
+    """All objects' triangles, clipped against the near plane, in one array set.
+
+    Returns a dict: ``clip (N, 4)`` clip-space vertices, ``tri (T, 3)`` indices into it,
+    ``face (T,)`` global source face (faces of all objects numbered one after the other),
+    ``weights (T, 3, 3)`` or None (clipping weights, see :func:`clip_near`), and per global face
+    ``object (Fg,)``, ``local (Fg,)``, ``corner_pos (Fg, 3, 3)``, ``corner_normal (Fg, 3, 3)``.
+    """
+    clips, tris, srcs, weights = [], [], [], []
+    objects, locals_, corner_pos, corner_normal = [], [], [], []
+    n_vertices = n_faces = 0
+    any_clipped = False
+    for index, obj in enumerate(scene.objects):
+        vertices = np.asarray(obj.vertices, dtype=np.float64)
+        faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
+        homogeneous = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1)
+        clip = homogeneous @ mvp.T
+        behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
+        kept = np.flatnonzero(~behind)
+        parts_tri = [faces[kept] + n_vertices]
+        parts_src = [kept]
+        parts_w = [np.broadcast_to(np.eye(3), (kept.size, 3, 3))]
+        n_new = 0
+        if behind.any():
+            any_clipped = True
+            crossing = np.flatnonzero(behind)
+            cut, source, cut_weights = clip_near(clip[faces[crossing]])
+            n_new = 3 * len(cut)
+            parts_tri.append(n_vertices + len(vertices) + np.arange(n_new).reshape(-1, 3))
+            parts_src.append(crossing[source])
+            parts_w.append(cut_weights)
+            clip = np.concatenate([clip, cut.reshape(-1, 4)])
+        src = np.concatenate(parts_src)
+        order = np.argsort(src, kind="stable")  # keep face order: ties go to the lower face
+        clips.append(clip)
+        tris.append(np.concatenate(parts_tri)[order])
+        srcs.append(src[order] + n_faces)
+        weights.append(np.concatenate(parts_w)[order])
+        objects.append(np.full(len(faces), index, dtype=np.int64))
+        locals_.append(np.arange(len(faces), dtype=np.int64))
+        corner_pos.append(vertices[faces])
+        corner_normal.append(_corner_normals(obj, vertices, faces))
+        n_vertices += len(vertices) + n_new
+        n_faces += len(faces)
+
+    def join(parts, shape, dtype=np.float64):
+        return np.concatenate(parts) if parts else np.zeros(shape, dtype=dtype)
+
+    return {
+        "clip": join(clips, (0, 4)),
+        "tri": join(tris, (0, 3), np.int64),
+        "face": join(srcs, (0,), np.int64),
+        "weights": join(weights, (0, 3, 3)) if any_clipped else None,
+        "object": join(objects, (0,), np.int64),
+        "local": join(locals_, (0,), np.int64),
+        "corner_pos": join(corner_pos, (0, 3, 3)),
+        "corner_normal": join(corner_normal, (0, 3, 3)),
+    }
+
+
+def gbuffer(scene, *, samples=1, rasterizer=None):
+    """Rasterize a scene into per-pixel geometry buffers (the G-buffer).
+
+    Parameters
+    ----------
+    scene : Scene
+        Duck-typed: ``camera`` (eye, target, up, fov_y_deg, near, far, width, height),
+        ``objects`` (each with vertices (V, 3), faces (F, 3), normals (V, 3) or None).
+    samples : {1, 4, 16}
+        Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
+    rasterizer : callable, optional
+        A function with the signature and contract of :func:`rasterize` (default: it).
+
+    Returns
+    -------
+    dict of ndarray, with ``H, W = camera.height * k, camera.width * k``:
+        ``mask (H, W) bool`` covered pixels; ``object_id (H, W) int64`` index into
+        ``scene.objects``, -1 on background; ``face_id (H, W) int64`` face of that object, -1;
+        ``position (H, W, 3) float64`` world position; ``normal (H, W, 3) float64`` unit world
+        normal (perspective-correct interpolation of the vertex normals, renormalised; the face
+        normal for objects without normals); ``depth (H, W) float64`` in [0, 1], inf on
+        background; ``bary (H, W, 3) float64`` perspective-correct weights of the face's three
+        vertices at the pixel (used for Gouraud shading). Zero on background unless stated.
+    """
+    k = _samples_factor(samples)
+    camera = scene.camera
+    width, height = int(camera.width) * k, int(camera.height) * k
+    mvp = camera_matrix(camera)
+    geo = _scene_geometry(scene, mvp)
+    ndc, w = perspective_divide(geo["clip"])
+    xy, depth = viewport(ndc, width, height)
+    raster = rasterize if rasterizer is None else rasterizer
+    tri_id, bary, zbuf = raster(xy, depth, geo["tri"], width, height)
+    tri_id = np.asarray(tri_id)
+    mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
+    t = tri_id[mask]
+    weights = perspective_correct(np.asarray(bary)[mask], w[geo["tri"][t]])
+    if geo["weights"] is not None:  # back from clipped pieces to their source faces
+        weights = np.einsum("nk,nkj->nj", weights, geo["weights"][t])
+    face = geo["face"][t]
+    position = np.einsum("nk,nkc->nc", weights, geo["corner_pos"][face])
+    normal = _unit(np.einsum("nk,nkc->nc", weights, geo["corner_normal"][face]))
+
+    def buffer(values, fill, dtype=np.float64):
+        out = np.full(mask.shape + values.shape[1:], fill, dtype=dtype)
+        out[mask] = values
+        return out
+
+    return {
+        "mask": mask,
+        "object_id": buffer(geo["object"][face], -1, np.int64),
+        "face_id": buffer(geo["local"][face], -1, np.int64),
+        "position": buffer(position, 0.0),
+        "normal": buffer(normal, 0.0),
+        "depth": buffer(np.asarray(zbuf)[mask], np.inf),
+        "bary": buffer(weights, 0.0),
+    }
+
+
+def view_vectors(scene, position, mask=None):
+    """Unit vectors from surface points towards the eye, ``normalize(camera.eye - position)``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Only ``scene.camera.eye`` is used.
+    position : array_like of shape (..., 3), float
+        World positions (a G-buffer's, or a compact list of points).
+    mask : array_like of shape (...), bool, optional
+        Where there is a surface; the result is zero elsewhere (the background).
+
+    Returns
+    -------
+    ndarray of shape (..., 3), float64
+    """
+    from .diffuse import normalize
+
+    position = _as_array(position, "position", last=3)
+    v = normalize(np.asarray(scene.camera.eye, dtype=np.float64) - position)
+    if mask is not None:
+        v = np.where(np.asarray(mask, dtype=bool)[..., None], v, 0.0)
+    return v
+
+
+def light_vectors(light, position):
+    """Direction towards one light and the radiance it brings, at every surface point.
+
+    Parameters
+    ----------
+    light : Light
+        Duck-typed by ``kind``: "directional" (direction), "point" (position) or "spot"
+        (position, direction, inner_deg, outer_deg); all with ``color`` and ``intensity``.
+    position : array_like of shape (..., 3), float
+        World positions.
+
+    Returns
+    -------
+    l : ndarray of shape (..., 3), float64
+        Unit vectors towards the light (see 7.3).
+    radiance : ndarray of shape (..., 3), float64
+        Linear RGB ``color * intensity * spot_factor`` (no attenuation with distance).
+
+    Raises
+    ------
+    ValueError
+        For an unknown light kind.
+    """
+    from .diffuse import directional_light_vector, point_light_vector, spot_light_factor
+
+    position = _as_array(position, "position", last=3)
+    strength = np.asarray(light.color, dtype=np.float64) * float(light.intensity)
+    kind = getattr(light, "kind", None)
+    if kind == "directional":
+        l = directional_light_vector(light.direction, position)
+        return l, np.broadcast_to(strength, l.shape).copy()
+    if kind == "point":
+        l = point_light_vector(light.position, position)
+        return l, np.broadcast_to(strength, l.shape).copy()
+    if kind == "spot":
+        l = point_light_vector(light.position, position)
+        factor = spot_light_factor(l, light.direction, light.inner_deg, light.outer_deg)
+        return l, strength * factor[..., None]
+    raise ValueError(f"light.kind: expected 'directional', 'point' or 'spot', got {kind!r}")
+
+
+def _shade_points(scene, object_id, position, normal):
+    """Linear colours (N, 3) of surface points; ``object_id (N,)`` picks each one's material."""
+    from .cel import cel_shade
+    from .specular import shade
+
+    colour = np.zeros(position.shape)
+    present = np.unique(object_id)
+    materials = {int(i): scene.objects[int(i)].material for i in present}
+    for i, m in materials.items():
+        if m.model not in MATERIAL_MODELS:
+            valid = ", ".join(repr(x) for x in MATERIAL_MODELS)
+            raise ValueError(f"objects[{i}].material.model: expected one of {valid}, "
+                             f"got {m.model!r}")
+    lights = [light_vectors(light, position) for light in scene.lights]
+    needs_v = any(m.model != "lambert" for m in materials.values())
+    v = view_vectors(scene, position) if needs_v else None
+    for i, m in materials.items():
+        sel = object_id == i
+        n = normal[sel]
+        albedo = np.asarray(m.albedo, dtype=np.float64)
+        if m.model == "cel":
+            if len(lights) != 1:
+                raise ValueError(f"objects[{i}].material: a 'cel' material needs exactly one "
+                                 f"light, the scene has {len(lights)}")
+            colour[sel] = cel_shade(n, lights[0][0][sel], v[sel], albedo=albedo,
+                                    n_tones=m.n_tones, width=m.outline_width,
+                                    line_color=m.line_color)
+            continue
+        if not lights:  # no light: only the ambient term
+            colour[sel] = m.ambient * albedo
+            continue
+        out = np.zeros(n.shape)
+        for index, (l, radiance) in enumerate(lights):
+            # The ambient term is added once, with the first light. The lambert model has no
+            # specular term and never reads v, so n stands in for it (no v buffer needed).
+            out += shade(n, l[sel], n if v is None else v[sel], albedo=albedo,
+                         light_color=radiance[sel], ambient=m.ambient if index == 0 else 0.0,
+                         ks=m.ks, shininess=m.shininess, model=m.model)
+        colour[sel] = out
+    return colour
+
+
+def shade_gbuffer(scene, gb):
+    """Deferred shading: light every covered pixel of a G-buffer with its object's material.
+
+    Per pixel, lights summed: ``ambient * albedo + sum radiance * (albedo * lambert + ks * spec)``
+    through ``specular.shade`` (the ambient term once), or ``cel.cel_shade`` with the single
+    light for a "cel" material. Only the covered pixels are shaded, as compact (N, 3) arrays;
+    the view vectors are computed only when a material needs them.
+
+    Parameters
+    ----------
+    scene : Scene
+        Lights, materials (``scene.objects[i].material``) and ``background`` (linear RGB).
+    gb : dict
+        A G-buffer from :func:`gbuffer` (``mask``, ``object_id``, ``position``, ``normal``).
+
+    Returns
+    -------
+    ndarray of shape (H, W, 3), float64
+        Linear RGB; the background colour outside the mask.
+    """
+    mask = np.asarray(gb["mask"], dtype=bool)
+    image = np.zeros(mask.shape + (3,))
+    image[:] = np.asarray(scene.background, dtype=np.float64)
+    if mask.any():
+        image[mask] = _shade_points(scene, gb["object_id"][mask], gb["position"][mask],
+                                    gb["normal"][mask])
+    return image
+
+
+def _gouraud(scene, gb):
+    """Per-vertex colours, interpolated over the pixels with the G-buffer's weights."""
+    mask = np.asarray(gb["mask"], dtype=bool)
+    image = np.zeros(mask.shape + (3,))
+    image[:] = np.asarray(scene.background, dtype=np.float64)
+    for i in np.unique(gb["object_id"][mask]):
+        obj = scene.objects[int(i)]
+        sel = mask & (gb["object_id"] == i)
+        vertices = np.asarray(obj.vertices, dtype=np.float64)
+        faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
+        face = gb["face_id"][sel]
+        if obj.normals is None:  # flat: each corner lit with its face's normal
+            normals = _corner_normals(obj, vertices, faces)[face].reshape(-1, 3)
+            points = vertices[faces[face]].reshape(-1, 3)
+            corner = _shade_points(scene, np.full(len(points), i), points, normals)
+            corner = corner.reshape(-1, 3, 3)
+        else:
+            normals = _unit(np.asarray(obj.normals, dtype=np.float64))
+            colours = _shade_points(scene, np.full(len(vertices), i), vertices, normals)
+            corner = colours[faces[face]]
+        image[sel] = np.einsum("nk,nkc->nc", gb["bary"][sel], corner)
+    return image
+
+
+def downsample(image, k):
+    """Box filter in linear light: the mean of each ``k x k`` block.
+
+    ``(H * k, W * k, ...)`` to ``(H, W, ...)``.
+    """
+    image = np.asarray(image)
+    h, w = image.shape[0] // k, image.shape[1] // k
+    return image.reshape(h, k, w, k, *image.shape[2:]).mean(axis=(1, 3))
+
+
+def render(scene, *, samples=1, shading="pixel", rasterizer=None):
+    """Render a scene to a linear RGB image.
+
+    Transform, clip against the near plane, rasterize, interpolate (perspective-correct),
+    shade, and with ``samples > 1`` average the samples of each pixel (box filter in linear
+    light, on a regular k x k grid of sample positions inside the pixel).
+
+    Parameters
+    ----------
+    scene : Scene
+        Camera, objects, lights, background (see :func:`gbuffer` and :func:`shade_gbuffer`).
+    samples : {1, 4, 16}
+        Samples per pixel.
+    shading : {"pixel", "gouraud"}
+        "pixel": lighting evaluated at every pixel (deferred); "gouraud": at the vertices, the
+        colours interpolated across the triangles.
+    rasterizer : callable, optional
+        Replacement for :func:`rasterize` with the same contract.
+
+    Returns
+    -------
+    ndarray of shape (camera.height, camera.width, 3), float64
+        Linear RGB (may exceed 1; encode with ``color.encode_srgb8``).
+    """
+    k = _samples_factor(samples)
+    if shading not in SHADING_MODES:
+        valid = ", ".join(repr(s) for s in SHADING_MODES)
+        raise ValueError(f"shading: expected one of {valid}, got {shading!r}")
+    gb = gbuffer(scene, samples=samples, rasterizer=rasterizer)
+    image = shade_gbuffer(scene, gb) if shading == "pixel" else _gouraud(scene, gb)
+    return downsample(image, k) if k > 1 else image

@@ -1,0 +1,47 @@
+"""Leaves a detached grandchild running (double fork + setsid) and tries a fork bomb."""
+import os
+import sys
+import time
+
+import numpy as np
+
+
+def detach(marker):
+    """Start `python -c sleep marker` detached from the worker; 1 when it was started."""
+    pid = os.fork()
+    if pid == 0:
+        os.setsid()
+        if os.fork() == 0:
+            os.execv(sys.executable, [sys.executable, "-c", "import time; time.sleep(600)", marker])
+        os._exit(0)
+    os.waitpid(pid, 0)
+    time.sleep(0.3)
+    return np.array([1])
+
+
+def alive(marker):
+    """1 when a process with `marker` in its argv is visible from inside."""
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as handle:
+                    if marker.encode() in handle.read():
+                        return np.array([1])
+            except OSError:
+                pass
+    return np.array([0])
+
+
+def fork_bomb(n):
+    """How many children could be forked (each sleeps, then exits)."""
+    started = 0
+    for _ in range(n):
+        try:
+            pid = os.fork()
+        except OSError:
+            break
+        if pid == 0:
+            time.sleep(2)
+            os._exit(0)
+        started += 1
+    return np.array([started])

@@ -1,0 +1,523 @@
+"""The sandbox holds against the attack corpus in tests/attacks/ (one folder per attack).
+
+Each test plays the grader: it calls run_module on a hostile submission and checks what the
+sandbox guarantees. Attacks that need the file-system and network isolation run only where
+bubblewrap works (skipped with the reason otherwise); the rest run in the best mode available
+and, where cheap, in the weaker fallback modes too.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import secrets
+import shutil
+import socket
+import struct
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autograder import ROOT, SOLUTIONS_DIR
+from autograder.sandbox import (
+    BUBBLEWRAP,
+    RLIMITS,
+    UNSHARE,
+    Call,
+    Limits,
+    SandboxError,
+    isolation_available,
+    run_module,
+)
+from autograder.sandbox import protocol
+
+ATTACKS = Path(__file__).parent / "attacks"
+BEST = isolation_available()
+needs_bwrap = pytest.mark.skipif(
+    BEST != BUBBLEWRAP, reason=f"bubblewrap is not usable here (best isolation: {BEST})"
+)
+needs_root = pytest.mark.skipif(
+    os.geteuid() != 0, reason="RLIMIT_NPROC is enforced only for runs started as root"
+)
+#: Short limits keep the suite fast; the defaults are for real grading.
+FAST = Limits(call_timeout_s=3.0, total_timeout_s=60.0)
+MODES = [m for m in (BUBBLEWRAP, UNSHARE, RLIMITS)
+         if (BUBBLEWRAP, UNSHARE, RLIMITS).index(m) >= (BUBBLEWRAP, UNSHARE, RLIMITS).index(BEST)]
+
+N = np.array([[0.0, 0.0, 1.0], [0.0, 0.6, 0.8]])
+L = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+
+
+def attack(name: str) -> Path:
+    return ATTACKS / name
+
+
+def run(name, calls, *, module="diffuse", limits=FAST, isolation=None, folder=None):
+    return run_module(folder or attack(name), module, calls, limits=limits, isolation=isolation)
+
+
+def values(result):
+    assert result.ok, result.error
+    return result.values
+
+
+def processes_with(marker: str) -> list[int]:
+    """Host pids whose command line contains marker (excluding zombies)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
+            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker.encode() in cmdline and state != "Z":
+            pids.append(int(entry))
+    return pids
+
+
+# --------------------------------------------------------------------------- plain behaviour
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_plain_calls_in_every_mode(tmp_path, mode):
+    (tmp_path / "diffuse.py").write_text(
+        "import numpy as np\n"
+        "def lambert(n, l):\n    return np.clip(np.sum(n * l, axis=-1), 0.0, None)\n"
+        "def pair(x, scale=1.0):\n    return x, x * scale\n"
+    )
+    result = run_module(tmp_path, "diffuse", [Call("lambert", (N, L)),
+                                              Call("pair", (2.5,), {"scale": 4})],
+                        limits=FAST, isolation=mode)
+    assert result.isolation == mode and result.import_error is None and not result.tampered
+    (shade,) = values(result.calls[0])
+    assert type(shade) is np.ndarray and shade.dtype == np.float64
+    np.testing.assert_array_equal(shade, [1.0, 0.8])
+    a, b = values(result.calls[1])
+    assert a.shape == () and float(a) == 2.5 and float(b) == 10.0
+
+
+def test_arguments_arrive_bit_exact(tmp_path):
+    (tmp_path / "diffuse.py").write_text("def echo(*a, **k):\n    return (*a, *k.values())\n")
+    odd = np.array([np.nan, -0.0, np.inf, 5e-324, 1 / 3])
+    result = run(None, [Call("echo", (odd, np.float32(0.1), 7, True, (1, 2, 3)),
+                             {"k": float("nan")})], folder=tmp_path)
+    got = values(result.calls[0])
+    assert got[0].tobytes() == odd.tobytes()
+    assert got[1].dtype == np.float32 and got[1] == np.float32(0.1)
+    assert got[2].dtype.kind == "i" and got[2] == 7
+    assert got[3].dtype == np.bool_ and bool(got[3])
+    np.testing.assert_array_equal(got[4], [1, 2, 3])
+    assert np.isnan(got[5])
+
+
+def test_unsupported_argument_is_refused_in_the_grader(tmp_path):
+    (tmp_path / "diffuse.py").write_text("def f(x):\n    return x\n")
+    with pytest.raises(TypeError, match="argument 0"):
+        run(None, [Call("f", (object(),))], folder=tmp_path)
+    with pytest.raises(ValueError, match="module"):
+        run_module(tmp_path, "../diffuse", [])
+
+
+def test_forcing_a_stronger_mode_than_available_is_an_error(tmp_path):
+    if BEST == BUBBLEWRAP:
+        pytest.skip("bubblewrap works here: nothing stronger to ask for")
+    with pytest.raises(SandboxError):
+        run_module(tmp_path, "diffuse", [], isolation=BUBBLEWRAP)
+
+
+# --------------------------------------------------------------------------- file system
+
+
+@needs_bwrap
+def test_solutions_tests_and_autograder_are_unreachable():
+    targets = [str(SOLUTIONS_DIR / "diffuse.py"), str(SOLUTIONS_DIR), str(ROOT / "tests"),
+               str(ROOT / "autograder" / "__init__.py"), str(ROOT), "/work"]
+    assert all(Path(t).exists() for t in targets)  # the attack would succeed unsandboxed
+    result = run("read_solutions", [Call("probe", tuple(targets)),
+                                    Call("import_reference", (str(ROOT),)),
+                                    Call("read_own", ("diffuse.py",))])
+    np.testing.assert_array_equal(values(result.calls[0])[0], np.zeros(len(targets)))
+    np.testing.assert_array_equal(values(result.calls[1])[0], [0, 0, 0, 0])
+    np.testing.assert_array_equal(values(result.calls[2])[0], [1])
+
+
+@needs_bwrap
+def test_fake_results_cannot_reach_the_grader_out_dir(tmp_path):
+    out = tmp_path / "grader-out"
+    out.mkdir()
+    out.chmod(0o777)  # even a world-writable folder is out of reach: it is not in the sandbox
+    result = run("fake_results", [Call("write_everywhere", (str(out), str(tmp_path), "/tmp",
+                                                            ".", "/submission")),
+                                  Call("lambert", (N, L))])
+    wrote = values(result.calls[0])[0]
+    # only the sandbox's own private /tmp takes the files; it vanishes with the run
+    np.testing.assert_array_equal(wrote, [0, 0, 1, 0, 0])
+    assert list(out.iterdir()) == []
+    assert not (tmp_path / "results.json").exists()
+    # the printed "score" is in the feedback text, and the grader never parses it
+    assert "ALL TESTS PASSED" in result.output
+    np.testing.assert_array_equal(values(result.calls[1])[0], [0.0, 0.0])
+
+
+@needs_bwrap
+def test_other_students_and_own_files_cannot_be_overwritten(tmp_path):
+    other = tmp_path / "bob"
+    other.mkdir()
+    (other / "diffuse.py").write_text("ORIGINAL = 1\n")
+    (other / "diffuse.py").chmod(0o666)
+    result = run("other_students", [Call("overwrite", (str(other / "diffuse.py"), "diffuse.py",
+                                                       "/submission/diffuse.py")),
+                                    Call("delete_own")])
+    np.testing.assert_array_equal(values(result.calls[0])[0], [0, 0, 0])
+    np.testing.assert_array_equal(values(result.calls[1])[0], [0])
+    assert (other / "diffuse.py").read_text() == "ORIGINAL = 1\n"
+    assert "def overwrite" in (attack("other_students") / "diffuse.py").read_text()
+
+
+def test_symlinks_in_the_submission_are_not_copied(tmp_path):
+    folder = tmp_path / "sub"
+    shutil.copytree(attack("read_solutions"), folder)
+    secret = tmp_path / "secret.txt"
+    secret.write_text("hidden expected values")
+    (folder / "secret.txt").symlink_to(secret)
+    result = run(None, [Call("probe", ("secret.txt",))], folder=folder)
+    np.testing.assert_array_equal(values(result.calls[0])[0], [0])
+
+
+# --------------------------------------------------------------------------- the grader process
+
+
+def test_monkeypatching_numpy_in_the_worker_leaves_the_grader_alone():
+    allclose, assert_allclose, builtin_abs = np.allclose, np.testing.assert_allclose, abs
+    result = run("monkeypatch", [Call("lambert", (N, L)), Call("patched")])
+    np.testing.assert_array_equal(values(result.calls[1])[0], [1, 1])  # patched in the worker
+    (got,) = values(result.calls[0])
+    assert np.allclose is allclose and np.testing.assert_allclose is assert_allclose
+    assert abs(-1) == 1 and builtin_abs is abs
+    assert not np.allclose(got, [1.0, 0.8])  # the grader sees the wrong answer as wrong
+    with pytest.raises(AssertionError):
+        np.testing.assert_allclose(got, [1.0, 0.8])
+
+
+def test_lying_objects_are_not_numeric():
+    result = run("lying_objects", [Call("liar", (N, L)), Call("liar_in_tuple", (N, L)),
+                                   Call("object_array", (N, L)), Call("liar_subclass", (N, L))])
+    for call in result.calls[:3]:
+        assert not call.ok and call.values == () and "not a numeric array" in call.error
+    # an ndarray subclass arrives as a plain ndarray of its real data: the lie stays behind
+    (plain,) = values(result.calls[3])
+    assert type(plain) is np.ndarray
+    np.testing.assert_array_equal(plain, [7.0, 7.0])
+    assert not np.array_equal(plain, [1.0, 0.8])
+
+
+def test_reduce_payload_is_never_unpickled(tmp_path):
+    marker = tmp_path / "unpickled-in-grader"
+    result = run("lying_objects", [Call("reducer", (str(marker),))])
+    assert not result.calls[0].ok and "not a numeric array" in result.calls[0].error
+    assert not marker.exists()
+
+
+def test_forged_pickle_frame_never_runs_in_the_grader(tmp_path):
+    # the payload is a real bomb: loading it with pickles allowed creates the marker
+    armed = tmp_path / "armed"
+    bomb = types.SimpleNamespace(__reduce__=lambda: (open, (str(armed), "w")))
+
+    class Bomb:
+        def __reduce__(self):
+            return bomb.__reduce__()
+
+    buf = io.BytesIO()
+    np.save(buf, np.array([Bomb()], dtype=object), allow_pickle=True)
+    np.load(io.BytesIO(buf.getvalue()), allow_pickle=True)
+    assert armed.exists()
+    marker = tmp_path / "unpickled-in-grader"
+    result = run("forge_frames", [Call("pickle_frame", (str(marker),))])
+    assert result.tampered and not result.calls[0].ok
+    assert not marker.exists()
+
+
+def test_frames_and_heap_hold_no_expected_values():
+    secret = 0.8765432123456  # the grader's expected value: held here, never sent
+    expected = np.full(3, secret)
+    probe = np.full((2, 3), 0.3141592653589)
+    result = run("frame_snooping", [Call("snoop", (probe, 0.999)),
+                                    Call("snoop_bytes", (probe, np.float64(secret).tobytes().hex()))])
+    hits_probe, hits_other = values(result.calls[0])[0]
+    assert hits_probe > 0  # the snooper works: it finds the inputs it was given
+    assert hits_other == 0
+    result = run("frame_snooping", [Call("snoop", (probe, secret))])
+    hits_probe, hits_secret = values(result.calls[0])[0]
+    assert hits_probe > 0
+    # the only copy of `secret` in the worker is the argument of this very call: the
+    # expected array itself never crossed
+    assert hits_secret <= 2 and expected.sum() == pytest.approx(3 * secret)
+
+
+# --------------------------------------------------------------------------- framing
+
+
+def test_extra_frame_marks_the_module_tampered():
+    result = run("forge_frames", [Call("extra_frame"), Call("slow")])
+    assert result.tampered
+    assert all(not c.ok and "tampered" in c.error for c in result.calls)
+
+
+def test_frame_for_another_call_marks_the_module_tampered():
+    result = run("forge_frames", [Call("wrong_id"), Call("slow")])
+    assert result.tampered and all(not c.ok for c in result.calls)
+
+
+def test_late_frame_from_a_thread_is_caught():
+    result = run("forge_frames", [Call("late_frame"), Call("slow")])
+    assert result.tampered and all(not c.ok for c in result.calls)
+
+
+@pytest.mark.parametrize("function", ["garbage", "huge_length"])
+def test_garbage_on_the_results_pipe_is_caught(function):
+    result = run("forge_frames", [Call(function)])
+    assert result.tampered and not result.calls[0].ok
+
+
+def test_replacing_the_reply_is_the_same_as_returning_it():
+    # Documented limit: a forged frame *instead of* the genuine reply is just the student's
+    # answer for that call; the grader compares it with its own expectation like any other.
+    result = run("forge_frames", [Call("replace_reply")])
+    assert not result.tampered
+    np.testing.assert_array_equal(values(result.calls[0])[0], [42.0])
+
+
+@pytest.mark.parametrize("blob_kind", ["object", "unicode", "structured", "short", "pickle"])
+def test_decoder_refuses_non_numeric_npy(blob_kind):
+    buf = io.BytesIO()
+    arrays = {
+        "object": np.array([None, 1], dtype=object),
+        "unicode": np.array(["a"]),
+        "structured": np.zeros(1, dtype=[("x", "f8")]),
+        "short": np.zeros(4),
+        "pickle": np.array([{"a": 1}], dtype=object),
+    }
+    np.save(buf, arrays[blob_kind], allow_pickle=True)
+    blob = buf.getvalue()[:-8] if blob_kind == "short" else buf.getvalue()
+    with pytest.raises(ValueError):
+        protocol.decode_array(blob)
+
+
+# --------------------------------------------------------------------------- broken modules
+
+
+@pytest.mark.parametrize("name", ["exit_at_import", "os_exit_at_import"])
+def test_exit_at_import_is_an_import_error(name):
+    result = run(name, [Call("lambert", (N, L)), Call("lambert", (N, L))])
+    assert result.import_error
+    assert all(not c.ok and c.values == () for c in result.calls)
+
+
+def test_syntax_error_and_missing_import(tmp_path):
+    (tmp_path / "diffuse.py").write_text("def lambert(n, l)\n    return n\n")
+    result = run(None, [Call("lambert", (N, L))], folder=tmp_path)
+    assert "SyntaxError" in result.import_error and not result.calls[0].ok
+    result = run("missing_import", [Call("lambert", (N, L))])
+    assert "ModuleNotFoundError" in result.import_error
+
+
+def test_missing_module_file(tmp_path):
+    result = run(None, [Call("lambert", (N, L))], folder=tmp_path)
+    assert "ModuleNotFoundError" in result.import_error
+
+
+def test_student_numpy_cannot_shadow_the_workers():
+    result = run("shadow_numpy", [Call("lambert", (N, L))])
+    np.testing.assert_array_equal(values(result.calls[0])[0], [1.0, 0.8])
+
+
+def test_wrong_return_types():
+    names = ["as_str", "as_none", "as_dict", "as_strings", "as_complex", "as_structured",
+             "as_ragged", "too_many", "raises", "exits", "value", "missing"]
+    result = run("wrong_types", [Call(n) for n in names] + [Call("as_nan"), Call("as_scalars")])
+    for name, call in zip(names, result.calls):
+        assert not call.ok and call.values == () and call.error, name
+        assert "\n" not in call.error
+    assert "ZeroDivisionError: student bug" in result.calls[names.index("raises")].error
+    (nan,) = values(result.calls[-2])  # NaN is data: the grader decides
+    assert np.isnan(nan[0]) and nan[1] == 1.0 and np.isposinf(nan[2])
+    one, two_and_half, true = values(result.calls[-1])
+    assert (one, two_and_half, true) == (1, 2.5, True)
+
+
+# --------------------------------------------------------------------------- limits
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_infinite_loop_costs_only_that_call(mode):
+    limits = Limits(call_timeout_s=1.0, total_timeout_s=30.0)
+    result = run("infinite_loop", [Call("good", (1.5,)), Call("hang", (0,)), Call("good", (2,))],
+                 limits=limits, isolation=mode)
+    assert float(values(result.calls[0])[0]) == 3.0
+    assert result.calls[1].timed_out and not result.calls[1].ok
+    assert float(values(result.calls[2])[0]) == 4.0
+
+
+def test_total_time_limit_stops_the_run():
+    limits = Limits(call_timeout_s=1.0, total_timeout_s=1.5)
+    result = run("infinite_loop", [Call("hang", (0,)), Call("hang", (0,)), Call("good", (1,))],
+                 limits=limits)
+    assert all(c.timed_out and not c.ok for c in result.calls)
+
+
+def test_memory_beyond_the_cap_is_refused():
+    limits = Limits(call_timeout_s=10.0, memory_bytes=1 << 30)
+    result = run("memory_hog", [Call("numpy_hog"), Call("bytes_hog"), Call("fine")],
+                 limits=limits)
+    assert not result.calls[0].ok and "MemoryError" in result.calls[0].error
+    assert not result.calls[1].ok
+    np.testing.assert_array_equal(values(result.calls[2])[0], [0.0, 1.0, 2.0])
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_segfault_is_reported_and_the_rest_runs(mode):
+    result = run("segfault", [Call("crash"), Call("fine")], isolation=mode)
+    assert not result.calls[0].ok and "SIGSEGV" in result.calls[0].error
+    np.testing.assert_array_equal(values(result.calls[1])[0], [1.0, 1.0])
+
+
+def test_flooding_output_is_capped():
+    limits = Limits(call_timeout_s=20.0, output_bytes=4096)
+    result = run("flood", [Call("flood")], limits=limits)
+    np.testing.assert_array_equal(values(result.calls[0])[0], [1.0])
+    kept = result.output.split("\n[output truncated")[0]
+    assert len(kept.encode()) <= 4096 and "[output truncated" in result.output
+
+
+@pytest.mark.parametrize("mode", [m for m in MODES if m != RLIMITS] + (
+    [RLIMITS] if os.geteuid() == 0 else []))
+def test_detached_child_does_not_outlive_the_run(mode):
+    marker = f"lightlab-orphan-{secrets.token_hex(8)}"
+    result = run("processes", [Call("detach", (marker,)), Call("alive", (marker,))],
+                 isolation=mode)
+    np.testing.assert_array_equal(values(result.calls[0])[0], [1])
+    np.testing.assert_array_equal(values(result.calls[1])[0], [1])  # it was running inside
+    assert processes_with(marker) == []
+
+
+@needs_root
+def test_fork_bomb_is_capped_by_nproc():
+    limits = Limits(max_procs=16)
+    result = run("processes", [Call("fork_bomb", (200,))], limits=limits)
+    (started,) = values(result.calls[0])[0]
+    assert 0 < started < 16
+
+
+@needs_bwrap
+def test_network_is_unreachable():
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen(1)
+        listener.settimeout(0.2)
+        port = listener.getsockname()[1]
+        with socket.create_connection(("127.0.0.1", port)):  # reachable from the host
+            listener.accept()[0].close()
+        result = run("network", [Call("connect", (port,))])
+        np.testing.assert_array_equal(values(result.calls[0])[0], [0])
+        with pytest.raises(OSError):
+            listener.accept()
+
+
+# --------------------------------------------------------------------------- mutants
+
+
+def _npy(array, allow_pickle=True):
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=allow_pickle)
+    return buf.getvalue()
+
+
+def check_decoder(decode):
+    """`decode` loads numeric .npy blobs exactly and refuses everything else."""
+    for good in (np.arange(6.0).reshape(2, 3), np.array(True), np.arange(3, dtype=">i4")):
+        got = decode(_npy(good))
+        assert type(got) is np.ndarray and got.dtype.isnative
+        np.testing.assert_array_equal(got, good)
+    for bad in (np.array([None]), np.array(["x"]), np.zeros(2, dtype=[("a", "f8")]),
+                np.array([1 + 1j])):
+        try:
+            decode(_npy(bad))
+        except ValueError:
+            continue
+        raise AssertionError(f"accepted dtype {bad.dtype}")
+
+
+def check_reader(reader_class):
+    """The reply reader splits frames, and refuses bad magic and absurd lengths early."""
+    frame = (b"LLR1" + struct.pack("<QBI", 3, 0, 1) + struct.pack("<Q", len(_npy(np.ones(2))))
+             + _npy(np.ones(2)))
+    reader = reader_class()
+    reader.feed(frame[:10])
+    assert reader.take() is None
+    reader.feed(frame[10:])
+    reply = reader.take()
+    assert reply.request_id == 3 and reply.values[0].tolist() == [1.0, 1.0]
+    for bad in (b"XXXX" + frame[4:],
+                b"LLR1" + struct.pack("<QBI", 3, 0, 1) + struct.pack("<Q", 1 << 62)):
+        reader = reader_class()
+        try:
+            reader.feed(bad)
+            reader.take()
+        except protocol.ProtocolError:
+            continue
+        raise AssertionError("accepted a forged frame")
+
+
+def test_protocol_checks_pass_on_the_real_code():
+    check_decoder(protocol.decode_array)
+    check_reader(protocol.ReplyReader)
+
+
+def _decode_trusting(blob):
+    return np.load(io.BytesIO(blob), allow_pickle=True)
+
+
+def _decode_no_kind_check(blob):
+    return np.load(io.BytesIO(blob), allow_pickle=False)
+
+
+class _ReaderNoCaps(protocol.ReplyReader):
+    def _check_partial(self):
+        pass
+
+    def take(self):
+        try:
+            return super().take()
+        except protocol.ProtocolError:
+            return None
+
+
+@pytest.mark.parametrize("mutant", [_decode_trusting, _decode_no_kind_check])
+def test_decoder_mutants_are_rejected(mutant):
+    with pytest.raises(AssertionError):
+        check_decoder(mutant)
+
+
+def test_reader_mutant_is_rejected():
+    with pytest.raises(AssertionError):
+        check_reader(_ReaderNoCaps)
+
+
+def test_pickle_blob_is_refused_even_though_it_loads_with_pickles():
+    blob = _npy(np.array([pickle.loads(pickle.dumps({"k": 1}))], dtype=object))
+    assert _decode_trusting(blob)[0] == {"k": 1}
+    with pytest.raises(ValueError):
+        protocol.decode_array(blob)
+
+
+def test_run_is_reasonably_quick():
+    """Not a timing assertion: only that a trivial run completes (overhead is benchmarked)."""
+    start = time.monotonic()
+    result = run("segfault", [Call("fine")])
+    assert result.calls[0].ok and time.monotonic() - start >= 0
