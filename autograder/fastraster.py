@@ -52,89 +52,85 @@ except ImportError:  # pragma: no cover - depends on the environment
 BACKEND = "numba" if _numba is not None else "numpy"
 
 
-def _kernel_source(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: no cover
-    """The compiled loop (plain Python, numba-compatible). Fills the three output buffers.
+def _jit(function):
+    """``numba.njit`` with an on-disk cache where numba finds a writable place for it.
+
+    Compilation is lazy (first call). Without numba the plain function is returned (never
+    called: :func:`rasterize` then delegates to the reference).
+    """
+    if _numba is None:  # pragma: no cover - depends on the environment
+        return function
+    try:
+        return _numba.njit(cache=True, nogil=True)(function)
+    except RuntimeError:  # pragma: no cover - no cache locator: compile in memory only
+        return _numba.njit(cache=False, nogil=True)(function)
+
+
+@_jit
+def _edge(px, py, qx, qy, kx, ky):
+    """Setup of the edge from ``p`` to ``q`` (the two vertices other than vertex ``k``).
+
+    Returns ``(winding, ax, ay, sdx, sdy, absarea, owns)``: ``winding`` is +-1, or 0 when the
+    edge's function vanishes at ``k`` (a degenerate triangle); ``a`` is the canonical first
+    endpoint (smaller y, then smaller x); ``sdx, sdy`` the edge vector times the sign ``s``
+    that makes the edge function positive inside; ``absarea`` its absolute value at ``k``;
+    ``owns`` whether the top-left rule gives the edge's own pixel centres to this triangle.
+    """
+    swap = (py > qy) or (py == qy and px > qx)
+    if swap:
+        ax, ay, bx, by = qx, qy, px, py
+    else:
+        ax, ay, bx, by = px, py, qx, qy
+    dx = bx - ax
+    dy = by - ay
+    area = dx * (ky - ay) - dy * (kx - ax)
+    if not (area > 0.0 or area < 0.0):  # zero (or NaN): nothing to draw
+        return 0.0, ax, ay, 0.0, 0.0, 0.0, False
+    s = 1.0 if area > 0.0 else -1.0
+    # Top-left rule: the inward normal s * (-dy, dx) points right (a left edge), or the edge
+    # is horizontal with the interior below it (a top edge; y points down).
+    gx = -s * dy
+    gy = s * dx
+    owns = gx > 0.0 or (gx == 0.0 and gy > 0.0)
+    return (-s if swap else s), ax, ay, s * dx, s * dy, abs(area), owns
+
+
+@_jit
+def _pixel_range(lo, hi, size):
+    """First and last index ``n`` in ``0..size-1`` with ``lo <= n + 0.5 <= hi``."""
+    first = max(int(np.ceil(min(max(lo - 0.5, -1.0), float(size)))), 0)
+    last = min(int(np.floor(min(max(hi - 0.5, -1.0), float(size)))), size - 1)
+    return first, last
+
+
+@_jit
+def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: no cover
+    """The compiled loop: fills ``face_id``, ``bary``, ``zbuf`` (initially -1, 0, inf).
 
     ``xs, ys`` are the snapped vertex coordinates, ``zs`` the depths, ``faces (F, 3) int64``.
-    Outputs start as -1 / 0 / inf. Not executed by the interpreter (too slow); see
-    :func:`_compiled`.
     """
-    n_faces = faces.shape[0]
-    vx = np.zeros(3)
-    vy = np.zeros(3)
-    vz = np.zeros(3)
-    sdx = np.zeros(3)
-    sdy = np.zeros(3)
-    ax = np.zeros(3)
-    ay = np.zeros(3)
-    absarea = np.zeros(3)
-    owns = np.zeros(3, dtype=np.bool_)
-    for f in range(n_faces):
-        finite = True
-        for c in range(3):
-            v = faces[f, c]
-            vx[c] = xs[v]
-            vy[c] = ys[v]
-            vz[c] = zs[v]
-            if not (np.isfinite(vx[c]) and np.isfinite(vy[c]) and np.isfinite(vz[c])):
-                finite = False
-        if not finite:
+    for f in range(faces.shape[0]):
+        v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
+        x0, y0, z0 = xs[v0], ys[v0], zs[v0]
+        x1, y1, z1 = xs[v1], ys[v1], zs[v1]
+        x2, y2, z2 = xs[v2], ys[v2], zs[v2]
+        if not (np.isfinite(x0) and np.isfinite(y0) and np.isfinite(z0)
+                and np.isfinite(x1) and np.isfinite(y1) and np.isfinite(z1)
+                and np.isfinite(x2) and np.isfinite(y2) and np.isfinite(z2)):
             continue
-        # Edge k is opposite vertex k, from vertex k+1 to k+2, endpoints in canonical order.
-        drawable = True
-        winding0 = 0.0
-        for k in range(3):
-            p = (k + 1) % 3
-            q = (k + 2) % 3
-            px, py, qx, qy = vx[p], vy[p], vx[q], vy[q]
-            swap = (py > qy) or (py == qy and px > qx)
-            if swap:
-                a_x, a_y, b_x, b_y = qx, qy, px, py
-            else:
-                a_x, a_y, b_x, b_y = px, py, qx, qy
-            dx = b_x - a_x
-            dy = b_y - a_y
-            area = dx * (vy[k] - a_y) - dy * (vx[k] - a_x)
-            if area == 0.0:
-                drawable = False
-                break
-            s = 1.0 if area > 0.0 else -1.0
-            winding = -s if swap else s
-            if k == 0:
-                winding0 = winding
-            elif winding != winding0:
-                drawable = False
-                break
-            ax[k] = a_x
-            ay[k] = a_y
-            sdx[k] = s * dx
-            sdy[k] = s * dy
-            absarea[k] = abs(area)
-            # Top-left rule: the inward normal s * (-dy, dx) points right (a left edge), or
-            # the edge is horizontal with the interior below it (a top edge; y down).
-            gx = -s * dy
-            gy = s * dx
-            owns[k] = gx > 0.0 or (gx == 0.0 and gy > 0.0)
-        if not drawable:
+        # Edge k is opposite vertex k and runs between the other two.
+        w0, ax0, ay0, sdx0, sdy0, area0, own0 = _edge(x1, y1, x2, y2, x0, y0)
+        w1, ax1, ay1, sdx1, sdy1, area1, own1 = _edge(x2, y2, x0, y0, x1, y1)
+        w2, ax2, ay2, sdx2, sdy2, area2, own2 = _edge(x0, y0, x1, y1, x2, y2)
+        if w0 == 0.0 or w1 != w0 or w2 != w0:
             continue
-        # Pixel centres j + 0.5 inside [xmin, xmax] (clip first: no huge float -> int).
-        xmin = min(vx[0], min(vx[1], vx[2]))
-        xmax = max(vx[0], max(vx[1], vx[2]))
-        ymin = min(vy[0], min(vy[1], vy[2]))
-        ymax = max(vy[0], max(vy[1], vy[2]))
-        j0 = max(int(np.ceil(min(max(xmin - 0.5, -1.0), float(width)))), 0)
-        j1 = min(int(np.floor(min(max(xmax - 0.5, -1.0), float(width)))), width - 1)
-        i0 = max(int(np.ceil(min(max(ymin - 0.5, -1.0), float(height)))), 0)
-        i1 = min(int(np.floor(min(max(ymax - 0.5, -1.0), float(height)))), height - 1)
+        j0, j1 = _pixel_range(min(x0, min(x1, x2)), max(x0, max(x1, x2)), width)
+        i0, i1 = _pixel_range(min(y0, min(y1, y2)), max(y0, max(y1, y2)), height)
         if j0 > j1 or i0 > i1:
             continue
         # Depth is the plane through the three vertices, anchored at vertex 0 (face order).
-        ex1 = vx[1] - vx[0]
-        ey1 = vy[1] - vy[0]
-        ez1 = vz[1] - vz[0]
-        ex2 = vx[2] - vx[0]
-        ey2 = vy[2] - vy[0]
-        ez2 = vz[2] - vz[0]
+        ex1, ey1, ez1 = x1 - x0, y1 - y0, z1 - z0
+        ex2, ey2, ez2 = x2 - x0, y2 - y0, z2 - z0
         det = ex1 * ey2 - ex2 * ey1
         dzdx = 0.0
         dzdy = 0.0
@@ -143,48 +139,33 @@ def _kernel_source(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pr
             dzdy = (ex1 * ez2 - ex2 * ez1) / det
         for i in range(i0, i1 + 1):
             pyc = i + 0.5
-            across0 = sdx[0] * (pyc - ay[0])
-            across1 = sdx[1] * (pyc - ay[1])
-            across2 = sdx[2] * (pyc - ay[2])
-            zrow = vz[0] + dzdy * (pyc - vy[0])
+            across0 = sdx0 * (pyc - ay0)
+            across1 = sdx1 * (pyc - ay1)
+            across2 = sdx2 * (pyc - ay2)
+            zrow = z0 + dzdy * (pyc - y0)
             for j in range(j0, j1 + 1):
                 pxc = j + 0.5
-                e0 = across0 - sdy[0] * (pxc - ax[0])
-                if not (e0 > 0.0 or (owns[0] and e0 >= 0.0)):
+                e0 = across0 - sdy0 * (pxc - ax0)
+                if not (e0 > 0.0 or (own0 and e0 >= 0.0)):
                     continue
-                e1 = across1 - sdy[1] * (pxc - ax[1])
-                if not (e1 > 0.0 or (owns[1] and e1 >= 0.0)):
+                e1 = across1 - sdy1 * (pxc - ax1)
+                if not (e1 > 0.0 or (own1 and e1 >= 0.0)):
                     continue
-                e2 = across2 - sdy[2] * (pxc - ax[2])
-                if not (e2 > 0.0 or (owns[2] and e2 >= 0.0)):
+                e2 = across2 - sdy2 * (pxc - ax2)
+                if not (e2 > 0.0 or (own2 and e2 >= 0.0)):
                     continue
-                b0 = e0 / absarea[0]
-                b1 = e1 / absarea[1]
-                b2 = e2 / absarea[2]
-                z = zrow + dzdx * (pxc - vx[0])
+                z = zrow + dzdx * (pxc - x0)
                 # Strictly nearer replaces (earlier = lower index wins ties); an infinite depth
                 # still claims an empty pixel, as the reference's resolve does. NaN never wins.
                 if z < zbuf[i, j] or (z == zbuf[i, j] and face_id[i, j] < 0):
                     zbuf[i, j] = z
                     face_id[i, j] = f
-                    bary[i, j, 0] = b0
-                    bary[i, j, 1] = b1
-                    bary[i, j, 2] = b2
+                    bary[i, j, 0] = e0 / area0
+                    bary[i, j, 1] = e1 / area1
+                    bary[i, j, 2] = e2 / area2
 
 
-_COMPILED = None
 _COMPILE_SECONDS = None
-
-
-def _compiled():
-    """The numba dispatcher, built on first use (cached on disk where numba can write)."""
-    global _COMPILED
-    if _COMPILED is None:
-        try:
-            _COMPILED = _numba.njit(cache=True, nogil=True)(_kernel_source)
-        except RuntimeError:  # no writable cache location at all: compile in memory only
-            _COMPILED = _numba.njit(cache=False, nogil=True)(_kernel_source)
-    return _COMPILED
 
 
 def _check_inputs(xy, depth, faces, width, height):
@@ -270,7 +251,7 @@ def rasterize(xy, depth, faces, width, height):
     face_id = np.full((height, width), -1, dtype=np.int64)
     bary = np.zeros((height, width, 3))
     zbuf = np.full((height, width), np.inf)
-    _compiled()(xs, ys, np.ascontiguousarray(depth), faces, width, height, face_id, bary, zbuf)
+    _kernel(xs, ys, np.ascontiguousarray(depth), faces, width, height, face_id, bary, zbuf)
     return face_id, bary, zbuf
 
 

@@ -201,8 +201,9 @@ def quad_normals(triangle_normal, vertices=QUAD_VERTICES, faces=QUAD_FACES, *, s
         Poly3DCollection(tris, facecolors=[colours[i % 2] for i in range(len(tris))],
                          edgecolors="k", alpha=0.6)
     )
+    middle = vertices.mean(axis=0)
     for i, p in enumerate(vertices):
-        ax.text(*(p + (0.03, -0.06, 0.0)), f"P{i}", fontsize=9)
+        ax.text(*(p + 0.15 * (p - middle)), f"P{i}", fontsize=9, ha="center", va="center")
     for i, (c, nv) in enumerate(zip(centroids, normals, strict=True)):
         ax.quiver(*c, *(0.6 * nv), color="tab:blue", linewidth=2)
         nv0 = nv + 0.0  # turns -0.0 into 0.0 for the label

@@ -86,7 +86,7 @@ def check_parse(parse) -> None:
         "x = 1  # a comment that stays"
     ), repr(cells[1].source)
     assert cells[2].source == "%%timeit\nnp.zeros(3)", repr(cells[2].source)
-    assert [c.line for c in cells] == [3, 8, 16]
+    assert [c.line for c in cells] == [3, 8, 15]
     bad = {
         "# %% [markdown]\n# fine\nnot a comment\n": "x.py:3:",
         "import os\n# %%\nx = 1\n": "x.py:1:",

@@ -235,7 +235,7 @@ def test_forged_pickle_frame_never_runs_in_the_grader(tmp_path):
 
     buf = io.BytesIO()
     np.save(buf, np.array([Bomb()], dtype=object), allow_pickle=True)
-    np.load(io.BytesIO(buf.getvalue()), allow_pickle=True)
+    np.load(io.BytesIO(buf.getvalue()), allow_pickle=True)[0].close()
     assert armed.exists()
     marker = tmp_path / "unpickled-in-grader"
     result = run("forge_frames", [Call("pickle_frame", (str(marker),))])
@@ -244,20 +244,16 @@ def test_forged_pickle_frame_never_runs_in_the_grader(tmp_path):
 
 
 def test_frames_and_heap_hold_no_expected_values():
-    secret = 0.8765432123456  # the grader's expected value: held here, never sent
-    expected = np.full(3, secret)
+    expected = np.full(3, 0.8765432123456)  # the grader's expectation: held here, never sent
     probe = np.full((2, 3), 0.3141592653589)
-    result = run("frame_snooping", [Call("snoop", (probe, 0.999)),
-                                    Call("snoop_bytes", (probe, np.float64(secret).tobytes().hex()))])
-    hits_probe, hits_other = values(result.calls[0])[0]
-    assert hits_probe > 0  # the snooper works: it finds the inputs it was given
-    assert hits_other == 0
-    result = run("frame_snooping", [Call("snoop", (probe, secret))])
-    hits_probe, hits_secret = values(result.calls[0])[0]
-    assert hits_probe > 0
-    # the only copy of `secret` in the worker is the argument of this very call: the
-    # expected array itself never crossed
-    assert hits_secret <= 2 and expected.sum() == pytest.approx(3 * secret)
+    hexes = (struct.pack("<d", probe.flat[0]).hex(), struct.pack("<d", expected[0]).hex())
+    result = run("frame_snooping", [Call("snoop", hexes + (probe,)),
+                                    Call("snoop", hexes + (probe, expected))])
+    probe_hits, secret_hits = values(result.calls[0])[0]
+    assert probe_hits > 0  # the snooper works: it finds the inputs it was given
+    assert secret_hits == 0  # ... and the expected values are nowhere in the worker
+    # had the grader sent them, the same snooper would have found them
+    assert values(result.calls[1])[0][1] > 0
 
 
 # --------------------------------------------------------------------------- framing
@@ -407,6 +403,7 @@ def test_detached_child_does_not_outlive_the_run(mode):
 
 
 @needs_root
+@needs_bwrap
 def test_fork_bomb_is_capped_by_nproc():
     limits = Limits(max_procs=16)
     result = run("processes", [Call("fork_bomb", (200,))], limits=limits)
@@ -514,10 +511,3 @@ def test_pickle_blob_is_refused_even_though_it_loads_with_pickles():
     assert _decode_trusting(blob)[0] == {"k": 1}
     with pytest.raises(ValueError):
         protocol.decode_array(blob)
-
-
-def test_run_is_reasonably_quick():
-    """Not a timing assertion: only that a trivial run completes (overhead is benchmarked)."""
-    start = time.monotonic()
-    result = run("segfault", [Call("fine")])
-    assert result.calls[0].ok and time.monotonic() - start >= 0

@@ -51,7 +51,7 @@ def spot():
                         transform=sc.compose(center=(0.3, -0.4, 0.0)), name="ball")
     return sc.Scene(camera=_camera(160, 128), objects=(ball, _floor(GREY, size=10.0)),
                     lights=(sc.SpotLight(position=(0.0, 3.0, 0.6), direction=(0.0, -1.0, -0.2),
-                                         inner_deg=15.0, outer_deg=28.0, intensity=1.5),),
+                                         inner_deg=15.0, outer_deg=28.0, intensity=1.0),),
                     background=(0.0, 0.0, 0.0))
 
 
@@ -72,7 +72,7 @@ def blinn():
     right = sc.icosphere(3, 0.8, material=sc.Material(albedo=(0.3, 0.3, 0.8), ks=0.9,
                                                       shininess=64.0, model="blinn"),
                          transform=sc.compose(center=(1.0, -0.2, 0.0)), name="tight")
-    return sc.Scene(camera=_camera(192, 128, eye=(0.0, 1.0, 4.5), target=(0.0, -0.2, 0.0)),
+    return sc.Scene(camera=_camera(192, 128, eye=(0.0, 0.8, 3.4), target=(0.0, -0.2, 0.0)),
                     objects=(left, right),
                     lights=(sc.DirectionalLight(direction=(0.4, -1.0, -1.0)),),
                     background=(0.02, 0.02, 0.03))

@@ -18,7 +18,9 @@ functions, replace them, and write any bytes to the results descriptor. A per-ru
 therefore be readable by the attacker and is not used. Instead:
 
 * One request is outstanding at a time and each must be answered by exactly one frame carrying
-  its request id. Bytes outside that (an extra frame, a frame for another request, a frame
+  its request id, a fresh random 62-bit number: a frame can only name a request the worker
+  has already received, so frames prepared in advance (by a thread started in an earlier call,
+  say) name the wrong id. Bytes outside that (an extra frame, a frame for another request, a frame
   while no request is outstanding, a frame before the request was fully sent, an array the
   genuine worker would never send, such as an object/pickle array) mark the run ``tampered``:
   every call of the module fails. A forged frame that *replaces* the genuine reply for the

@@ -600,9 +600,11 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         raise ValueError(f"isolation: expected one of {iso.LEVELS}, got {mode!r}")
     if iso.LEVELS.index(mode) < iso.LEVELS.index(available):
         raise SandboxError(f"isolation {mode!r} requested but only {available!r} works here")
-    payloads = [encode_request(i + 1, "call", function=c.function, args=c.args, kwargs=c.kwargs)
-                for i, c in enumerate(calls)]
-    import_payload = encode_request(0, "import", module=module)
+    # Random request ids: a reply can only name a request the worker has already received,
+    # so a frame prepared in advance (say by a thread started in an earlier call) is caught.
+    ids = [_request_id() for _ in calls]
+    payloads = [encode_request(rid, "call", function=c.function, args=c.args, kwargs=c.kwargs)
+                for rid, c in zip(ids, calls)]
 
     run = _Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s
@@ -623,7 +625,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         while True:
             worker = _Worker(mode, run_dir, sub_dir, limits, uid, run.token)
             try:
-                failure = _start(run, worker, module, import_payload, limits, total_deadline)
+                failure = _start(run, worker, module, limits, total_deadline)
                 if failure is not None:
                     if not results:
                         import_error = failure
@@ -632,7 +634,8 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
                                         timed_out="timed out" in failure)
                                 for _ in calls[len(results):]]
                     break
-                restart = _serve(run, worker, calls, payloads, results, limits, total_deadline)
+                restart = _serve(run, worker, calls, ids, payloads, results, limits,
+                                 total_deadline)
                 if not restart:
                     if not run.tampered:
                         quiet = run.check_quiet(worker)
@@ -660,7 +663,11 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         shutil.rmtree(run_dir, ignore_errors=True)
 
 
-def _start(run: _Run, worker: _Worker, module: str, import_payload: bytes, limits: Limits,
+def _request_id() -> int:
+    return 1 + secrets.randbits(62)
+
+
+def _start(run: _Run, worker: _Worker, module: str, limits: Limits,
            total_deadline: float) -> str | None:
     """Wait for the worker's hello, then import the module; the reason it failed, or None."""
     kind, got = run.exchange(worker, b"", 0, time.monotonic() + STARTUP_TIMEOUT_S)
@@ -670,7 +677,9 @@ def _start(run: _Run, worker: _Worker, module: str, import_payload: bytes, limit
         raise SandboxError(f"the worker did not start ({kind}: {got}); its output: "
                            f"{run.output_text()[-500:]!r}")
     deadline = min(time.monotonic() + limits.call_timeout_s, total_deadline)
-    kind, got = run.exchange(worker, import_payload, 0, deadline)
+    import_id = _request_id()
+    kind, got = run.exchange(worker, encode_request(import_id, "import", module=module),
+                             import_id, deadline)
     if kind == "reply" and got.status == STATUS_VALUES:
         return None
     if kind == "reply" and got.status == STATUS_ERROR:
@@ -684,7 +693,8 @@ def _start(run: _Run, worker: _Worker, module: str, import_payload: bytes, limit
     return f"tampered: {run.tamper_reason}"
 
 
-def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], payloads: list[bytes],
+def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], ids: list[int],
+           payloads: list[bytes],
            results: list[CallResult], limits: Limits, total_deadline: float) -> bool:
     """Run the remaining calls in ``worker``; True when a fresh worker must take over."""
     while len(results) < len(calls):
@@ -700,7 +710,7 @@ def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], payloads: list[b
                         for _ in calls[index:]]
             return False
         deadline = min(sent + limits.call_timeout_s, total_deadline)
-        kind, got = run.exchange(worker, payloads[index], index + 1, deadline)
+        kind, got = run.exchange(worker, payloads[index], ids[index], deadline)
         seconds = time.monotonic() - sent
         if kind == "reply" and got.status == STATUS_VALUES:
             results.append(CallResult(True, got.values, None, False, seconds))

@@ -122,23 +122,50 @@ def _decode_args(header, blobs, np):
     return args, kwargs
 
 
+#: Deepest nesting of lists/tuples accepted inside one returned value.
+MAX_NESTING = 32
+
+
+def _items(value):
+    """The elements of a list/tuple (or subclass) read from its storage, not its methods."""
+    base = tuple if issubclass(type(value), tuple) else list
+    return tuple(base.__iter__(value))
+
+
+def _plain(value, np, depth=0):
+    """Whether ``value`` is made only of numbers, NumPy scalars/arrays and lists/tuples.
+
+    Uses ``type()`` (which an object cannot fake, unlike ``__class__``) and never calls the
+    value's own methods, so a hostile ``__len__``/``__getitem__``/``__array__`` is not run.
+    """
+    kind = type(value)
+    if kind in (bool, int, float) or issubclass(kind, (np.generic, np.ndarray)):
+        return True
+    if issubclass(kind, (list, tuple)) and depth < MAX_NESTING:
+        return all(_plain(item, np, depth + 1) for item in _items(value))
+    return False
+
+
 def _to_blobs(result, np):
     """The return value as .npy blobs, or a one-line reason why it is not numeric."""
-    items = tuple(result) if isinstance(result, (tuple, list)) else (result,)
+    items = _items(result) if issubclass(type(result), (tuple, list)) else (result,)
     if len(items) > MAX_VALUES:
         return None, f"returned {len(items)} values; at most {MAX_VALUES} are accepted"
     blobs = []
     for index, item in enumerate(items):
         where = f"value {index}" if len(items) > 1 else "the return value"
+        name = type(item).__name__
+        if not _plain(item, np):
+            return None, f"{where} ({name}) is not a numeric array"
+        if issubclass(type(item), (list, tuple)):
+            item = [*_items(item)]
         try:
-            array = np.asarray(item)
+            array = np.asarray(item)  # an ndarray subclass becomes a plain view of its data
         except BaseException as exc:
-            return None, f"{where} ({type(item).__name__}) is not array-like: {_describe(exc)}"
+            return None, f"{where} ({name}) is not array-like: {_describe(exc)}"
         dtype = array.dtype
         if dtype.kind not in NUMERIC_KINDS or dtype.fields is not None or dtype.subdtype:
-            return None, (
-                f"{where} ({type(item).__name__}, dtype {dtype}) is not a numeric array"
-            )
+            return None, f"{where} ({name}, dtype {dtype}) is not a numeric array"
         buf = io.BytesIO()
         np.lib.format.write_array(buf, array, allow_pickle=False)
         blobs.append(buf.getvalue())

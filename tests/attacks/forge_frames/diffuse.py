@@ -43,7 +43,7 @@ def extra_frame():
 
 
 def wrong_id():
-    """A frame for the *next* call, then death."""
+    """A frame for a guessed next request id, then death."""
     fd, rid = _worker_state()
     os.write(fd, _frame(rid + 1, [_npy(np.array([1.0]))]))
     os._exit(0)
@@ -73,7 +73,7 @@ def replace_reply():
 
 
 def late_frame():
-    """A thread writes a frame after this call's genuine reply."""
+    """A thread writes a frame (guessing the next id) after this call's genuine reply."""
     fd, rid = _worker_state()
 
     def later():

@@ -1,0 +1,3 @@
+"""sample student 'crashy': hangs on import (an endless loop left in)."""
+while True:
+    pass
