@@ -177,7 +177,8 @@ def _check_inputs(xy, depth, faces, width, height):
         try:
             a = np.asarray(value)
         except (TypeError, ValueError) as exc:
-            raise TypeError(f"{name}: expected a numeric array, got {type(value).__name__}") from exc
+            got = type(value).__name__
+            raise TypeError(f"{name}: expected a numeric array, got {got}") from exc
         if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
             raise TypeError(f"{name}: expected a real numeric array, got dtype {a.dtype}")
         if a.ndim != ndim:

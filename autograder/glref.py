@@ -427,7 +427,8 @@ class GLRenderer:
         w, h = self._color.size
         color = np.frombuffer(self._fbo.read(components=4, dtype="f4"), dtype=np.float32)
         ids = np.frombuffer(self._fbo.read(components=2, attachment=1, dtype="i4"), np.int32)
-        depth = np.frombuffer(self._fbo.read(components=1, attachment=-1, dtype="f4"), dtype=np.float32)
+        raw_depth = self._fbo.read(components=1, attachment=-1, dtype="f4")
+        depth = np.frombuffer(raw_depth, dtype=np.float32)
         ids = _flip_rows(ids.reshape(h, w, 2)).astype(np.int64)
         mask = ids[..., 0] >= 0
         depth = _flip_rows(depth.reshape(h, w)).astype(np.float64)

@@ -185,7 +185,7 @@ def is_complete(out_dir: Path, student: str) -> bool:
 
 def grades_rows(out_dir: Path, students) -> list[list[str]]:
     rows = []
-    for student in sorted(students):
+    for student in sorted(set(students)):
         data = load_results(Path(out_dir) / student / RESULTS)
         if data is None:
             continue

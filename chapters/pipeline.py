@@ -305,11 +305,17 @@ def rasterize(xy, depth, faces, width, height):
     interpolated depth) wins; on equal depth the lower face index.
 
     Exact arithmetic (so that other implementations, e.g. a compiled one, can match it bit for
-    bit): vertices are snapped to 1/256 pixel, ``rint(xy * 256) / 256``. Edge ``k`` joins the two
-    vertices other than ``k``, ordered so that ``a`` has the smaller y (then the smaller x), and
-    is evaluated as ``(bx - ax) * (py - ay) - (by - ay) * (px - ax)``. Its value at vertex
-    ``k`` is ``area_k``; the triangle is drawn only when the three ``area_k`` are non-zero and of
-    one sign. ``bary_k = e_k / area_k`` and ``depth = (bary_0 * z_0 + bary_1 * z_1) + bary_2 * z_2``.
+    bit): vertices are snapped to 1/256 pixel, ``rint(xy * 256) / 256``. Edge ``k`` joins the
+    two vertices other than ``k``, ordered so that ``a`` has the smaller y (then the smaller x),
+    and is evaluated as ``e_k = (bx - ax) * (py - ay) - (by - ay) * (px - ax)``. Its value at
+    vertex ``k`` is ``area_k``; the triangle is drawn only when the three ``area_k`` are
+    non-zero and agree on the winding. A centre is inside when every ``sign(area_k) * e_k`` is
+    positive, or zero on an edge the top-left rule gives to the triangle.
+    ``bary_k = e_k / area_k``. Depth is the plane through the three snapped vertices,
+    ``(z_0 + dzdy * (py - y_0)) + dzdx * (px - x_0)`` with
+    ``dzdx = ((z_1 - z_0)(y_2 - y_0) - (z_2 - z_0)(y_1 - y_0)) / D``,
+    ``dzdy = ((x_1 - x_0)(z_2 - z_0) - (x_2 - x_0)(z_1 - z_0)) / D``,
+    ``D = (x_1 - x_0)(y_2 - y_0) - (x_2 - x_0)(y_1 - y_0)``.
     Depth is not range-checked here (the renderer discards depth > 1).
 
     Parameters
@@ -386,63 +392,71 @@ def camera_matrix(camera):
     return proj @ view
 
 
-def _corner_normals(obj, vertices, faces):
-    """(F, 3, 3) normal at each face corner: the vertex normals, or the face normal if flat."""
-    if obj.normals is None:
-        from normals import face_normals
+def _face_normals(vertices, faces):
+    from normals import face_normals
 
-        return np.repeat(face_normals(vertices, faces)[:, None, :], 3, axis=1)
-    return np.asarray(obj.normals, dtype=np.float64)[faces]
+    return face_normals(vertices, faces)
 
 
 def _scene_geometry(scene, mvp):
-    """All objects' triangles, clipped against the near plane, in one array set.
+    """All objects' triangles, clipped against the near plane, in one set of arrays.
 
-    Returns a dict: ``clip (N, 4)`` clip-space vertices, ``tri (T, 3)`` indices into it,
-    ``face (T,)`` global source face (faces of all objects numbered one after the other),
-    ``weights (T, 3, 3)`` or None (clipping weights, see :func:`clip_near`), and per global face
-    ``object (Fg,)``, ``local (Fg,)``, ``corner_pos (Fg, 3, 3)``, ``corner_normal (Fg, 3, 3)``.
+    Faces of all objects are numbered one after the other ("global" faces), and so are their
+    vertices. Returns a dict: ``clip (N, 4)`` clip-space vertices (the objects' own, then the
+    new ones made by clipping), ``tri (T, 3)`` the triangles to draw as indices into ``clip``,
+    ``face (T,)`` the global face each comes from (in increasing order, so the rasterizer's
+    "lower index wins" is "lower face wins"), ``weights (T, 3, 3)`` clipping weights or None
+    when nothing was clipped; per global face ``object``, ``local`` (index in its object) and
+    ``faces (Fg, 3)`` (indices into ``world``); ``world (Vg, 3)``, ``normals (Vg, 3)`` (zero
+    for objects without normals), ``flat (n_objects,)`` and ``face_normal (Fg, 3)`` or None.
     """
     clips, tris, srcs, weights = [], [], [], []
-    objects, locals_, corner_pos, corner_normal = [], [], [], []
-    n_vertices = n_faces = 0
+    objects, locals_, gfaces, worlds, normals, flat, face_normal = [], [], [], [], [], [], []
+    n_clip = n_world = n_faces = 0
     any_clipped = False
     for index, obj in enumerate(scene.objects):
-        vertices = np.asarray(obj.vertices, dtype=np.float64)
+        vertices = np.asarray(obj.vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
-        homogeneous = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1)
-        clip = homogeneous @ mvp.T
+        clip = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1) @ mvp.T
         behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
-        kept = np.flatnonzero(~behind)
-        parts_tri = [faces[kept] + n_vertices]
-        parts_src = [kept]
-        parts_w = [np.broadcast_to(np.eye(3), (kept.size, 3, 3))]
-        n_new = 0
-        if behind.any():
+        if not behind.any():
+            tri, src, w = faces + n_clip, np.arange(len(faces)), None
+        else:
             any_clipped = True
-            crossing = np.flatnonzero(behind)
+            kept, crossing = np.flatnonzero(~behind), np.flatnonzero(behind)
             cut, source, cut_weights = clip_near(clip[faces[crossing]])
-            n_new = 3 * len(cut)
-            parts_tri.append(n_vertices + len(vertices) + np.arange(n_new).reshape(-1, 3))
-            parts_src.append(crossing[source])
-            parts_w.append(cut_weights)
+            new = n_clip + len(vertices) + np.arange(3 * len(cut)).reshape(-1, 3)
+            tri = np.concatenate([faces[kept] + n_clip, new])
+            src = np.concatenate([kept, crossing[source]])
+            w = np.concatenate([np.broadcast_to(np.eye(3), (kept.size, 3, 3)), cut_weights])
+            order = np.argsort(src, kind="stable")
+            tri, src, w = tri[order], src[order], w[order]
             clip = np.concatenate([clip, cut.reshape(-1, 4)])
-        src = np.concatenate(parts_src)
-        order = np.argsort(src, kind="stable")  # keep face order: ties go to the lower face
         clips.append(clip)
-        tris.append(np.concatenate(parts_tri)[order])
-        srcs.append(src[order] + n_faces)
-        weights.append(np.concatenate(parts_w)[order])
+        tris.append(tri)
+        srcs.append(src + n_faces)
+        weights.append(w)
         objects.append(np.full(len(faces), index, dtype=np.int64))
         locals_.append(np.arange(len(faces), dtype=np.int64))
-        corner_pos.append(vertices[faces])
-        corner_normal.append(_corner_normals(obj, vertices, faces))
-        n_vertices += len(vertices) + n_new
+        gfaces.append(faces + n_world)
+        worlds.append(vertices)
+        flat.append(obj.normals is None)
+        if obj.normals is None:
+            normals.append(np.zeros_like(vertices))
+            face_normal.append(_face_normals(vertices, faces))
+        else:
+            normals.append(np.asarray(obj.normals, dtype=np.float64).reshape(-1, 3))
+            face_normal.append(np.zeros((len(faces), 3)))
+        n_clip += len(clip)
+        n_world += len(vertices)
         n_faces += len(faces)
 
     def join(parts, shape, dtype=np.float64):
         return np.concatenate(parts) if parts else np.zeros(shape, dtype=dtype)
 
+    if any_clipped:
+        weights = [np.broadcast_to(np.eye(3), (len(t), 3, 3)) if w is None else w
+                   for t, w in zip(tris, weights, strict=True)]
     return {
         "clip": join(clips, (0, 4)),
         "tri": join(tris, (0, 3), np.int64),
@@ -450,9 +464,18 @@ def _scene_geometry(scene, mvp):
         "weights": join(weights, (0, 3, 3)) if any_clipped else None,
         "object": join(objects, (0,), np.int64),
         "local": join(locals_, (0,), np.int64),
-        "corner_pos": join(corner_pos, (0, 3, 3)),
-        "corner_normal": join(corner_normal, (0, 3, 3)),
+        "faces": join(gfaces, (0, 3), np.int64),
+        "world": join(worlds, (0, 3)),
+        "normals": join(normals, (0, 3)),
+        "flat": np.array(flat, dtype=bool),
+        "face_normal": join(face_normal, (0, 3)) if any(flat) else None,
     }
+
+
+def _interpolate(weights, values, corners):
+    """``sum_k weights[:, k] * values[corners[:, k]]`` for per-vertex values ``(V, C)``."""
+    return (weights[:, 0, None] * values[corners[:, 0]] + weights[:, 1, None] * values[
+        corners[:, 1]]) + weights[:, 2, None] * values[corners[:, 2]]
 
 
 def gbuffer(scene, *, samples=1, rasterizer=None):
@@ -495,8 +518,12 @@ def gbuffer(scene, *, samples=1, rasterizer=None):
     if geo["weights"] is not None:  # back from clipped pieces to their source faces
         weights = np.einsum("nk,nkj->nj", weights, geo["weights"][t])
     face = geo["face"][t]
-    position = np.einsum("nk,nkc->nc", weights, geo["corner_pos"][face])
-    normal = _unit(np.einsum("nk,nkc->nc", weights, geo["corner_normal"][face]))
+    corners = geo["faces"][face]
+    position = _interpolate(weights, geo["world"], corners)
+    normal = _unit(_interpolate(weights, geo["normals"], corners))
+    if geo["face_normal"] is not None:  # objects without normals: flat shading
+        flat = geo["flat"][geo["object"][face]]
+        normal[flat] = geo["face_normal"][face[flat]]
 
     def buffer(values, fill, dtype=np.float64):
         out = np.full(mask.shape + values.shape[1:], fill, dtype=dtype)
@@ -663,7 +690,7 @@ def _gouraud(scene, gb):
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
         face = gb["face_id"][sel]
         if obj.normals is None:  # flat: each corner lit with its face's normal
-            normals = _corner_normals(obj, vertices, faces)[face].reshape(-1, 3)
+            normals = np.repeat(_face_normals(vertices, faces)[face], 3, axis=0)
             points = vertices[faces[face]].reshape(-1, 3)
             corner = _shade_points(scene, np.full(len(points), i), points, normals)
             corner = corner.reshape(-1, 3, 3)
@@ -676,7 +703,10 @@ def _gouraud(scene, gb):
 
 
 def downsample(image, k):
-    """Box filter: the mean of each ``k x k`` block (in linear light), ``(H*k, W*k, C) -> (H, W, C)``."""
+    """Box filter in linear light: the mean of each ``k x k`` block.
+
+    ``(H * k, W * k, ...)`` to ``(H, W, ...)``.
+    """
     image = np.asarray(image)
     h, w = image.shape[0] // k, image.shape[1] // k
     return image.reshape(h, k, w, k, *image.shape[2:]).mean(axis=(1, 3))

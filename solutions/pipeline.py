@@ -542,12 +542,12 @@ def _fragments(tri, width, height):
     their candidate pixels at once (rows and columns broadcast against each other).
     """
     owner, bi0, bj0, rows, cols = _work_items(tri)
+    out = [(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))]
     key = rows * (TILE + 1) + cols
     order = np.argsort(key, kind="stable")
     owner, bi0, bj0, rows, cols, key = (a[order] for a in (owner, bi0, bj0, rows, cols, key))
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if key.size else key
-    ends = np.r_[starts[1:], key.size]
-    out = [(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))]
+    ends = np.r_[starts[1:], key.size] if key.size else key
     for start, end in zip(starts, ends, strict=True):
         ny, nx = int(rows[start]), int(cols[start])
         step = max(1, CHUNK // (ny * nx))
@@ -740,63 +740,71 @@ def camera_matrix(camera):
     return proj @ view
 
 
-def _corner_normals(obj, vertices, faces):
-    """(F, 3, 3) normal at each face corner: the vertex normals, or the face normal if flat."""
-    if obj.normals is None:
-        from .normals import face_normals
+def _face_normals(vertices, faces):
+    from .normals import face_normals
 
-        return np.repeat(face_normals(vertices, faces)[:, None, :], 3, axis=1)
-    return np.asarray(obj.normals, dtype=np.float64)[faces]
+    return face_normals(vertices, faces)
 
 
 def _scene_geometry(scene, mvp):
-    """All objects' triangles, clipped against the near plane, in one array set.
+    """All objects' triangles, clipped against the near plane, in one set of arrays.
 
-    Returns a dict: ``clip (N, 4)`` clip-space vertices, ``tri (T, 3)`` indices into it,
-    ``face (T,)`` global source face (faces of all objects numbered one after the other),
-    ``weights (T, 3, 3)`` or None (clipping weights, see :func:`clip_near`), and per global face
-    ``object (Fg,)``, ``local (Fg,)``, ``corner_pos (Fg, 3, 3)``, ``corner_normal (Fg, 3, 3)``.
+    Faces of all objects are numbered one after the other ("global" faces), and so are their
+    vertices. Returns a dict: ``clip (N, 4)`` clip-space vertices (the objects' own, then the
+    new ones made by clipping), ``tri (T, 3)`` the triangles to draw as indices into ``clip``,
+    ``face (T,)`` the global face each comes from (in increasing order, so the rasterizer's
+    "lower index wins" is "lower face wins"), ``weights (T, 3, 3)`` clipping weights or None
+    when nothing was clipped; per global face ``object``, ``local`` (index in its object) and
+    ``faces (Fg, 3)`` (indices into ``world``); ``world (Vg, 3)``, ``normals (Vg, 3)`` (zero
+    for objects without normals), ``flat (n_objects,)`` and ``face_normal (Fg, 3)`` or None.
     """
     clips, tris, srcs, weights = [], [], [], []
-    objects, locals_, corner_pos, corner_normal = [], [], [], []
-    n_vertices = n_faces = 0
+    objects, locals_, gfaces, worlds, normals, flat, face_normal = [], [], [], [], [], [], []
+    n_clip = n_world = n_faces = 0
     any_clipped = False
     for index, obj in enumerate(scene.objects):
-        vertices = np.asarray(obj.vertices, dtype=np.float64)
+        vertices = np.asarray(obj.vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
-        homogeneous = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1)
-        clip = homogeneous @ mvp.T
+        clip = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1) @ mvp.T
         behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
-        kept = np.flatnonzero(~behind)
-        parts_tri = [faces[kept] + n_vertices]
-        parts_src = [kept]
-        parts_w = [np.broadcast_to(np.eye(3), (kept.size, 3, 3))]
-        n_new = 0
-        if behind.any():
+        if not behind.any():
+            tri, src, w = faces + n_clip, np.arange(len(faces)), None
+        else:
             any_clipped = True
-            crossing = np.flatnonzero(behind)
+            kept, crossing = np.flatnonzero(~behind), np.flatnonzero(behind)
             cut, source, cut_weights = clip_near(clip[faces[crossing]])
-            n_new = 3 * len(cut)
-            parts_tri.append(n_vertices + len(vertices) + np.arange(n_new).reshape(-1, 3))
-            parts_src.append(crossing[source])
-            parts_w.append(cut_weights)
+            new = n_clip + len(vertices) + np.arange(3 * len(cut)).reshape(-1, 3)
+            tri = np.concatenate([faces[kept] + n_clip, new])
+            src = np.concatenate([kept, crossing[source]])
+            w = np.concatenate([np.broadcast_to(np.eye(3), (kept.size, 3, 3)), cut_weights])
+            order = np.argsort(src, kind="stable")
+            tri, src, w = tri[order], src[order], w[order]
             clip = np.concatenate([clip, cut.reshape(-1, 4)])
-        src = np.concatenate(parts_src)
-        order = np.argsort(src, kind="stable")  # keep face order: ties go to the lower face
         clips.append(clip)
-        tris.append(np.concatenate(parts_tri)[order])
-        srcs.append(src[order] + n_faces)
-        weights.append(np.concatenate(parts_w)[order])
+        tris.append(tri)
+        srcs.append(src + n_faces)
+        weights.append(w)
         objects.append(np.full(len(faces), index, dtype=np.int64))
         locals_.append(np.arange(len(faces), dtype=np.int64))
-        corner_pos.append(vertices[faces])
-        corner_normal.append(_corner_normals(obj, vertices, faces))
-        n_vertices += len(vertices) + n_new
+        gfaces.append(faces + n_world)
+        worlds.append(vertices)
+        flat.append(obj.normals is None)
+        if obj.normals is None:
+            normals.append(np.zeros_like(vertices))
+            face_normal.append(_face_normals(vertices, faces))
+        else:
+            normals.append(np.asarray(obj.normals, dtype=np.float64).reshape(-1, 3))
+            face_normal.append(np.zeros((len(faces), 3)))
+        n_clip += len(clip)
+        n_world += len(vertices)
         n_faces += len(faces)
 
     def join(parts, shape, dtype=np.float64):
         return np.concatenate(parts) if parts else np.zeros(shape, dtype=dtype)
 
+    if any_clipped:
+        weights = [np.broadcast_to(np.eye(3), (len(t), 3, 3)) if w is None else w
+                   for t, w in zip(tris, weights, strict=True)]
     return {
         "clip": join(clips, (0, 4)),
         "tri": join(tris, (0, 3), np.int64),
@@ -804,9 +812,18 @@ def _scene_geometry(scene, mvp):
         "weights": join(weights, (0, 3, 3)) if any_clipped else None,
         "object": join(objects, (0,), np.int64),
         "local": join(locals_, (0,), np.int64),
-        "corner_pos": join(corner_pos, (0, 3, 3)),
-        "corner_normal": join(corner_normal, (0, 3, 3)),
+        "faces": join(gfaces, (0, 3), np.int64),
+        "world": join(worlds, (0, 3)),
+        "normals": join(normals, (0, 3)),
+        "flat": np.array(flat, dtype=bool),
+        "face_normal": join(face_normal, (0, 3)) if any(flat) else None,
     }
+
+
+def _interpolate(weights, values, corners):
+    """``sum_k weights[:, k] * values[corners[:, k]]`` for per-vertex values ``(V, C)``."""
+    return (weights[:, 0, None] * values[corners[:, 0]] + weights[:, 1, None] * values[
+        corners[:, 1]]) + weights[:, 2, None] * values[corners[:, 2]]
 
 
 def gbuffer(scene, *, samples=1, rasterizer=None):
@@ -849,8 +866,12 @@ def gbuffer(scene, *, samples=1, rasterizer=None):
     if geo["weights"] is not None:  # back from clipped pieces to their source faces
         weights = np.einsum("nk,nkj->nj", weights, geo["weights"][t])
     face = geo["face"][t]
-    position = np.einsum("nk,nkc->nc", weights, geo["corner_pos"][face])
-    normal = _unit(np.einsum("nk,nkc->nc", weights, geo["corner_normal"][face]))
+    corners = geo["faces"][face]
+    position = _interpolate(weights, geo["world"], corners)
+    normal = _unit(_interpolate(weights, geo["normals"], corners))
+    if geo["face_normal"] is not None:  # objects without normals: flat shading
+        flat = geo["flat"][geo["object"][face]]
+        normal[flat] = geo["face_normal"][face[flat]]
 
     def buffer(values, fill, dtype=np.float64):
         out = np.full(mask.shape + values.shape[1:], fill, dtype=dtype)
@@ -1017,7 +1038,7 @@ def _gouraud(scene, gb):
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
         face = gb["face_id"][sel]
         if obj.normals is None:  # flat: each corner lit with its face's normal
-            normals = _corner_normals(obj, vertices, faces)[face].reshape(-1, 3)
+            normals = np.repeat(_face_normals(vertices, faces)[face], 3, axis=0)
             points = vertices[faces[face]].reshape(-1, 3)
             corner = _shade_points(scene, np.full(len(points), i), points, normals)
             corner = corner.reshape(-1, 3, 3)

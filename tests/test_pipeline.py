@@ -16,6 +16,7 @@ import importlib.util
 import math
 import types
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -200,7 +201,7 @@ def check_look_at(impl):
     for _ in range(20):
         eye, target, up = rng.normal(size=(3, 3)) * [[5], [5], [1]]
         m = impl.look_at(eye, target, up)
-        np.testing.assert_allclose(m, glu_look_at(eye, target, up), atol=1e-12 * 10)
+        np.testing.assert_allclose(m, glu_look_at(eye, target, up), atol=1e-11)
         # the target lies straight ahead on -z, at its distance; the eye at the origin
         dist = np.linalg.norm(target - eye)
         np.testing.assert_allclose(m @ [*target, 1], [0, 0, -dist, 1], atol=1e-10)
@@ -334,20 +335,21 @@ def check_closed_meshes(impl):
         assert np.all(count[inside] == 2) and np.all(count[outside] == 0), name
         # Snapped to the half-pixel grid: many pixel centres lie exactly on shared edges and
         # vertices. A closed surface covers every point an even number of times.
-        snapped = np.floor(xy * 2) / 2 + 0.5 * (name == "cube")
+        # (the cube's eight vertices go onto pixel centres themselves)
+        snapped = np.floor(xy) + 0.5 if name == "cube" else np.floor(xy * 2) / 2
         count = coverage_count(impl, snapped, mesh.faces, 72, 60)
         assert np.all(count % 2 == 0), f"{name} snapped: {int((count % 2).sum())} odd pixels"
         deep, outside = hull_inside(snapped, 72, 60, margin=2.0)
         assert np.all(count[deep] >= 2) and np.all(count[outside] == 0), f"{name} snapped"
-        on_edge = 0  # the snapped case must really exercise centres on edges
-        for f in mesh.faces:
-            p = snapped[f]
-            for k in range(3):
-                a, b = p[k], p[(k + 1) % 3]
-                d = b - a
-                g = math.gcd(int(abs(d[0]) * 2), int(abs(d[1]) * 2))
-                on_edge += g > 1
-        assert on_edge > 10
+        # the snapped case must really put pixel centres on edges (exact: half-pixel grid)
+        edges = np.unique(np.sort(mesh.edges, axis=1), axis=0)
+        a, b = snapped[edges[:, 0]], snapped[edges[:, 1]]
+        jj, ii = np.meshgrid(np.arange(72) + 0.5, np.arange(60) + 0.5)
+        p = np.stack([jj.ravel(), ii.ravel()], -1)[:, None, :]
+        cross = (b - a)[..., 0] * (p - a)[..., 1] - (b - a)[..., 1] * (p - a)[..., 0]
+        within = ((p >= np.minimum(a, b)) & (p <= np.maximum(a, b))).all(-1)
+        on_edges = ((cross == 0) & within & (np.abs(b - a).sum(-1) > 0)).any(-1).sum()
+        assert on_edges >= {"cube": 8, "icosphere": 20}[name], (name, on_edges)
 
 
 def check_both_windings(impl):
@@ -359,21 +361,22 @@ def check_both_windings(impl):
 
 
 def check_depth_and_barycentrics(impl):
-    xy = np.array([[1.0, 1.0], [15.0, 1.0], [1.0, 15.0], [15.0, 15.0], [2.0, 14.0],
-                   [14.0, 2.0]])
-    faces = np.array([[0, 1, 2], [3, 4, 5]])  # overlap in the middle band
+    xy = np.array([[1.0, 1.0], [15.0, 1.0], [1.0, 15.0], [3.0, 3.0], [14.0, 3.0],
+                   [3.0, 14.0]])
+    faces = np.array([[0, 1, 2], [3, 4, 5]])  # the second lies inside the first
     for far, near in [(0, 1), (1, 0)]:
         depth = np.zeros(6)
         depth[faces[far]] = 0.7
         depth[faces[near]] = 0.3
         face_id, bary, zbuf = impl.rasterize(xy, depth, faces, 16, 16)
-        assert face_id[7, 7] == near and face_id[8, 8] == near
-        assert zbuf[7, 7] == pytest.approx(0.3)
+        assert face_id[5, 5] == near and face_id[9, 4] == near
+        assert zbuf[5, 5] == pytest.approx(0.3)
+        assert face_id[1, 12] == 0  # only the big one there
         assert face_id[0, 0] == -1 and np.isinf(zbuf[0, 0]) and np.all(bary[0, 0] == 0)
     face_id, _, _ = impl.rasterize(xy, np.full(6, 0.5), faces, 16, 16)
-    assert face_id[7, 7] == 0 and face_id[8, 8] == 0  # equal depth: the lower index
+    assert face_id[5, 5] == 0 and face_id[9, 4] == 0  # equal depth: the lower index
     face_id, _, _ = impl.rasterize(xy, np.full(6, 0.5), faces[::-1], 16, 16)
-    assert face_id[7, 7] == 0  # again the lower index, now the other triangle
+    assert face_id[5, 5] == 0  # again the lower index, now the other triangle
     # Two crossing slanted triangles: per pixel the one whose plane is nearer at the centre.
     xy = np.array([[0.0, 0.0], [20.0, 0.0], [0.0, 20.0], [20.0, 20.0], [0.0, 20.0],
                    [20.0, 0.0]])
@@ -383,8 +386,6 @@ def check_depth_and_barycentrics(impl):
     jj, ii = np.meshgrid(np.arange(20) + 0.5, np.arange(20) + 0.5)
     z0 = 0.1 + 0.8 * jj / 20  # plane of face 0 (hand-derived)
     z1 = 0.1 + 0.8 * (20 - jj) / 20  # plane of face 1
-    both = (jj + ii < 20) & (jj + ii > 20)  # never: the two only overlap on the diagonal
-    assert not both.any()
     in0 = jj + ii < 20
     in1 = jj + ii > 20
     np.testing.assert_allclose(zbuf[in0], z0[in0], atol=1e-12)
@@ -428,10 +429,9 @@ def check_extremes(impl):
     # no faces at all, and a one-pixel image
     face_id, bary, zbuf = impl.rasterize(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3), int), 3, 2)
     assert face_id.shape == (2, 3) and bary.shape == (2, 3, 3) and np.all(face_id == -1)
-    face_id, _, _ = impl.rasterize([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], np.zeros(3), [[0, 1, 2]],
+    face_id, _, _ = impl.rasterize([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]], np.zeros(3), [[0, 1, 2]],
                                    1, 1)
-    assert face_id.shape == (1, 1) and face_id[0, 0] == 0  # (0.5, 0.5) is on the hypotenuse: a
-    # right edge? no: x + y = 1 bounds it from below-right, so only the "top-left" rule decides.
+    assert face_id.shape == (1, 1) and face_id[0, 0] == 0
 
 
 def check_pure_and_validates(impl):
@@ -464,7 +464,9 @@ def check_near_clip_inside_box(impl):
     # exit point of each ray from the box: the nearest of the three slab exits
     t_exit = np.min((np.sign(rays) - cam.eye) / rays, axis=-1)
     hit = cam.eye + t_exit[..., None] * rays
-    tol = 4 * pixel_footprint(cam, 3.0) * SNAP_PX * 50  # grazing walls stretch a pixel
+    # A pixel spans up to ~0.26 here (walls ~2.2 away); snapping moves a sample by 1/512 of
+    # it, and a wall seen at a grazing angle stretches that about fourfold (measured: 3.6e-4).
+    tol = 4 * pixel_footprint(cam, 2.2) * SNAP_PX / 2
     np.testing.assert_allclose(gb["position"], hit, atol=tol)
     axis = np.argmax(np.abs(hit), axis=-1)
     normal = np.zeros_like(hit)
@@ -500,7 +502,7 @@ def check_perspective_correct_quad(impl):
     assert gb["mask"][margin].all() and not gb["mask"][~expected].any()
     got = np.einsum("hwk,hwkc->hwc", gb["bary"], uv[faces[gb["face_id"]]])
     # snapping moves a sample by up to 1/512 pixel; at the far end a pixel spans ~0.06 in v
-    uv_tol = 1e-3
+    uv_tol = 1e-3  # (measured: 2.2e-4)
     np.testing.assert_allclose(got[margin], coef[margin], atol=uv_tol)
     # the checkerboard (8 x 8) of the interpolated coordinates matches the analytic one
     board = (np.floor(8 * coef[..., 0]) + np.floor(8 * coef[..., 1])) % 2
@@ -508,7 +510,7 @@ def check_perspective_correct_quad(impl):
     away = margin & (np.abs(8 * coef - np.round(8 * coef)) > 0.05).all(-1)
     assert away.sum() > 100
     assert np.array_equal(board[away], mine[away])
-    pos_tol = 0.02
+    pos_tol = 5e-3  # a far pixel spans ~0.3 world units along the quad (measured: 1.1e-3)
     np.testing.assert_allclose(gb["position"][margin], hit[margin], atol=pos_tol)
 
 
@@ -554,7 +556,8 @@ def check_far_plane(impl):
 
 def flat_white_wall(left_px, cam):
     """A wall at z = -1 filling the image right of pixel x = left_px (camera at the origin)."""
-    x = left_px / cam.width * 2 - 1  # fov 90, aspect 1: x_ndc = x_world at distance 1
+    aspect = cam.width / cam.height  # fov 90: x_ndc = x_world / aspect at distance 1
+    x = (left_px / cam.width * 2 - 1) * aspect
     vertices = np.array([[x, -3, -1], [4, -3, -1], [4, 3, -1], [x, 3, -1]])
     return mesh_object(vertices, [[0, 1, 2], [0, 2, 3]], albedo=(1.0, 1.0, 1.0), ambient=1.0,
                        model="lambert")
@@ -735,8 +738,8 @@ def test_clip_near_cases():
 def test_stub_has_solution_regions():
     from autograder.stubs import make_stub
 
-    stub = make_stub(open(REF.__file__).read(), "solutions/pipeline.py")
+    stub = make_stub(Path(REF.__file__).read_text(), "solutions/pipeline.py")
     for name in ("look_at", "perspective", "project", "edge_function", "rasterize",
                  "perspective_correct", "clip_near", "viewport", "perspective_divide"):
-        assert f'raise NotImplementedError("{name}:' in stub or f"raise NotImplementedError('{name}:" in stub, name
+        assert any(f"raise NotImplementedError({q}{name}:" in stub for q in "'\""), name
     assert "_top_left" not in stub and "minimum.at" not in stub

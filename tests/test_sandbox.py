@@ -15,7 +15,6 @@ import secrets
 import shutil
 import socket
 import struct
-import time
 import types
 from pathlib import Path
 
@@ -37,9 +36,14 @@ from autograder.sandbox import protocol
 
 ATTACKS = Path(__file__).parent / "attacks"
 BEST = isolation_available()
-needs_bwrap = pytest.mark.skipif(
+_skip_without_bwrap = pytest.mark.skipif(
     BEST != BUBBLEWRAP, reason=f"bubblewrap is not usable here (best isolation: {BEST})"
 )
+
+
+def needs_bwrap(test):
+    """Marked `sandbox` (pyproject's marker) and skipped with the reason where bwrap fails."""
+    return pytest.mark.sandbox(_skip_without_bwrap(test))
 needs_root = pytest.mark.skipif(
     os.geteuid() != 0, reason="RLIMIT_NPROC is enforced only for runs started as root"
 )
@@ -337,7 +341,7 @@ def test_wrong_return_types():
     names = ["as_str", "as_none", "as_dict", "as_strings", "as_complex", "as_structured",
              "as_ragged", "too_many", "raises", "exits", "value", "missing"]
     result = run("wrong_types", [Call(n) for n in names] + [Call("as_nan"), Call("as_scalars")])
-    for name, call in zip(names, result.calls):
+    for name, call in zip(names, result.calls[: len(names)], strict=True):
         assert not call.ok and call.values == () and call.error, name
         assert "\n" not in call.error
     assert "ZeroDivisionError: student bug" in result.calls[names.index("raises")].error
@@ -511,3 +515,86 @@ def test_pickle_blob_is_refused_even_though_it_loads_with_pickles():
     assert _decode_trusting(blob)[0] == {"k": 1}
     with pytest.raises(ValueError):
         protocol.decode_array(blob)
+
+
+def test_file_size_limit():
+    limits = Limits(file_bytes=4 << 20)
+    result = run("memory_hog", [Call("disk_hog", ("/tmp/big" if BEST == BUBBLEWRAP else "big",)),
+                                Call("fine")], limits=limits)
+    assert not result.calls[0].ok and "File too large" in result.calls[0].error
+    assert result.calls[1].ok
+
+
+def test_cpu_limit_kills_the_worker():
+    limits = Limits(call_timeout_s=20.0, cpu_s=1)
+    result = run("infinite_loop", [Call("hang", (0,)), Call("good", (1,))], limits=limits)
+    assert not result.calls[0].timed_out and "SIGXCPU" in result.calls[0].error
+    assert float(values(result.calls[1])[0]) == 2.0
+
+
+@needs_root
+@needs_bwrap
+def test_worker_runs_unprivileged():
+    result = run("processes", [Call("whoami")])
+    uid, euid, caps, no_new_privs = values(result.calls[0])[0]
+    assert uid != 0 and euid != 0 and caps == 0 and no_new_privs == 1
+
+
+def _load_worker():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lightlab_sandbox_worker",
+                                                  Path(protocol.__file__).with_name("worker.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # trusted code; main() runs only as __main__
+    return module
+
+
+def check_to_blobs(to_blobs):
+    """Numbers convert exactly; a hostile object is refused without running its methods."""
+    blobs, problem = to_blobs((np.arange(3.0), [1, 2], 2.5), np)
+    assert problem is None and len(blobs) == 3
+    np.testing.assert_array_equal(protocol.decode_array(blobs[1]), [1, 2])
+    touched = []
+
+    class Hostile:
+        __class__ = property(lambda self: np.ndarray)  # isinstance() would believe this
+
+        def __array__(self, dtype=None, copy=None):
+            touched.append("__array__")
+            return np.zeros(3)
+
+        def __len__(self):
+            touched.append("__len__")
+            return 3
+
+        def __getitem__(self, index):
+            touched.append("__getitem__")
+            return 0.0
+
+    for hostile in (Hostile(), [1.0, Hostile()]):
+        blobs, problem = to_blobs(hostile, np)
+        assert blobs is None and "not a numeric array" in problem, problem
+    assert touched == [], touched
+
+
+def _to_blobs_naive(result, np_):
+    items = result if isinstance(result, (tuple, list)) else (result,)
+    blobs = []
+    for item in items:
+        array = np_.asarray(item)
+        if array.dtype.kind not in "biuf":
+            return None, "not a numeric array"
+        buf = io.BytesIO()
+        np_.save(buf, array)
+        blobs.append(buf.getvalue())
+    return blobs, None
+
+
+def test_worker_conversion_passes_on_the_real_code():
+    check_to_blobs(_load_worker()._to_blobs)
+
+
+def test_worker_conversion_mutant_is_rejected():
+    with pytest.raises(AssertionError):
+        check_to_blobs(_to_blobs_naive)

@@ -128,9 +128,25 @@ def fmt(x, limit: int = 6) -> str:
         v = a.item()
         return f"{v:.6g}" if isinstance(v, float) else repr(v)
     if a.size <= limit:
-        with np.printoptions(precision=6, suppress=True):
-            return np.array2string(a, separator=", ").replace("\n", "")
+        return _nested(a)
     return f"array of shape {a.shape}"
+
+
+def _scalar(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    x = float(v)
+    return "0" if x == 0 else f"{x:.6g}"
+
+
+def _nested(a: np.ndarray) -> str:
+    """``[[1, 2], [3, 4]]``-style text, independent of NumPy's global print options (which
+    other threads may change while grading in parallel)."""
+    if a.ndim == 0:
+        return _scalar(a.item())
+    return "[" + ", ".join(_nested(x) for x in a) + "]"
 
 
 def value(result, index: int = 0, what: str = "the result") -> np.ndarray:

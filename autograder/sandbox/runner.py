@@ -604,7 +604,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
     # so a frame prepared in advance (say by a thread started in an earlier call) is caught.
     ids = [_request_id() for _ in calls]
     payloads = [encode_request(rid, "call", function=c.function, args=c.args, kwargs=c.kwargs)
-                for rid, c in zip(ids, calls)]
+                for rid, c in zip(ids, calls, strict=True)]
 
     run = _Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s

@@ -14,3 +14,11 @@ def bytes_hog():
 
 def fine():
     return np.arange(3.0)
+
+
+def disk_hog(path):
+    """Writes 32 MiB into one file (beyond RLIMIT_FSIZE in the tests)."""
+    with open(path, "wb") as handle:
+        for _ in range(32):
+            handle.write(b"\0" * (1 << 20))
+    return np.ones(1)

@@ -45,3 +45,10 @@ def fork_bomb(n):
             os._exit(0)
         started += 1
     return np.array([started])
+
+
+def whoami():
+    """[real uid, effective uid, effective capabilities as int, no_new_privs]."""
+    status = dict(line.split(":", 1) for line in open("/proc/self/status").read().splitlines())
+    return np.array([os.getuid(), os.geteuid(), int(status["CapEff"].strip(), 16),
+                     int(status["NoNewPrivs"].strip())], dtype=np.int64)

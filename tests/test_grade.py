@@ -1,0 +1,203 @@
+"""lightlab grade / report / check: files on disk, resumability, determinism, bad arguments."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from autograder import EXAMPLES_DIR, ROOT, rubric
+from autograder import results as res
+from autograder.checks import CheckResult, SubmissionRun
+
+LIGHTLAB = [sys.executable, "-c", "import sys; from autograder.cli import main; sys.exit(main())"]
+GRADESCOPE_VISIBILITY = {"hidden", "after_due_date", "after_published", "visible"}
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.reader(fh))
+
+
+def lightlab(*args, cwd=None):
+    return subprocess.run([*LIGHTLAB, *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or ROOT, timeout=300)
+
+
+def _fake_run(scores=(("color", 1.5), ("cel", 0.0))):
+    results = tuple(CheckResult(f"{s}.x{i}", s, f"x{i}", f"check {i} <b>", i == 0, 2.0, v,
+                                f"expected 1, got <script>{i}</script>")
+                    for i, (s, v) in enumerate(scores))
+    return SubmissionRun(results, "bubblewrap", {"color": "<hello> & bye"},
+                         {"pipeline": "pipeline.py not found"}, 0.1)
+
+
+# ---- results.json and grades.csv ------------------------------------------------------------------
+
+
+def test_results_json_has_gradescope_fields(tmp_path):
+    data = res.write_student(tmp_path, "s1", _fake_run())
+    on_disk = json.loads((tmp_path / "s1" / "results.json").read_text())
+    assert on_disk == data
+    assert data["score"] == 1.5
+    assert data["visibility"] in GRADESCOPE_VISIBILITY
+    assert data["stdout_visibility"] in GRADESCOPE_VISIBILITY
+    for t in data["tests"]:
+        assert {"name", "score", "max_score", "output"} <= set(t)
+        assert t["visibility"] in GRADESCOPE_VISIBILITY
+    assert [t["visibility"] for t in data["tests"]] == [rubric.PUBLIC_VISIBILITY,
+                                                         rubric.HIDDEN_VISIBILITY]
+    assert sum(t["score"] for t in data["tests"]) == data["score"]
+
+
+def test_atomic_write_leaves_no_temporary_files(tmp_path):
+    res.write_text_atomic(tmp_path / "a.txt", "one")
+    res.write_text_atomic(tmp_path / "a.txt", "two")
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+    assert (tmp_path / "a.txt").read_text() == "two"
+
+
+def test_partial_or_foreign_results_are_not_complete(tmp_path):
+    res.write_student(tmp_path, "good", _fake_run())
+    (tmp_path / "cut").mkdir()
+    full = (tmp_path / "good" / "results.json").read_text()
+    (tmp_path / "cut" / "results.json").write_text(full[: len(full) // 2])  # a torn write
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "results.json").write_text('{"tests": [], "score": 3}')
+    assert res.is_complete(tmp_path, "good")
+    assert not res.is_complete(tmp_path, "cut")
+    assert not res.is_complete(tmp_path, "foreign")
+    assert not res.is_complete(tmp_path, "absent")
+    res.write_grades_csv(tmp_path, ["good", "cut", "foreign", "absent", "good"])
+    rows = read_csv(tmp_path / "grades.csv")
+    assert rows[0] == list(res.CSV_HEADER)
+    assert [r[0] for r in rows[1:]] == ["good"]  # once, and only the complete one
+
+
+def test_grades_csv_has_one_row_per_student_and_the_header(tmp_path):
+    for s in ("b", "a"):
+        res.write_student(tmp_path, s, _fake_run())
+    res.write_grades_csv(tmp_path, {"a", "b"})
+    rows = read_csv(tmp_path / "grades.csv")
+    assert rows[0] == ["student", "color", "normals", "diffuse", "specular", "cel", "pipeline",
+                       "total"]
+    assert rows[1:] == [["a", "1.5", "0", "0", "0", "0", "0", "1.5"],
+                        ["b", "1.5", "0", "0", "0", "0", "0", "1.5"]]
+
+
+def test_report_escapes_everything_from_the_student(tmp_path):
+    res.write_student(tmp_path, "s1", _fake_run())
+    html = (tmp_path / "s1" / "report.html").read_text()
+    assert "<script>" not in html
+    assert "&lt;script&gt;0&lt;/script&gt;" in html
+    assert "&lt;hello&gt; &amp; bye" in html
+    assert "bubblewrap" in html and "pipeline.py not found" in html
+
+
+# ---- command-line arguments -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("make_args", [
+    lambda t: ["grade", t / "missing", "--out", t / "out"],
+    lambda t: ["grade", t / "subs", "--out", t / "subs" / "out"],
+    lambda t: ["grade", t / "subs", "--out", t / "subs"],
+    lambda t: ["grade", t / "subs", "--out", t / "file.txt"],
+    lambda t: ["grade", t / "subs", "--out", t / "out", "--jobs", "0"],
+    lambda t: ["report", t / "missing"],
+    lambda t: ["check", t / "missing"],
+])
+def test_bad_arguments_give_one_line_and_exit_2(tmp_path, make_args):
+    (tmp_path / "subs").mkdir()
+    (tmp_path / "file.txt").write_text("x")
+    p = lightlab(*make_args(tmp_path))
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+# ---- the whole sample class (slow) ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    base = tmp_path_factory.mktemp("class")
+    subs = base / "subs"
+    shutil.copytree(EXAMPLES_DIR / "class", subs)
+    (subs / "bad name!").mkdir()                     # an unacceptable id: skipped, not fatal
+    (subs / "bad name!" / "color.py").write_text("x = 1\n")
+    (subs / "notes.txt").write_text("not a submission")
+    out = base / "out"
+    p = lightlab("grade", subs, "--out", out, "--jobs", "2")
+    return subs, out, p
+
+
+@pytest.mark.slow
+def test_sample_class_grades_and_exits_zero(graded):
+    subs, out, p = graded
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    table = read_csv(out / "grades.csv")
+    rows = {r[0]: dict(zip(table[0], r, strict=True)) for r in table[1:]}
+    assert set(rows) == {"perfect", "gamma_shortcuts", "sign_slips", "raster_trouble",
+                         "partial", "crashy"}
+    assert float(rows["perfect"]["total"]) == 100
+    for who in ("gamma_shortcuts", "sign_slips", "raster_trouble"):
+        assert 0 < float(rows[who]["total"]) < 100
+    assert float(rows["partial"]["normals"]) == 0 and float(rows["partial"]["color"]) == 15
+    assert float(rows["crashy"]["color"]) == 0 and float(rows["crashy"]["cel"]) == 0
+    for r in rows.values():
+        parts = sum(float(r[s]) for s in rubric.SECTION_MAX)
+        assert float(r["total"]) == pytest.approx(parts, abs=0.011)
+    report = (out / "raster_trouble" / "report.html").read_text()
+    assert report.count("data:image/png;base64,") >= 3 * 9
+    assert "<script>alert" not in (out / "crashy" / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_regrading_is_identical_and_resume_skips_complete_students(graded, tmp_path):
+    subs, out, _ = graded
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    os.remove(again / "sign_slips" / "results.json")     # as if killed while writing it
+    (again / "grades.csv").write_text("garbage\n")
+    p = lightlab("grade", subs, "--out", again)
+    assert p.returncode == 0, p.stderr
+    assert "1 graded, 5 already graded" in p.stdout
+    assert (again / "grades.csv").read_text() == (out / "grades.csv").read_text()
+    assert (again / "sign_slips" / "results.json").read_text() == \
+        (out / "sign_slips" / "results.json").read_text()
+    forced = lightlab("grade", subs, "--out", again, "--force", "--jobs", "2")
+    assert "6 graded" in forced.stdout
+    for s in ("perfect", "crashy", "raster_trouble"):
+        assert (again / s / "results.json").read_text() == (out / s / "results.json").read_text()
+
+
+@pytest.mark.slow
+def test_report_command_rebuilds_reports(graded, tmp_path):
+    _, out, _ = graded
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    before = (copy / "perfect" / "report.html").read_text()
+    (copy / "perfect" / "report.html").unlink()
+    p = lightlab("report", copy)
+    assert p.returncode == 0, p.stderr
+    assert (copy / "perfect" / "report.html").read_text() == before
+
+
+@pytest.mark.slow
+def test_selfcheck_runs_the_public_checks():
+    p = lightlab("check", EXAMPLES_DIR / "class" / "perfect")
+    assert p.returncode == 0, p.stderr
+    n_public = sum(1 for line in p.stdout.splitlines() if line.strip().startswith("PASS"))
+    from autograder.checks import public_checks
+
+    assert n_public == len(public_checks())
+    assert "FAIL" not in p.stdout
+    partial = lightlab("check", EXAMPLES_DIR / "class" / "sign_slips", "--section", "cel")
+    assert partial.returncode == 0 and "FAIL" in partial.stdout
