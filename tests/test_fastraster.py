@@ -178,6 +178,11 @@ def check_matches_reference_soups(impl):
         for grid in (None, 4):
             args = _soup(seed, grid=grid)
             _same(impl.rasterize(*args), pipeline.rasterize(*args), f"soup {seed} grid {grid}")
+    # Huge triangles reaching far off-screen (as near-plane clipping makes): beyond the range
+    # where the edge functions are exact, the same operations must still round the same way.
+    for seed, spread in ((7, 1e4), (8, 1e7), (9, 1e13)):
+        args = _soup(seed, n=20, spread=spread)
+        _same(impl.rasterize(*args), pipeline.rasterize(*args), f"soup {seed} spread {spread}")
 
 
 def check_matches_reference_meshes(impl):
@@ -417,3 +422,22 @@ def test_degenerate_and_non_finite_draw_nothing():
 def test_matches_reference_property(seed, grid, spread, n):
     args = _soup(seed, n=n, width=23, height=17, grid=grid, spread=spread)
     _same(fastraster.rasterize(*args), pipeline.rasterize(*args), "random soup")
+
+
+def test_renderer_gbuffer_identical_with_either_rasterizer():
+    """Through the renderer: every G-buffer entry is the same with the compiled kernel, on a
+    scene with a flat-shaded mesh and a ground quad cut by the near plane."""
+    from autograder import scene as S
+
+    scene = S.Scene(
+        S.Camera(eye=(0.5, 2.5, 3), target=(0, 0, 0), fov_y_deg=50.0, width=48, height=36),
+        (S.icosphere(2, smooth=False),
+         S.quad((20, 20), transform=S.compose(center=(0, -1, 0), rotate_deg=(-90, 0, 0)))),
+        (S.DirectionalLight(direction=(0, -1, -1)),),
+    )
+    for samples in (1, 4):
+        ours = pipeline.gbuffer(scene, samples=samples, rasterizer=fastraster.rasterize)
+        theirs = pipeline.gbuffer(scene, samples=samples)
+        assert ours.keys() == theirs.keys()
+        for key in theirs:
+            assert np.array_equal(ours[key], theirs[key]), key

@@ -743,3 +743,86 @@ def test_stub_has_solution_regions():
                  "perspective_correct", "clip_near", "viewport", "perspective_divide"):
         assert any(f"raise NotImplementedError({q}{name}:" in stub for q in "'\""), name
     assert "_top_left" not in stub and "minimum.at" not in stub
+
+
+def test_shade_gbuffer_materials_and_objects():
+    """The glue hands each object's material and each light to the 7.3-7.5 functions."""
+    from solutions.cel import cel_shade
+    from solutions.diffuse import directional_light_vector, normalize, point_light_vector
+    from solutions.diffuse import spot_light_factor
+    from solutions.specular import shade
+
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    box = trimesh.creation.box(extents=(6, 6, 0.5))
+    cam = camera((0.5, 0.8, 4.0), (0, 0, 0), width=28, height=24)
+    objects = [
+        mesh_object(sphere.vertices + [-0.8, 0, 0], sphere.faces, sphere.vertex_normals,
+                    albedo=(0.9, 0.2, 0.1), ambient=0.1, model="lambert"),
+        mesh_object(sphere.vertices * 0.8 + [0.9, 0, 0.2], sphere.faces, None,
+                    albedo=(0.1, 0.5, 0.9), ambient=0.05, ks=0.7, shininess=12.0, model="phong"),
+        mesh_object(box.vertices + [0, 0, -1.5], box.faces, None, albedo=(0.6, 0.6, 0.3),
+                    ambient=0.2, ks=0.3, shininess=50.0, model="blinn"),
+    ]
+    two = [NS(kind="directional", direction=(-1.0, -1.0, -0.5), color=(1.0, 0.9, 0.8),
+              intensity=0.8),
+           NS(kind="point", position=(2.0, 3.0, 2.0), color=(0.3, 0.3, 1.0), intensity=2.0)]
+    sc = scene(cam, objects, two, background=(0.05, 0.1, 0.15))
+    gb = REF.gbuffer(sc)
+    img = REF.shade_gbuffer(sc, gb)
+    m = gb["mask"]
+    assert set(np.unique(gb["object_id"][m])) == {0, 1, 2}
+    n, p, oid = gb["normal"][m], gb["position"][m], gb["object_id"][m]
+    v = normalize(cam.eye - p)
+    ls = [(directional_light_vector(two[0].direction, p), 0.8 * np.array(two[0].color)),
+          (point_light_vector(two[1].position, p), 2.0 * np.array(two[1].color))]
+    expected = np.zeros_like(p)
+    for i, obj in enumerate(objects):
+        mt, sel = obj.material, oid == i
+        for k, (l, rad) in enumerate(ls):  # the ambient term once, with the first light
+            expected[sel] += shade(n[sel], l[sel], v[sel], albedo=mt.albedo, light_color=rad,
+                                   ambient=mt.ambient if k == 0 else 0.0, ks=mt.ks,
+                                   shininess=mt.shininess, model=mt.model)
+    np.testing.assert_allclose(img[m], expected, atol=1e-12)
+    np.testing.assert_allclose(img[~m], np.broadcast_to(sc.background, img[~m].shape))
+    # one spot light, a cel object among the others
+    objects[0] = mesh_object(sphere.vertices + [-0.8, 0, 0], sphere.faces, sphere.vertex_normals,
+                             albedo=(0.9, 0.2, 0.1), model="cel", n_tones=4, outline_width=0.3,
+                             line_color=(0.0, 0.0, 0.0))
+    spot = NS(kind="spot", position=(0.0, 3.0, 3.0), direction=(0.0, -1.0, -1.2), inner_deg=15.0,
+              outer_deg=35.0, color=(1.0, 1.0, 1.0), intensity=1.5)
+    sc = scene(cam, objects, [spot])
+    gb = REF.gbuffer(sc)
+    img = REF.shade_gbuffer(sc, gb)
+    m = gb["mask"]
+    n, p, oid = gb["normal"][m], gb["position"][m], gb["object_id"][m]
+    v = normalize(cam.eye - p)
+    l = point_light_vector(spot.position, p)
+    rad = 1.5 * spot_light_factor(l, spot.direction, 15.0, 35.0)[:, None] * np.ones(3)
+    expected = np.zeros_like(p)
+    sel = oid == 0
+    expected[sel] = cel_shade(n[sel], l[sel], v[sel], albedo=(0.9, 0.2, 0.1), n_tones=4,
+                              width=0.3, line_color=(0.0, 0.0, 0.0))
+    for i in (1, 2):
+        mt, sel = objects[i].material, oid == i
+        expected[sel] = shade(n[sel], l[sel], v[sel], albedo=mt.albedo, light_color=rad[sel],
+                              ambient=mt.ambient, ks=mt.ks, shininess=mt.shininess,
+                              model=mt.model)
+    np.testing.assert_allclose(img[m], expected, atol=1e-12)
+    assert (rad[:, 0] > 0).any() and (rad[:, 0] == 0).any()  # the cone edge is in view
+    with pytest.raises(ValueError):
+        REF.shade_gbuffer(scene(cam, objects, [spot, spot]), gb)  # cel needs exactly one light
+
+
+def test_gbuffer_objects_and_flat_normals():
+    """Two objects: the nearer wins per pixel; a flat object shows its face normals."""
+    box = trimesh.creation.box(extents=(1, 1, 1))
+    cam = camera((0.0, 0.0, 5.0), (0, 0, 0), fov=40, width=30, height=30)
+    front = mesh_object(box.vertices + [0.3, 0, 1.3], box.faces)  # flat
+    back = mesh_object(box.vertices * 3, box.faces)
+    gb = REF.gbuffer(scene(cam, [back, front]))
+    # the front cube's face z = 1.5 faces the camera: normal (0, 0, 1), object 1
+    centre = gb["object_id"][15, 16], gb["normal"][15, 16]
+    assert centre[0] == 1 and np.allclose(centre[1], [0, 0, 1])
+    assert gb["object_id"][15, 2] == 0 and np.allclose(gb["normal"][15, 2], [0, 0, 1])
+    assert gb["position"][15, 2, 2] == pytest.approx(1.5)
+    assert gb["face_id"][15, 16] in np.flatnonzero(box.face_normals[:, 2] > 0.99)
