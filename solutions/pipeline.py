@@ -725,54 +725,6 @@ def perspective_correct(bary, w):
 # functions of 7.2-7.5, so a student's own modules render with it unchanged.
 
 
-def _probe(name):
-    """Call one course function on a tiny valid input (module globals: a student's own)."""
-    if name == "look_at":
-        look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-    elif name == "perspective":
-        perspective(60.0, 1.0, 0.1, 10.0)
-    elif name == "perspective_divide":
-        perspective_divide(np.array([[0.0, 0.0, 0.0, 1.0]]))
-    elif name == "viewport":
-        viewport(np.zeros((1, 3)), 2, 2)
-    elif name == "clip_near":
-        clip_near(np.tile([0.0, 0.0, 0.0, 1.0], (1, 3, 1)))
-    elif name == "rasterize":
-        rasterize(np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]), np.zeros(3),
-                  np.array([[0, 1, 2]]), 1, 1)
-    elif name == "perspective_correct":
-        perspective_correct(np.full((1, 3), 1.0 / 3.0), np.ones((1, 3)))
-    elif name == "normalize":
-        from .diffuse import normalize
-
-        normalize(np.array([1.0, 0.0, 0.0]))
-    elif name == "shade":
-        from .specular import shade
-
-        unit = np.array([0.0, 0.0, 1.0])
-        shade(unit, unit, unit, albedo=(1.0, 1.0, 1.0))
-
-
-def _require(caller, names):
-    """Say which course function a renderer stage still waits for.
-
-    In the students' stubs the glue below is complete, but the functions it calls are not:
-    this raises ``NotImplementedError`` naming the first one still missing, before any other
-    error could hide it. Any other failure of a probe is left to the real call.
-    """
-    for name in names:
-        try:
-            _probe(name)
-        except NotImplementedError as exc:
-            raise NotImplementedError(f"{caller} needs {name} first ({exc})") from None
-        except Exception:  # noqa: BLE001 - a probe only looks for stubs
-            pass
-
-
-_GEOMETRY_STAGES = ("look_at", "perspective", "clip_near", "perspective_divide", "viewport",
-                    "perspective_correct")
-
-
 def _samples_factor(samples):
     if isinstance(samples, bool) or samples not in SUPERSAMPLING:
         valid = ", ".join(str(s) for s in SUPERSAMPLING)
@@ -783,7 +735,6 @@ def _samples_factor(samples):
 def camera_matrix(camera):
     """``perspective @ look_at`` of a scene camera (duck-typed: eye, target, up, fov_y_deg,
     near, far, width, height)."""
-    _require("camera_matrix", ("look_at", "perspective"))
     view = look_at(camera.eye, camera.target, camera.up)
     proj = perspective(camera.fov_y_deg, camera.width / camera.height, camera.near, camera.far)
     return proj @ view
@@ -899,7 +850,6 @@ def gbuffer(scene, *, samples=1, rasterizer=None):
         background; ``bary (H, W, 3) float64`` perspective-correct weights of the face's three
         vertices at the pixel (used for Gouraud shading). Zero on background unless stated.
     """
-    _require("gbuffer", _GEOMETRY_STAGES + (() if rasterizer is not None else ("rasterize",)))
     k = _samples_factor(samples)
     camera = scene.camera
     width, height = int(camera.width) * k, int(camera.height) * k
@@ -957,7 +907,6 @@ def view_vectors(scene, position, mask=None):
     """
     from .diffuse import normalize
 
-    _require("view_vectors", ("normalize",))
     position = _as_array(position, "position", last=3)
     v = normalize(np.asarray(scene.camera.eye, dtype=np.float64) - position)
     if mask is not None:
@@ -990,7 +939,6 @@ def light_vectors(light, position):
     """
     from .diffuse import directional_light_vector, point_light_vector, spot_light_factor
 
-    _require("light_vectors", ("normalize",))
     position = _as_array(position, "position", last=3)
     strength = np.asarray(light.color, dtype=np.float64) * float(light.intensity)
     kind = getattr(light, "kind", None)
@@ -1069,7 +1017,6 @@ def shade_gbuffer(scene, gb):
     ndarray of shape (H, W, 3), float64
         Linear RGB; the background colour outside the mask.
     """
-    _require("shade_gbuffer", ("normalize", "shade"))
     mask = np.asarray(gb["mask"], dtype=bool)
     image = np.zeros(mask.shape + (3,))
     image[:] = np.asarray(scene.background, dtype=np.float64)
@@ -1137,7 +1084,6 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None):
     ndarray of shape (camera.height, camera.width, 3), float64
         Linear RGB (may exceed 1; encode with ``color.encode_srgb8``).
     """
-    _require("render", ("normalize", "shade"))
     k = _samples_factor(samples)
     if shading not in SHADING_MODES:
         valid = ", ".join(repr(s) for s in SHADING_MODES)

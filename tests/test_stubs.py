@@ -161,15 +161,30 @@ def test_real_stub_keeps_interface_and_drops_solutions(name):
     assert got == ref
 
 
-CALL_EVERY_FUNCTION = r"""
+def _exercise_functions(source: str) -> set[str]:
+    """Public top-level functions of a reference module whose body holds a solution region.
+
+    Only these are exercises; other public functions (the renderer's glue in pipeline.py)
+    ship complete and simply fail through the stubs they call.
+    """
+    lines = source.splitlines()
+    out = set()
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
+            body = lines[node.lineno - 1 : node.end_lineno]
+            if any(line.strip().startswith(BEGIN) for line in body):
+                out.add(node.name)
+    return out
+
+
+CALL_FUNCTIONS = r"""
 import inspect, json, sys
 sys.path.insert(0, sys.argv[1])
 import importlib
 out = {}
 mod = importlib.import_module(sys.argv[2])
-for name, fn in vars(mod).items():
-    if name.startswith("_") or not inspect.isfunction(fn) or fn.__module__ != mod.__name__:
-        continue
+for name in json.loads(sys.argv[3]):
+    fn = getattr(mod, name)
     params = inspect.signature(fn).parameters.values()
     args = [None for p in params if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
     kwargs = {p.name: None for p in params if p.default is p.empty and p.kind is p.KEYWORD_ONLY}
@@ -185,16 +200,19 @@ print(json.dumps(out))
 
 
 @pytest.mark.parametrize("name", MODULES)
-def test_every_stub_function_raises_not_implemented(name, stub_submission):
+def test_every_exercise_function_raises_not_implemented(name, stub_submission):
     if not (stub_submission / f"{name}.py").exists():
         pytest.skip(f"chapters/{name}.py not generated yet")
+    exercises = sorted(_exercise_functions((SOLUTIONS_DIR / f"{name}.py").read_text()))
+    assert exercises, f"solutions/{name}.py has no exercise function"
     proc = subprocess.run(
-        [sys.executable, "-I", "-c", CALL_EVERY_FUNCTION, str(stub_submission), name],
+        [sys.executable, "-I", "-c", CALL_FUNCTIONS, str(stub_submission), name,
+         json.dumps(exercises)],
         capture_output=True, text=True, timeout=120, check=False,
     )
     assert proc.returncode == 0, proc.stderr
     results = json.loads(proc.stdout.splitlines()[-1])
-    assert results, f"no public function in chapters/{name}.py"
+    assert set(results) == set(exercises)
     not_stubbed = {k: v for k, v in results.items() if not v.startswith("stub: ")}
     assert not not_stubbed, not_stubbed
 
