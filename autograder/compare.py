@@ -23,7 +23,8 @@ D65_XY = np.array([0.3127, 0.3290])
 def _as_srgb8(name: str, image) -> np.ndarray:
     arr = np.asarray(image)
     if arr.ndim < 1 or arr.shape[-1] != 3:
-        raise ValueError(f"{name}: expected an srgb8 array of shape (..., 3), got shape {arr.shape}")
+        raise ValueError(f"{name}: expected an srgb8 array of shape (..., 3), got shape "
+                         f"{arr.shape}")
     if arr.dtype.kind not in "ui":
         raise TypeError(f"{name}: expected integer srgb8 values 0..255, got dtype {arr.dtype}")
     if arr.size and (arr.min() < 0 or arr.max() > 255):
@@ -51,7 +52,7 @@ def srgb8_to_lab(image) -> np.ndarray:
 
 
 def delta_e00(a, b) -> np.ndarray:
-    """Per-pixel CIEDE2000 difference of two ``srgb8`` images of the same shape (..., 3) -> (...)."""
+    """Per-pixel CIEDE2000 difference of two ``srgb8`` images of one shape (..., 3) -> (...)."""
     import colour
 
     a8, b8 = _as_srgb8("a", a), _as_srgb8("b", b)

@@ -274,7 +274,9 @@ def _encode_srgb8(linear: np.ndarray) -> np.ndarray:
 
 
 def _samples_factor(samples: int) -> int:
-    k = math.isqrt(int(samples)) if isinstance(samples, (int, np.integer)) else 0
+    if isinstance(samples, bool) or not isinstance(samples, int | np.integer):
+        raise ValueError(f"samples must be 1, 4 or 16, got {samples!r}")
+    k = math.isqrt(int(samples))
     if samples not in (1, 4, 16) or k * k != samples:
         raise ValueError(f"samples must be 1, 4 or 16, got {samples!r}")
     return k

@@ -38,7 +38,7 @@ def format_run(run, checks) -> str:
     mx = sum(r.max_points for r in run.results)
     lines.append(f"\npublic checks: {got:.2f} / {mx:.1f} points "
                  f"(the grader also runs hidden checks)")
-    for module, msg in sorted(run.module_errors.items()):
+    for _, msg in sorted(run.module_errors.items()):
         lines.append(f"note: {msg}")
     lines.append(f"your code ran in isolation: {run.isolation}")
     return "\n".join(lines).lstrip("\n")

@@ -163,6 +163,23 @@ def time_gl(scene, repeats):
     return 1e3 * statistics.median(times)
 
 
+CONFIGS = [(5, 512), (5, 1024), (6, 512), (6, 1024)]
+
+
+def gl_single_thread_times(repeats):
+    """{(subdivisions, size): ms} of llvmpipe restricted to one thread (LP_NUM_THREADS=1),
+    measured in a fresh process (Mesa reads the variable when the context is made)."""
+    env = {**os.environ, "LP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--gl-only",
+                           "--repeats", str(repeats)], env=env, capture_output=True, text=True,
+                          cwd=ROOT, check=False)
+    times = {}
+    for line in done.stdout.splitlines():
+        sub, size, ms = line.split()
+        times[int(sub), int(size)] = float(ms)
+    return times
+
+
 def numba_compile_times():
     """(cold compile s, cache load s) of the kernel, each measured in a fresh process."""
     if fastraster.BACKEND != "numba":
@@ -222,7 +239,8 @@ def analytic_sphere(scene, k=4):
     image[:] = np.asarray(scene.background, dtype=np.float64)
     image[hit] = shaded
     coverage = hit.reshape(height, k, width, k).any(axis=(1, 3))
-    return pipeline.downsample(image, k), coverage
+    box = image.reshape(height, k, width, k, 3).mean(axis=(1, 3))  # linear-light box filter
+    return box, coverage
 
 
 def delta_e_stats(srgb8, reference8, region):
@@ -243,8 +261,13 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="fewer repeats, the naive loop run once, accuracy at 256^2")
     parser.add_argument("--repeats", type=int, default=None, help="frames per configuration")
+    parser.add_argument("--gl-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     repeats = args.repeats or (3 if args.quick else 7)
+    if args.gl_only:  # the child process of gl_single_thread_times
+        for subdivisions, size in CONFIGS:
+            print(subdivisions, size, time_gl(standard_scene(subdivisions, size), repeats))
+        return 0
     naive_repeats = 1 if args.quick else 3
 
     gl_ok, gl_reason = glref.gl_available()
@@ -261,26 +284,31 @@ def main(argv=None) -> int:
         print(f"numba kernel: cold compile {compile_times[0]:.2f} s, cache load "
               f"{compile_times[1]:.2f} s (fresh processes; not in the frame times)\n")
 
+    gl_one = gl_single_thread_times(repeats) if gl_ok else {}
     header = (f"{'mesh':>10} {'size':>5} {'renderer':>22} {'raster':>8} {'resolve':>8} "
-              f"{'shade':>8} {'encode':>8} {'total ms':>9} {'x llvmpipe':>10}")
+              f"{'shade':>8} {'encode':>8} {'total ms':>9} {'x llvmpipe':>10} {'x 1 thread':>10}")
     print(header)
     print("-" * len(header))
-    for subdivisions in (5, 6):
-        for size in (512, 1024):
-            scene = standard_scene(subdivisions, size)
-            faces = len(scene.objects[0].faces)
-            gl_ms = time_gl(scene, repeats) if gl_ok else None
-            rows = [("lightlab + naive loop", naive_rasterize, naive_repeats),
-                    ("lightlab + reference", pipeline.rasterize, repeats),
-                    ("lightlab + numba", fastraster.rasterize, repeats)]
-            for name, rasterize, n in rows:
-                raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
-                ratio = f"{total / gl_ms:10.1f}" if gl_ms else f"{'-':>10}"
-                print(f"{f'ico{subdivisions} {faces}':>10} {size:>5} {name:>22} {raster:8.1f} "
-                      f"{resolve:8.1f} {shade:8.1f} {encode:8.1f} {total:9.1f} {ratio}")
-            if gl_ms:
-                print(f"{f'ico{subdivisions} {faces}':>10} {size:>5} {'llvmpipe (moderngl)':>22} "
-                      f"{'':>8} {'':>8} {'':>8} {'':>8} {gl_ms:9.1f} {1.0:10.1f}")
+    for subdivisions, size in CONFIGS:
+        scene = standard_scene(subdivisions, size)
+        mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
+        gl_ms = time_gl(scene, repeats) if gl_ok else None
+        one = gl_one.get((subdivisions, size))
+
+        def ratios(total, gl_ms=gl_ms, one=one):
+            return "".join(f"{total / ms:10.1f}" if ms else f"{'-':>10}" for ms in (gl_ms, one))
+
+        rows = [("lightlab + naive loop", naive_rasterize, naive_repeats),
+                ("lightlab + reference", pipeline.rasterize, repeats),
+                ("lightlab + numba", fastraster.rasterize, repeats)]
+        for name, rasterize, n in rows:
+            raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
+            print(f"{mesh:>10} {size:>5} {name:>22} {raster:8.1f} {resolve:8.1f} {shade:8.1f} "
+                  f"{encode:8.1f} {total:9.1f}{ratios(total)}")
+        for name, ms in (("llvmpipe (moderngl)", gl_ms), ("llvmpipe, 1 thread", one)):
+            if ms:
+                print(f"{mesh:>10} {size:>5} {name:>22} {'':>8} {'':>8} {'':>8} {'':>8} "
+                      f"{ms:9.1f}{ratios(ms)}")
     print()
 
     size = 256 if args.quick else 512

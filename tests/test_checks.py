@@ -36,7 +36,7 @@ def _grade(folder, checks):
     return run, run.section_scores()
 
 
-# ---- the rubric -----------------------------------------------------------------------------
+# ---- the rubric ----
 
 
 def test_rubric_points_add_up_to_the_csv_columns(checks):
@@ -82,7 +82,7 @@ def test_public_checks_cover_every_section():
     assert {c.section for c in public_checks()} == set(MODULES)
 
 
-# ---- full marks and zero marks -------------------------------------------------------------------
+# ---- full marks and zero marks ----
 
 
 def _assert_full(run):
@@ -199,7 +199,7 @@ def test_correct_variants_score_full(reference_submission, tmp_path, checks):
     _assert_full(run)
 
 
-# ---- the catalogue of wrong implementations ------------------------------------------------------
+# ---- the catalogue of wrong implementations ----
 
 
 def _perfect_function(module, name):

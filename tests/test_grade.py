@@ -8,7 +8,6 @@ import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -38,7 +37,7 @@ def _fake_run(scores=(("color", 1.5), ("cel", 0.0))):
                          {"pipeline": "pipeline.py not found"}, 0.1)
 
 
-# ---- results.json and grades.csv ------------------------------------------------------------------
+# ---- results.json and grades.csv ----
 
 
 def test_results_json_has_gradescope_fields(tmp_path):
@@ -100,7 +99,7 @@ def test_report_escapes_everything_from_the_student(tmp_path):
     assert "bubblewrap" in html and "pipeline.py not found" in html
 
 
-# ---- command-line arguments -----------------------------------------------------------------------
+# ---- command-line arguments ----
 
 
 @pytest.mark.parametrize("make_args", [
@@ -121,7 +120,7 @@ def test_bad_arguments_give_one_line_and_exit_2(tmp_path, make_args):
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
-# ---- the whole sample class (slow) ------------------------------------------------------------------
+# ---- the whole sample class (slow) ----
 
 
 @pytest.fixture(scope="module")

@@ -112,9 +112,9 @@ def rng_for(check_id: str) -> np.random.Generator:
     return np.random.default_rng([rubric.SEED, zlib.crc32(check_id.encode())])
 
 
-# --------------------------------------------------------------------------------------------
+# --------
 # Judging returned values
-# --------------------------------------------------------------------------------------------
+# --------
 
 
 class Fail(Exception):

@@ -133,7 +133,7 @@ def _vertex_normals():
     ])
 
 
-# ---- orient_outward -------------------------------------------------------------------------
+# ---- orient_outward ----
 
 
 def _voxel_mesh(cells):

@@ -104,12 +104,14 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     by_module: dict[str, list[Check]] = {}
     for c in checks:
         by_module.setdefault(c.section, []).append(c)
-    for module in [m for m in MODULES if m in by_module] + [m for m in by_module if m not in MODULES]:
+    order = [m for m in MODULES if m in by_module] + [m for m in by_module if m not in MODULES]
+    for module in order:
         mchecks = by_module[module]
         if not (submission_dir / f"{module}.py").is_file():
             errors[module] = f"{module}.py not found in the submission"
             for c in mchecks:
-                outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check could not run")
+                outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check could "
+                                              f"not run")
             continue
         pending = [(c, c.calls, c.plan().evaluate) for c in mchecks]
         while pending:

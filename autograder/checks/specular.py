@@ -136,7 +136,7 @@ def _shade():
     return cases_plan(cases)
 
 
-# ---- renders --------------------------------------------------------------------------------
+# ---- renders ----
 
 
 def _specular_render(scn, fname, what):

@@ -1,4 +1,3 @@
 """sample student 'crashy': this module fails on import."""
-import numpy as np
 
 raise RuntimeError("half-finished: I will fix this tomorrow")

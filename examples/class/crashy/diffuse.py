@@ -1,8 +1,8 @@
 """sample student 'crashy': prints a lot; lambert returns NaN."""
 print("<script>alert(1)</script> debugging output " * 50)
-import math
+import math  # noqa: E402
 
-import numpy as np
+import numpy as np  # noqa: E402
 
 
 def _float(x):

@@ -1,4 +1,5 @@
-"""sample student 'gamma_shortcuts': pow(1/2.2) instead of the sRGB curve, unclamped lambert, unnormalised half vector."""
+"""sample student 'gamma_shortcuts': pow(1/2.2) instead of the sRGB curve, unclamped
+lambert, unnormalised half vector."""
 import numpy as np
 
 WEIGHTS = np.array([0.2126, 0.7152, 0.0722])

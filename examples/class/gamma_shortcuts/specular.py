@@ -1,7 +1,7 @@
 """7.4 specular lighting (sample class: 'perfect')."""
 import numpy as np
 
-from diffuse import lambert, normalize
+from diffuse import lambert
 
 
 def _float(x):

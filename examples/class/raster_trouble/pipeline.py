@@ -1,4 +1,5 @@
-"""sample student 'raster_trouble': inclusive edges, affine interpolation, reflect into the surface."""
+"""sample student 'raster_trouble': inclusive edges, affine interpolation, reflect into
+the surface."""
 import math
 
 import numpy as np
@@ -75,7 +76,7 @@ def rasterize(xy, depth, faces, width, height):
             a, b = v[(k + 1) % 3], v[(k + 2) % 3]
             e = s * edge_function(a, b, p)
             dx, dy = s * (b - a)
-            owns_edge = dy < 0 or (dy == 0 and dx > 0)  # left or top edge
+            owns_edge = dy < 0 or (dy == 0 and dx > 0)  # noqa: F841 (computed, then not used)
             inside &= e >= 0  # inclusive on every edge
             weights.append(e / (s * area))
         b0, b1, b2 = weights

@@ -1,4 +1,5 @@
-"""sample student 'sign_slips': flipped cross product, no area weighting, outline without abs, tones off by one, no y flip."""
+"""sample student 'sign_slips': flipped cross product, no area weighting, outline without
+abs, tones off by one, no y flip."""
 from collections import deque
 
 import numpy as np
