@@ -33,8 +33,10 @@ test-fast: $(STAMP)
 stubs: $(STAMP)
 	$(VENV)/bin/lightlab stubs
 
+## Speed and accuracy measurements (not part of the tests).
 bench: $(STAMP)
-	$(PY) benchmarks/run.py
+	$(PY) benchmarks/render.py
+	$(PY) benchmarks/grade.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis
