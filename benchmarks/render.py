@@ -13,7 +13,11 @@ rasterizer plugged into the course renderer (``solutions.pipeline`` with ``raste
 - ``reference``: the course's vectorised NumPy rasterizer (``solutions.pipeline.rasterize``);
 - ``numba``: the compiled kernel (``autograder.fastraster``);
 
-it prints the median milliseconds per frame and their split: raster (inside the rasterizer),
+and the fused fast path ``fastraster.render(scene, srgb8=True)`` (rasterizer, resolve,
+interpolation, shading and the sRGB8 encode all compiled; no full-frame G-buffer), whose
+total is printed alone, with a check that its sRGB8 image is the reference path's (how many
+pixels differ and by how many codes at most). It prints the median milliseconds per frame
+and their split: raster (inside the rasterizer),
 resolve (the rest of ``gbuffer``: transform, clipping, projection, perspective-correct
 interpolation, G-buffer fill), shade (``shade_gbuffer``) and encode (``color.encode_srgb8``).
 Next to them, Mesa llvmpipe through moderngl/EGL (``autograder.glref``: draw, GLSL shading and
@@ -21,13 +25,13 @@ sRGB encode, 8-bit readback) where EGL is available, and each row's ratio to llv
 The numba kernel's compile time is reported apart (a cold compile and a cache load, each in a
 fresh process).
 
-Part 2, speed against accuracy. Per-pixel and Gouraud shading with 1, 4 and 16 samples per
-pixel on the subdivision-5 sphere: milliseconds and the CIE ΔE2000 (colour-science) mean and
-99th percentile against an analytic reference, a ray-cast *exact* sphere with its exact
-normals, 16 samples per pixel on the renderer's own sample grid, shaded with the same
-``specular.shade``, box-filtered in linear light and encoded the same way. The statistics run
-over the pixels the reference sphere touches, dilated by one pixel (so aliasing on the outline
-counts).
+Part 2, speed against accuracy. Per-pixel, Gouraud and fused (per-pixel, compiled) shading with
+1, 4 and 16 samples per pixel on the subdivision-5 sphere: milliseconds and the CIE ΔE2000
+(colour-science) mean and 99th percentile against an analytic reference, a ray-cast *exact*
+sphere with its exact normals, 16 samples per pixel on the renderer's own sample grid, shaded
+with the same ``specular.shade``, box-filtered in linear light and encoded the same way. The
+statistics run over the pixels the reference sphere touches, dilated by one pixel (so aliasing
+on the outline counts).
 
 Timings are medians of several runs in one process; the machine may be shared, so they are
 noisy, and the load average is printed before and after. This is a measurement script, never
@@ -146,6 +150,16 @@ def time_lightlab(scene, rasterize, repeats):
         rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
         del gb, image
     return [1e3 * statistics.median(column) for column in zip(*rows, strict=True)]
+
+
+def time_fused(scene, repeats):
+    """Median ms per frame of ``fastraster.render(scene, srgb8=True)``, and the image."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        image = fastraster.render(scene, srgb8=True)
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times), image
 
 
 def time_gl(scene, repeats):
@@ -289,6 +303,7 @@ def main(argv=None) -> int:
               f"{'shade':>8} {'encode':>8} {'total ms':>9} {'x llvmpipe':>10} {'x 1 thread':>10}")
     print(header)
     print("-" * len(header))
+    fused_checks = []
     for subdivisions, size in CONFIGS:
         scene = standard_scene(subdivisions, size)
         mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
@@ -305,11 +320,18 @@ def main(argv=None) -> int:
             raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
             print(f"{mesh:>10} {size:>5} {name:>22} {raster:8.1f} {resolve:8.1f} {shade:8.1f} "
                   f"{encode:8.1f} {total:9.1f}{ratios(total)}")
+        fused_ms, fused8 = time_fused(scene, max(repeats, 5))
+        print(f"{mesh:>10} {size:>5} {'fused (numba)':>22} {'':>8} {'':>8} {'':>8} {'':>8} "
+              f"{fused_ms:9.1f}{ratios(fused_ms)}")
+        reference8 = color.encode_srgb8(pipeline.render(scene, rasterizer=fastraster.rasterize))
+        off = np.abs(fused8.astype(np.int64) - reference8)
+        fused_checks.append(f"ico{subdivisions} {size}^2: {int(np.any(off, axis=-1).sum())} "
+                            f"pixels differ, by at most {int(off.max())} codes")
         for name, ms in (("llvmpipe (moderngl)", gl_ms), ("llvmpipe, 1 thread", one)):
             if ms:
                 print(f"{mesh:>10} {size:>5} {name:>22} {'':>8} {'':>8} {'':>8} {'':>8} "
                       f"{ms:9.1f}{ratios(ms)}")
-    print()
+    print("\nfused sRGB8 against the reference path's: " + "; ".join(fused_checks) + "\n")
 
     size = 256 if args.quick else 512
     scene = standard_scene(5, size)
@@ -323,15 +345,18 @@ def main(argv=None) -> int:
     header = f"{'shading':>8} {'spp':>4} {'ms':>9} {'ΔE mean':>8} {'ΔE p99':>8}"
     print(header)
     print("-" * len(header))
-    for shading in ("pixel", "gouraud"):
+    for shading in ("pixel", "gouraud", "fused"):
         for samples in (1, 4, 16):
             n = max(1, repeats // (2 if samples == 16 else 1))
             times = []
             for _ in range(n):
                 start = time.perf_counter()
-                image = pipeline.render(scene, samples=samples, shading=shading,
-                                        rasterizer=fastraster.rasterize)
-                out = color.encode_srgb8(image)
+                if shading == "fused":  # per pixel, fastraster.render
+                    out = fastraster.render(scene, samples=samples, srgb8=True)
+                else:
+                    image = pipeline.render(scene, samples=samples, shading=shading,
+                                            rasterizer=fastraster.rasterize)
+                    out = color.encode_srgb8(image)
                 times.append(time.perf_counter() - start)
             mean, p99 = delta_e_stats(out, reference8, region)
             print(f"{shading:>8} {samples:>4} {1e3 * statistics.median(times):9.1f} "

@@ -441,3 +441,246 @@ def test_renderer_gbuffer_identical_with_either_rasterizer():
         assert ours.keys() == theirs.keys()
         for key in theirs:
             assert np.array_equal(ours[key], theirs[key]), key
+
+
+# --------------------------------------------------------------------------- the fused renderer
+#
+# fastraster.render (rasterize + resolve + interpolate + shade in compiled loops, and an exact
+# sRGB8 encoder) against the reference renderer solutions.pipeline.render and the reference
+# encoder solutions.color.encode_srgb8. Checks take a namespace with ``render`` and
+# ``encode_srgb8``; the mutants are realistic wrong fast paths.
+
+from solutions import color  # noqa: E402
+
+#: The fused kernels repeat the reference's float64 operations in its order; the only
+#: differences left are last-bit ones (about 0.1 % of the values, a few 1e-16): far below this.
+LINEAR_ATOL = 1e-12
+#: The brief's allowance for the fast path's sRGB8 output: at most 1 code value off, on under
+#: 0.1 % of the pixels (in practice 0 on the benchmark scenes).
+SRGB8_MAX_OFF = 1
+SRGB8_OFF_FRACTION = 1e-3
+
+
+def _benchmark_scene(subdivisions, size):
+    """benchmarks/render.py's standard scene (kept in step with it by hand)."""
+    from autograder import scene as S
+
+    camera = S.Camera(eye=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), fov_y_deg=60.0,
+                      width=size, height=size)
+    material = S.Material(albedo=(0.8, 0.3, 0.2), ambient=0.0, ks=1.0, shininess=32.0,
+                          model="blinn")
+    return S.Scene(camera, (S.icosphere(subdivisions, material=material),),
+                   (S.DirectionalLight(direction=(-1.0, -1.0, -1.0)),))
+
+
+def _varied_scenes():
+    """Small scenes exercising every branch of the fused kernel: models, light kinds, ambient
+    with several lights, flat normals, near-plane clipping, a background colour."""
+    from autograder import scene as S
+
+    cam = S.Camera(eye=(0.6, 1.8, 3.0), target=(0, 0, 0), fov_y_deg=55.0, width=40, height=30)
+    ground = S.quad((20, 20), material=S.Material(albedo=(0.5, 0.6, 0.4), model="lambert",
+                                                  ambient=0.1),
+                    transform=S.compose(center=(0, -1, 0), rotate_deg=(-90, 0, 0)))
+    blinn = S.icosphere(2, material=S.Material(albedo=(0.8, 0.3, 0.2), ambient=0.2,
+                                               shininess=20.0, model="blinn"))
+    phong = S.icosphere(1, smooth=False, material=S.Material(albedo=(0.2, 0.4, 0.9), ks=0.5,
+                                                             shininess=8.0, model="phong"),
+                        transform=S.compose(center=(1.3, 0.2, 0.4), scale=0.5))
+    lights = (S.DirectionalLight(direction=(-1, -2, -1), color=(1.0, 0.9, 0.8)),
+              S.PointLight(position=(2, 3, 2), intensity=0.7),
+              S.SpotLight(position=(-1, 3, 1), direction=(0.3, -1, -0.2), inner_deg=15.0,
+                          outer_deg=35.0, color=(0.4, 0.6, 1.0)),
+              S.SpotLight(position=(1, 2, 2), direction=(-0.5, -1, -1), inner_deg=25.0,
+                          outer_deg=25.0))
+    yield "three objects, four lights", S.Scene(cam, (ground, blinn, phong), lights,
+                                                background=(0.05, 0.1, 0.2))
+    yield "ambient only", S.Scene(cam, (blinn, phong), ())
+    yield "one point light", S.Scene(cam, (ground, phong), lights[1:2])
+
+
+def _srgb8_close(ours, theirs, what):
+    off = np.abs(ours.astype(np.int64) - theirs.astype(np.int64))
+    if ours.shape != theirs.shape or ours.dtype != np.uint8:
+        raise AssertionError(f"{what}: srgb8 shape/dtype {ours.shape} {ours.dtype}")
+    fraction = np.mean(np.any(off > 0, axis=-1))
+    if off.max() > SRGB8_MAX_OFF or fraction >= SRGB8_OFF_FRACTION:
+        raise AssertionError(f"{what}: srgb8 differs by up to {off.max()} on "
+                             f"{100 * fraction:.3f} % of the pixels")
+
+
+def check_encode_exact(impl):
+    """The fast encoder gives encode_srgb8's codes exactly: on random values over the whole
+    range, on windows of 64 ulps on both sides of every step of the reference, and on
+    specials (0, -0, negatives, 1, above 1, inf)."""
+    rng = np.random.default_rng(3)
+    steps = []  # the reference's own steps, found here by a search over 255 * srgb + 0.5
+    grid = np.linspace(0.0, 1.0, 1 << 20)
+    codes = color.encode_srgb8(grid).astype(np.int64)
+    for k in np.flatnonzero(np.diff(codes)):
+        lo, hi = grid[k], grid[k + 1]
+        while np.nextafter(lo, 2.0) < hi:  # bisect to the adjacent pair of floats
+            mid = lo + (hi - lo) / 2
+            if mid in (lo, hi):
+                mid = np.nextafter(lo, 2.0)
+            if color.encode_srgb8(mid) > codes[k]:
+                hi = mid
+            else:
+                lo = mid
+        steps.append(hi)
+    assert len(steps) == 255
+    around = [np.asarray(steps)[:, None]]
+    for _ in range(64):
+        around += [np.nextafter(around[-1][:, -1:], 2.0)]
+    below = [np.asarray(steps)[:, None]]
+    for _ in range(64):
+        below += [np.nextafter(below[-1][:, -1:], -1.0)]
+    values = np.concatenate([
+        rng.uniform(-0.1, 1.1, 200_000), np.exp(rng.uniform(-40, 0, 100_000)),
+        np.concatenate(around + below, axis=1).ravel(),
+        [0.0, -0.0, -1e-300, -5.0, 1.0, np.nextafter(1.0, 0.0), 1.0 + 1e-15, 7.5, np.inf,
+         -np.inf, 5e-324, 0.0031308, 0.04045],
+    ])
+    ours = impl.encode_srgb8(values)
+    theirs = color.encode_srgb8(values)
+    if ours.dtype != np.uint8 or not np.array_equal(ours, theirs):
+        bad = np.flatnonzero(ours != theirs)
+        raise AssertionError(f"encode differs on {bad.size} values, e.g. {values[bad[:3]]}")
+    image = rng.uniform(0, 1.2, (7, 5, 3))
+    if not np.array_equal(impl.encode_srgb8(image), color.encode_srgb8(image)):
+        raise AssertionError("encode differs on an (H, W, 3) image")
+
+
+def check_render_matches_reference(impl):
+    """Linear images equal the reference renderer's to the last bits, sRGB8 within the
+    allowance, on scenes covering every model, light kind, flat shading and clipping, with
+    1 and 4 samples."""
+    for name, scene in _varied_scenes():
+        for samples in (1, 4):
+            ours = impl.render(scene, samples=samples)
+            theirs = pipeline.render(scene, samples=samples)
+            if ours.shape != theirs.shape or not np.allclose(ours, theirs, rtol=0,
+                                                             atol=LINEAR_ATOL):
+                worst = np.abs(ours - theirs).max() if ours.shape == theirs.shape else "shape"
+                raise AssertionError(f"{name}, samples {samples}: linear off by {worst}")
+            _srgb8_close(impl.render(scene, samples=samples, srgb8=True),
+                         color.encode_srgb8(theirs), f"{name}, samples {samples}")
+
+
+def check_benchmark_scenes(impl):
+    """The benchmark's scene (icosphere 5 and 6, 256^2 and 512^2): sRGB8 as the reference's."""
+    for subdivisions, size in ((5, 256), (6, 512)):
+        scene = _benchmark_scene(subdivisions, size)
+        theirs = color.encode_srgb8(pipeline.render(scene, rasterizer=fastraster.rasterize))
+        _srgb8_close(impl.render(scene, srgb8=True), theirs, f"ico{subdivisions} {size}^2")
+
+
+FUSED_CHECKS = [check_encode_exact, check_render_matches_reference, check_benchmark_scenes]
+
+
+def _encode_strict_thresholds(linear):
+    """Counts thresholds strictly below the value: wrong exactly on the steps."""
+    thresholds, _ = fastraster.srgb8_thresholds()
+    return np.searchsorted(thresholds, np.asarray(linear, dtype=np.float64),
+                           side="left").astype(np.uint8)
+
+
+def _encode_float32(linear):
+    """The sRGB curve evaluated in float32 (a tempting speed-up): rounds differently."""
+    srgb = color.linear_to_srgb(np.asarray(linear, dtype=np.float32))
+    return np.floor(np.float32(255) * srgb + np.float32(0.5)).astype(np.uint8)
+
+
+def _render_ambient_per_light(scene, *, samples=1, srgb8=False):
+    """Each light rendered on its own and summed: the ambient term counted once per light."""
+    import dataclasses
+
+    if len(scene.lights) < 2:
+        return fastraster.render(scene, samples=samples, srgb8=srgb8)
+    image = sum(fastraster.render(dataclasses.replace(scene, lights=(light,)), samples=samples)
+                for light in scene.lights)
+    return color.encode_srgb8(image) if srgb8 else image
+
+
+def _render_smooth_flat(scene, *, samples=1, srgb8=False):
+    """Flat-shaded objects given their vertices' averaged normals (smooth instead of flat)."""
+    import dataclasses
+
+    objects = []
+    for obj in scene.objects:
+        if obj.normals is None:
+            mesh = trimesh.Trimesh(obj.vertices, obj.faces, process=False)
+            obj = dataclasses.replace(obj, normals=np.asarray(mesh.vertex_normals))
+        objects.append(obj)
+    return fastraster.render(dataclasses.replace(scene, objects=tuple(objects)),
+                             samples=samples, srgb8=srgb8)
+
+
+FUSED_MUTANTS = {
+    "encode_strict_thresholds": (types.SimpleNamespace(render=fastraster.render,
+                                                       encode_srgb8=_encode_strict_thresholds),
+                                 [check_encode_exact]),
+    "encode_float32": (types.SimpleNamespace(render=fastraster.render,
+                                             encode_srgb8=_encode_float32),
+                       [check_encode_exact]),
+    "ambient_per_light": (types.SimpleNamespace(render=_render_ambient_per_light,
+                                                encode_srgb8=fastraster.encode_srgb8),
+                          [check_render_matches_reference]),
+    "smooth_flat": (types.SimpleNamespace(render=_render_smooth_flat,
+                                          encode_srgb8=fastraster.encode_srgb8),
+                    [check_render_matches_reference]),
+}
+
+
+@pytest.mark.parametrize("check", FUSED_CHECKS, ids=lambda c: c.__name__)
+def test_fused_renderer_passes(check):
+    check(fastraster)
+
+
+@pytest.mark.parametrize("name", sorted(FUSED_MUTANTS))
+def test_fused_mutant_is_rejected(name):
+    impl, checks = FUSED_MUTANTS[name]
+    with pytest.raises(AssertionError):
+        for check in checks:
+            check(impl)
+
+
+def test_srgb8_thresholds_are_the_reference_steps():
+    """Each threshold encodes to its code and the float just below it to the code before;
+    every encoder bucket holds at most one threshold (the kernel's single step up)."""
+    thresholds, first = fastraster.srgb8_thresholds()
+    assert thresholds.shape == (255,) and np.all(np.diff(thresholds) > 0)
+    assert np.array_equal(color.encode_srgb8(thresholds), np.arange(1, 256))
+    assert np.array_equal(color.encode_srgb8(np.nextafter(thresholds, 0.0)), np.arange(255))
+    edges = np.arange(first.size + 1) / first.size
+    per_bucket = np.diff(np.searchsorted(thresholds, edges, side="right"))
+    assert per_bucket.max() <= 1
+    with pytest.raises(ValueError, match="NaN"):
+        fastraster.encode_srgb8(np.array([0.5, np.nan]))
+
+
+def test_fused_falls_back_to_the_reference():
+    """Gouraud shading and cel materials go through the reference renderer (same images);
+    values the reference refuses are refused the same way."""
+    from autograder import scene as S
+
+    name, scene = next(_varied_scenes())
+    theirs = pipeline.render(scene, shading="gouraud")
+    assert np.array_equal(fastraster.render(scene, shading="gouraud"), theirs)
+    cel = S.Scene(scene.camera, (S.icosphere(2, material=S.Material(model="cel")),),
+                  scene.lights[:1])
+    assert np.array_equal(fastraster.render(cel), pipeline.render(cel))
+    with pytest.raises(ValueError, match="samples"):
+        fastraster.render(scene, samples=3)
+    with pytest.raises(ValueError, match="shading"):
+        fastraster.render(scene, shading="phong")
+    # inner > outer (a duck-typed light: the scene model itself refuses it earlier)
+    broken = types.SimpleNamespace(kind="spot", position=(0, 3, 0), direction=(0, -1, 0),
+                                   inner_deg=50.0, outer_deg=30.0, color=(1, 1, 1),
+                                   intensity=1.0)
+    duck = types.SimpleNamespace(camera=scene.camera, objects=scene.objects, lights=(broken,),
+                                 background=scene.background)
+    with pytest.raises(ValueError, match="inner_deg"):
+        pipeline.render(duck)
+    with pytest.raises(ValueError, match="inner_deg"):
+        fastraster.render(duck)
