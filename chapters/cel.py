@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from diffuse import lambert
 
 #: Upper bound on ``n_tones``. Intensities are at best float64, and the index is computed as
 #: ``floor(intensity * n_tones)`` in float64, exact for products below 2**53; far fewer tones
@@ -135,4 +134,4 @@ def cel_shade(n, l, v, *, albedo, n_tones=3, width=0.2, line_color=(1, 1, 1)):
         Linear RGB.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('cel_shade: the line colour on the outline, else the albedo scaled by its tone')
+    raise NotImplementedError('cel_shade: line colour on the outline, else albedo times its tone (diffuse.lambert)')

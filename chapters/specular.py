@@ -25,7 +25,6 @@ import math
 
 import numpy as np
 
-from diffuse import lambert, normalize
 
 
 def _as_vectors(x, name):
@@ -114,7 +113,7 @@ def half_vector(l, v):
         direction lies halfway), without NaN or warning.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('half_vector: add the two, then normalise; check for the zero sum first')
+    raise NotImplementedError('half_vector: add the two, then normalise (diffuse.normalize); check for the zero sum first')
 
 
 def blinn_phong(n, l, v, shininess):
@@ -215,4 +214,4 @@ def shade(n, l, v, *, albedo, light_color=(1, 1, 1), ambient=0.0, ks=1.0, shinin
         ``ambient``, ``ks`` or ``shininess``, or vectors whose last axis is not 3.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('shade: ambient plus light colour times (diffuse + specular)')
+    raise NotImplementedError('shade: ambient plus light colour times (diffuse.lambert + specular)')

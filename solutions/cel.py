@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .diffuse import lambert
 
 #: Upper bound on ``n_tones``. Intensities are at best float64, and the index is computed as
 #: ``floor(intensity * n_tones)`` in float64, exact for products below 2**53; far fewer tones
@@ -151,7 +150,9 @@ def cel_shade(n, l, v, *, albedo, n_tones=3, width=0.2, line_color=(1, 1, 1)):
     ndarray of shape broadcast(all inputs) + (3,), float
         Linear RGB.
     """
-    ### BEGIN SOLUTION the line colour on the outline, else the albedo scaled by its tone
+    ### BEGIN SOLUTION line colour on the outline, else albedo times its tone (diffuse.lambert)
+    from .diffuse import lambert
+
     n = _as_vectors(n, "n")
     l = _as_vectors(l, "l")
     v = _as_vectors(v, "v")

@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 
-from .diffuse import lambert, normalize
 
 
 def _as_vectors(x, name):
@@ -141,7 +140,9 @@ def half_vector(l, v):
         The half vector; exactly zero where ``l + v`` is the zero vector (``l = -v``, when no
         direction lies halfway), without NaN or warning.
     """
-    ### BEGIN SOLUTION add the two, then normalise; check for the zero sum first
+    ### BEGIN SOLUTION add the two, then normalise (diffuse.normalize); check for the zero sum first
+    from .diffuse import normalize
+
     l = _as_vectors(l, "l")
     v = _as_vectors(v, "v")
     total = l + v
@@ -281,7 +282,9 @@ def shade(n, l, v, *, albedo, light_color=(1, 1, 1), ambient=0.0, ks=1.0, shinin
         For an unknown ``model`` (the message lists the valid ones), a negative or non-finite
         ``ambient``, ``ks`` or ``shininess``, or vectors whose last axis is not 3.
     """
-    ### BEGIN SOLUTION ambient plus light colour times (diffuse + specular)
+    ### BEGIN SOLUTION ambient plus light colour times (diffuse.lambert + specular)
+    from .diffuse import lambert
+
     if not isinstance(model, str) or model not in _SPECULAR_MODELS:
         valid = ", ".join(repr(name) for name in _SPECULAR_MODELS)
         raise ValueError(f"model: expected one of {valid}, got {model!r}")

@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import solutions.specular as ref
+from solutions.diffuse import lambert
 from autograder import SOLUTIONS_DIR
 from autograder.stubs import flat_solution, make_stub
 
@@ -480,7 +481,7 @@ def _shade_with(diffuse_albedo=True, ambient_per_light=False, specular_albedo=Fa
         albedo, light = np.asarray(albedo, float), np.asarray(light_color, float)
         use_phong = (model == "phong") != swap
         spec = (ref.phong if use_phong else ref.blinn_phong)(n, l, v, shininess)[..., None]
-        diff = ref.lambert(n, l)[..., None] * (albedo if diffuse_albedo else 1.0)
+        diff = lambert(n, l)[..., None] * (albedo if diffuse_albedo else 1.0)
         spec = ks * spec * (albedo if specular_albedo else 1.0)
         amb = ambient * albedo
         if ambient_per_light:
