@@ -91,7 +91,8 @@ def triangle_normal(p0, p1, p2):
         ``cross(p1 - p0, p2 - p0)`` scaled to unit length: the normal on the side from which
         ``p0 -> p1 -> p2`` runs counter-clockwise. Exactly zero for a degenerate triangle
         (repeated or collinear corners). Accurate to a few units in the last place also for
-        nearly collinear corners and far from the origin (see the module docstring).
+        nearly collinear corners and far from the origin (see the module docstring). A triangle
+        with an infinite or NaN corner has no defined normal: zero, without a warning.
     """
     # YOUR CODE HERE
     raise NotImplementedError('triangle_normal: cross two edges (carefully), then normalise')

@@ -245,12 +245,14 @@ def triangle_normal(p0, p1, p2):
         ``cross(p1 - p0, p2 - p0)`` scaled to unit length: the normal on the side from which
         ``p0 -> p1 -> p2`` runs counter-clockwise. Exactly zero for a degenerate triangle
         (repeated or collinear corners). Accurate to a few units in the last place also for
-        nearly collinear corners and far from the origin (see the module docstring).
+        nearly collinear corners and far from the origin (see the module docstring). A triangle
+        with an infinite or NaN corner has no defined normal: zero, without a warning.
     """
     ### BEGIN SOLUTION cross two edges (carefully), then normalise
     p0, p1, p2 = (_as_points(p, name) for p, name in ((p0, "p0"), (p1, "p1"), (p2, "p2")))
     dtype = _result_dtype(p0, p1, p2)
-    return _unit(_area_vectors(p0, p1, p2)).astype(dtype, copy=False)
+    with np.errstate(invalid="ignore", over="ignore"):  # only non-finite corners get here
+        return _unit(_area_vectors(p0, p1, p2)).astype(dtype, copy=False)
     ### END SOLUTION
 
 

@@ -646,3 +646,18 @@ def test_empty_mesh():
     np.testing.assert_array_equal(ref.vertex_normals(v, none), np.zeros((4, 3)))
     assert ref.orient_outward(v, none).shape == (0, 3)
     assert ref.orient_outward(v, []).shape == (0, 3)
+
+
+@pytest.mark.parametrize(
+    "corners",
+    [
+        ([0, 0, 0], [np.inf, 0, 0], [0, 1, 0]),
+        ([np.inf] * 3, [1, 0, 0], [0, 1, 0]),
+        ([0, 0, 0], [-np.inf, 1, 0], [0, 1, np.inf]),
+    ],
+)
+def test_infinite_corners_give_zero_without_warning(corners):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = ref.triangle_normal(*(np.array(c, float) for c in corners))
+    np.testing.assert_array_equal(got, np.zeros(3))
