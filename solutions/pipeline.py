@@ -142,7 +142,7 @@ def look_at(eye, target, up):
         raise ValueError(f"target: expected a point different from eye {eye.tolist()}")
     forward = forward / np.linalg.norm(forward)
     right = np.cross(forward, up)
-    if np.linalg.norm(right) <= _BASIS_EPS * max(1.0, np.linalg.norm(up)):
+    if np.linalg.norm(right) <= _BASIS_EPS * np.linalg.norm(up):  # relative: any |up| works
         raise ValueError(
             f"up: expected a direction not parallel to target - eye, got {up.tolist()}")
     right = right / np.linalg.norm(right)

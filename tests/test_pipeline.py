@@ -826,3 +826,13 @@ def test_gbuffer_objects_and_flat_normals():
     assert gb["object_id"][15, 2] == 0 and np.allclose(gb["normal"][15, 2], [0, 0, 1])
     assert gb["position"][15, 2, 2] == pytest.approx(1.5)
     assert gb["face_id"][15, 16] in np.flatnonzero(box.face_normals[:, 2] > 0.99)
+
+
+def test_look_at_accepts_a_tiny_up_and_refuses_a_parallel_one():
+    tiny = REF.look_at((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), (0.0, 1e-13, 0.0))
+    np.testing.assert_allclose(
+        tiny, REF.look_at((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)), atol=1e-12
+    )
+    for up in [(0.0, 0.0, 1e-13), (0.0, 0.0, 5.0), (0.0, 0.0, 0.0)]:
+        with pytest.raises(ValueError, match="up"):
+            REF.look_at((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), up)
