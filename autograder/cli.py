@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     if getattr(args, "_missing", False):
-        print(f"lightlab {args.command}: this command is not available in this build", file=sys.stderr)
+        print(f"lightlab {args.command}: not available in this build", file=sys.stderr)
         return 2
     mod = importlib.import_module(args._module)
     try:

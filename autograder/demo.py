@@ -26,8 +26,9 @@ def main(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     print("1/3 grading the sample class in examples/class ...")
+    grades = out / "grades"
     status = cli_main(
-        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(out / "grades"), "--jobs", str(args.jobs)]
+        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(grades), "--jobs", str(args.jobs)]
     )
     if status != 0:
         return status
@@ -39,7 +40,7 @@ def main(args) -> int:
     renders = write_renders(out / "renders")
 
     print()
-    print(f"grades:   {out / 'grades' / 'grades.csv'}  (reports: {out / 'grades'}/<student>/report.html)")
+    print(f"grades:   {grades / 'grades.csv'}  (reports: {grades}/<student>/report.html)")
     print(f"figures:  {out / 'figures'}  ({len(figures)} PNG)")
     print(f"renders:  {out / 'renders'}  ({len(renders)} PNG, contact sheet included)")
     return 0

@@ -166,7 +166,8 @@ def _signatures(tree: ast.Module) -> dict[str, tuple[str, str | None]]:
     """Public top-level functions -> (signature text, docstring)."""
     out = {}
     for node in tree.body:
-        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and not node.name.startswith("_"):
+        is_function = isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+        if is_function and not node.name.startswith("_"):
             out[node.name] = (ast.unparse(node.args), ast.get_docstring(node))
     return out
 
@@ -175,7 +176,9 @@ def _validate(source: str, stub: str, filename: str) -> None:
     try:
         tree = ast.parse(stub, filename=filename)
     except SyntaxError as exc:
-        raise MarkerError(f"{filename}:{exc.lineno}: the generated stub does not parse: {exc.msg}")
+        raise MarkerError(
+            f"{filename}:{exc.lineno}: the generated stub does not parse: {exc.msg}"
+        ) from None
     for lineno, line in enumerate(stub.splitlines(), start=1):
         if "BEGIN SOLUTION" in line or "END SOLUTION" in line:
             raise MarkerError(f"{filename}:{lineno}: marker text left in the stub")

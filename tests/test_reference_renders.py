@@ -20,8 +20,9 @@ import pytest
 from autograder import reference_renders as R
 from autograder import scenefile as SF
 
-colour = pytest.importorskip("colour")
-pytest.importorskip("solutions.pipeline", reason="solutions/pipeline.py not written yet")
+import colour
+
+import solutions.pipeline  # noqa: F401  (a broken pipeline must fail here, not skip)
 from PIL import Image  # noqa: E402
 
 #: A pixel belongs to a highlight where the specular term is >= 0.8 of its peak, the chapter's

@@ -21,10 +21,10 @@ import pytest
 
 from autograder import scene as S
 
-pipeline = pytest.importorskip("solutions.pipeline", reason="solutions/pipeline.py not written yet")
-color = pytest.importorskip("solutions.color")
-colour = pytest.importorskip("colour")
-ndimage = pytest.importorskip("scipy.ndimage")
+import colour
+from scipy import ndimage
+
+from solutions import color, pipeline
 
 #: Pixels trimmed off the analytic disk's edge before comparing colours: the icosphere's
 #: polygonal outline lies inside the true circle by up to the sagitta of an edge (sub-pixel at

@@ -62,7 +62,8 @@ def test_report_dom_shows_every_section_and_inline_images(report, tmp_path):
     proc = _chromium(tmp_path, "--dump-dom", report.as_uri())
     assert proc.returncode == 0, proc.stderr[-2000:]
     dom = proc.stdout
-    for section in ("7.1 color", "7.2 normals", "7.3 diffuse", "7.4 specular", "7.5 cel", "7.6 pipeline"):
+    for section in ("7.1 color", "7.2 normals", "7.3 diffuse", "7.4 specular", "7.5 cel",
+                    "7.6 pipeline"):
         assert section in dom, f"section {section!r} missing from the rendered page"
     assert dom.count('src="data:image/png;base64,') >= 9  # three images per render check
     assert "http://" not in dom and "https://" not in dom  # self-contained: nothing to fetch

@@ -110,10 +110,10 @@ def test_relative_imports_become_flat():
 @pytest.mark.parametrize(
     ("source", "line", "what"),
     [
-        ("def f():\n    ### BEGIN SOLUTION\n    ### BEGIN SOLUTION\n    ### END SOLUTION\n", 3, "nested"),
+        (f"def f():\n    {BEGIN}\n    {BEGIN}\n    {END}\n", 3, "nested"),
         ("def f():\n    ### BEGIN SOLUTION\n    return 1\n", 2, "unterminated"),
         ("def f():\n    return 1\n    ### END SOLUTION\n", 3, "without a matching"),
-        ("def f():\n    ### BEGIN SOLUTION\n    return 1\n### END SOLUTION\n", 4, "indented differently"),
+        (f"def f():\n    {BEGIN}\n    return 1\n{END}\n", 4, "indented differently"),
         ("def f():\n    ## BEGIN SOLUTION\n    return 1\n", 2, "malformed"),
         ("from . import diffuse\n", 1, "sibling module"),
     ],
@@ -137,8 +137,6 @@ def test_a_stub_that_would_not_parse_is_refused():
 @pytest.mark.parametrize("name", MODULES)
 def test_real_stub_keeps_interface_and_drops_solutions(name):
     src_path = SOLUTIONS_DIR / f"{name}.py"
-    if not src_path.exists():
-        pytest.skip(f"solutions/{name}.py not written yet")
     source = src_path.read_text()
     stub = (CHAPTERS_DIR / f"{name}.py").read_text()
     assert BEGIN not in stub and END not in stub
@@ -186,7 +184,8 @@ mod = importlib.import_module(sys.argv[2])
 for name in json.loads(sys.argv[3]):
     fn = getattr(mod, name)
     params = inspect.signature(fn).parameters.values()
-    args = [None for p in params if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    args = [None for p in params if p.default is p.empty and p.kind in positional]
     kwargs = {p.name: None for p in params if p.default is p.empty and p.kind is p.KEYWORD_ONLY}
     try:
         fn(*args, **kwargs)
@@ -201,8 +200,7 @@ print(json.dumps(out))
 
 @pytest.mark.parametrize("name", MODULES)
 def test_every_exercise_function_raises_not_implemented(name, stub_submission):
-    if not (stub_submission / f"{name}.py").exists():
-        pytest.skip(f"chapters/{name}.py not generated yet")
+    assert (stub_submission / f"{name}.py").exists(), f"chapters/{name}.py is missing"
     exercises = sorted(_exercise_functions((SOLUTIONS_DIR / f"{name}.py").read_text()))
     assert exercises, f"solutions/{name}.py has no exercise function"
     proc = subprocess.run(
@@ -222,8 +220,7 @@ def test_committed_stubs_match_a_fresh_generation():
 
 
 def test_check_command_reports_drift_and_regeneration_fixes_it(tmp_path, capsys, monkeypatch):
-    if not stub_targets(SOLUTIONS_DIR, CHAPTERS_DIR):
-        pytest.skip("no solutions yet")
+    assert len(stub_targets(SOLUTIONS_DIR, CHAPTERS_DIR)) == len(MODULES)
     sol, chap = tmp_path / "solutions", tmp_path / "chapters"
     shutil.copytree(SOLUTIONS_DIR, sol, ignore=shutil.ignore_patterns("__pycache__"))
     chap.mkdir()
