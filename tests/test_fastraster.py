@@ -387,10 +387,11 @@ def test_fallback_without_numba(monkeypatch):
         fastraster.rasterize(args[0], args[1], args[2], -1, 4)
 
 
-def test_warmup_and_backend():
-    seconds = fastraster.warmup()
-    assert fastraster.BACKEND in ("numba", "numpy")
-    assert seconds >= 0.0
+def test_backend_is_numba_when_numba_is_installed():
+    """The fast path must really be compiled here: numba is in the test extra."""
+    pytest.importorskip("numba")
+    fastraster.warmup()
+    assert fastraster.BACKEND == "numba"
     assert fastraster.warmup() == seconds  # the first call's time is kept
 
 
