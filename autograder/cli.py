@@ -21,6 +21,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "grade": ("autograder.grade", "grade a folder of submissions"),
     "check": ("autograder.selfcheck", "run the public checks on your own code"),
     "report": ("autograder.report", "rebuild the HTML feedback reports of a graded folder"),
+    "release": ("autograder.release", "build the student bundle (zip), checked free of solutions"),
+    "gradescope": ("autograder.gradescope", "build a Gradescope autograder zip"),
 }
 
 

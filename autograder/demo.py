@@ -27,8 +27,11 @@ def main(args) -> int:
 
     print("1/3 grading the sample class in examples/class ...")
     grades = out / "grades"
+    # The sample class is lightlab's own code, so on a machine without bubblewrap the demo may
+    # grade it under the weaker fallback (the grader says which isolation it used).
     status = cli_main(
-        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(grades), "--jobs", str(args.jobs)]
+        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(grades), "--jobs", str(args.jobs),
+         "--allow-weak-isolation"]
     )
     if status != 0:
         return status

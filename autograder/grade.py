@@ -1,4 +1,5 @@
-"""``lightlab grade SUBMISSIONS_DIR --out OUT_DIR [--jobs N] [--force]``: grade a class.
+"""``lightlab grade SUBMISSIONS_DIR --out OUT_DIR [--jobs N] [--force] [--allow-weak-isolation]``:
+grade a class.
 
 For every submission (a folder or a .zip, see :mod:`autograder.intake`): take it in to a clean
 private folder, run every check through the sandbox (:mod:`autograder.checks`), and write
@@ -14,13 +15,24 @@ private folder, run every check through the sandbox (:mod:`autograder.checks`), 
   code runs in its own sandbox worker process, and the grader's comparisons release the GIL
   in NumPy for most of their time.
 * **robust**: a submission that cannot be taken in, crashes, hangs or returns garbage scores
-  zero where it fails and never stops the class. Bad arguments give one line and exit 2.
+  zero where it fails and never stops the class. An entry of the submissions folder that
+  cannot be accepted at all (unsafe name, symlink pointing outside, two entries for one id) is
+  listed in ``OUT/rejected.txt`` and on stderr, one line each, and the others are graded. Bad
+  arguments give one line and exit 2.
+* **isolated**: student code runs only under bubblewrap. Where bubblewrap is not usable the
+  sandbox falls back to resource limits (plus ``unshare``), in which student code can read the
+  host's files, ``solutions/`` included; ``grade`` (and ``check``) then refuse with one line
+  unless ``--allow-weak-isolation`` is given, which warns once. The level actually used is in
+  every ``results.json`` (``extra_data.lightlab.isolation`` and the output text) and report.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+#: Entries of the submissions folder that were not graded, one ``name: reason`` line each.
+REJECTED = "rejected.txt"
 
 
 def configure(parser) -> None:
@@ -32,6 +44,7 @@ def configure(parser) -> None:
                         help="submissions graded at the same time (default 1)")
     parser.add_argument("--force", action="store_true",
                         help="grade again students that already have a complete results.json")
+    add_isolation_argument(parser)
 
 
 def _check_arguments(args):
@@ -54,38 +67,59 @@ def _check_arguments(args):
     return subs, out
 
 
-def discover_submissions(subs: Path, warn) -> list[tuple[str, Path]]:
-    """intake.discover; when one entry is unacceptable, grade the others and warn about it."""
-    from . import intake
+#: The refusal when bubblewrap is not usable (one line: what is wrong, how to fix it).
+WEAK_ISOLATION_REFUSAL = (
+    "refusing to run student code with weak isolation ({level!r}: bubblewrap is not usable "
+    "here, so student code could read this machine's files, solutions/ included{network}); "
+    "install bubblewrap (Debian/Ubuntu: apt-get install bubblewrap) or pass "
+    "--allow-weak-isolation to run anyway"
+)
+WEAK_ISOLATION_WARNING = (
+    "running student code with weak isolation ({level!r}, no bubblewrap): it can read this "
+    "machine's files, solutions/ included{network}; the level is recorded in every "
+    "results.json and report"
+)
 
-    try:
-        return intake.discover(subs)
-    except intake.IntakeError:
-        pass
-    found: dict[str, list[Path]] = {}
-    real = subs.resolve()
-    for entry in sorted(subs.iterdir()):
-        if entry.name.startswith("."):
-            continue
-        is_zip = entry.is_file() and entry.suffix.lower() == ".zip"
-        if not (entry.is_dir() or is_zip):
-            continue
-        if entry.is_symlink() and real not in entry.resolve().parents:
-            warn(f"skipped {entry.name!r}: symlink pointing outside {subs}")
-            continue
-        try:
-            sid = intake.student_id(entry)
-        except intake.IntakeError as exc:
-            warn(f"skipped: {exc}")
-            continue
-        found.setdefault(sid, []).append(entry)
-    out = []
-    for sid, entries in sorted(found.items()):
-        if len(entries) > 1:
-            warn(f"skipped {sid!r}: two submissions ({', '.join(e.name for e in entries)})")
-            continue
-        out.append((sid, entries[0]))
-    return out
+
+def add_isolation_argument(parser) -> None:
+    """The ``--allow-weak-isolation`` flag shared by ``grade``, ``check`` and Gradescope."""
+    parser.add_argument("--allow-weak-isolation", action="store_true",
+                        help="grade even when bubblewrap is not usable (student code can then "
+                             "read this machine's files and, without unshare, the network)")
+
+
+def require_isolation(allow_weak: bool, warn) -> str:
+    """The sandbox's isolation level here; refuse anything weaker than bubblewrap unless
+    ``allow_weak`` (then ``warn`` one line).
+
+    Raises
+    ------
+    autograder.cli.CommandError
+        Weak isolation without ``allow_weak``: one line saying how to install bubblewrap.
+    """
+    from .cli import CommandError
+    from .sandbox import BUBBLEWRAP, RLIMITS, isolation
+
+    level = isolation.isolation_available()
+    if level == BUBBLEWRAP:
+        return level
+    network = ", and reach the network" if level == RLIMITS else ""  # unshare cuts it off
+    if not allow_weak:
+        raise CommandError(WEAK_ISOLATION_REFUSAL.format(level=level, network=network))
+    warn(WEAK_ISOLATION_WARNING.format(level=level, network=network))
+    return level
+
+
+def write_rejected(out: Path, rejected) -> Path | None:
+    """``OUT/rejected.txt``: one ``name: reason`` line per rejected entry (removed when none)."""
+    from .results import write_text_atomic
+
+    path = Path(out) / REJECTED
+    if not rejected:
+        path.unlink(missing_ok=True)
+        return None
+    write_text_atomic(path, "".join(f"{name}: {reason}\n" for name, reason in rejected))
+    return path
 
 
 def zero_run(checks, message: str):
@@ -126,12 +160,16 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
 
     from tqdm import tqdm
 
+    from . import intake
     from .checks import all_checks, prepare
     from .results import is_complete, write_grades_csv
 
     warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
     out.mkdir(parents=True, exist_ok=True)
-    students = discover_submissions(subs, warn)
+    students, rejected = intake.discover(subs)
+    for name, reason in rejected:
+        warn(f"rejected {name!r}: {reason}")
+    write_rejected(out, rejected)
     ids = [sid for sid, _ in students]
     todo = [(sid, p) for sid, p in students if force or not is_complete(out, sid)]
     checks = all_checks() if checks is None else checks
@@ -155,13 +193,20 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
         bar.close()
     write_grades_csv(out, ids)
     return {"students": len(ids), "graded": len(todo) - failed, "skipped": len(ids) - len(todo),
-            "failed": failed}
+            "failed": failed, "rejected": len(rejected)}
+
+
+def _warn(msg: str) -> None:
+    print(f"lightlab grade: warning: {msg}", file=sys.stderr)
 
 
 def main(args) -> int:
     subs, out = _check_arguments(args)
-    counts = grade_class(subs, out, jobs=args.jobs, force=args.force)
+    level = require_isolation(args.allow_weak_isolation, _warn)
+    counts = grade_class(subs, out, jobs=args.jobs, force=args.force, warn=_warn)
+    rejected = (f"{counts['rejected']} rejected (listed in {out / REJECTED}), "
+                if counts["rejected"] else "")
     print(f"lightlab grade: {counts['graded']} graded, {counts['skipped']} already graded "
-          f"(--force to redo), {counts['failed']} failed, of {counts['students']} submissions; "
-          f"grades in {out / 'grades.csv'}")
+          f"(--force to redo), {counts['failed']} failed, {rejected}of {counts['students']} "
+          f"accepted submissions; isolation {level}; grades in {out / 'grades.csv'}")
     return 0

@@ -35,42 +35,78 @@ class IntakeError(ValueError):
     """A submission that cannot be accepted; the message is one line naming it."""
 
 
+def _id_problem(name: str) -> str | None:
+    """Why ``name`` is not an acceptable student id (None when it is)."""
+    if STUDENT_ID.match(name):
+        return None
+    return (f"student id must be 1-64 of A-Z a-z 0-9 . _ - (not starting with '.'), "
+            f"got {name!r}")
+
+
+def _id_of(path: Path) -> str:
+    return path.stem if path.suffix.lower() == ".zip" else path.name
+
+
 def student_id(path: Path) -> str:
     """The id for a submission folder or zip: its name without ``.zip``, validated."""
     path = Path(path)
-    name = path.stem if path.suffix.lower() == ".zip" else path.name
-    if not STUDENT_ID.match(name):
-        raise IntakeError(
-            f"{path.name!r}: student id must be 1-64 of A-Z a-z 0-9 . _ - (not starting "
-            f"with '.'), got {name!r}"
-        )
+    name = _id_of(path)
+    problem = _id_problem(name)
+    if problem is not None:
+        raise IntakeError(f"{path.name!r}: {problem}")
     return name
 
 
-def discover(submissions_dir: Path) -> list[tuple[str, Path]]:
+#: One entry of a submissions folder that is not graded: (entry name, one-line reason).
+Rejected = tuple[str, str]
+
+
+def discover(submissions_dir: Path) -> tuple[list[tuple[str, Path]], list[Rejected]]:
     """Every submission in ``submissions_dir`` (folders and .zip files), sorted by student id.
 
-    Hidden entries (starting with '.') and other files are ignored. Raises IntakeError for a
-    symlink pointing outside the folder, an unsafe name, or two submissions with one id.
+    Returns
+    -------
+    accepted : list of (student_id, path)
+        Sorted by student id.
+    rejected : list of (entry name, reason)
+        Sorted by entry name; the reason is one line and does not repeat the name. An entry is
+        rejected for a symlink pointing outside the folder or an unsafe name; when two entries
+        give one id (``amy/`` and ``amy.zip``) both are rejected, since neither can be chosen
+        safely.
+
+    Hidden entries (starting with '.') and plain files other than .zip are ignored (a
+    submissions folder often holds a README or a roster). Raises IntakeError only when
+    ``submissions_dir`` itself is not a folder.
     """
     root = Path(submissions_dir)
     if not root.is_dir():
         raise IntakeError(f"submissions folder {root} does not exist or is not a folder")
     real_root = root.resolve()
-    found: dict[str, Path] = {}
+    found: dict[str, list[Path]] = {}
+    rejected: list[Rejected] = []
     for entry in sorted(root.iterdir()):
         if entry.name.startswith("."):
             continue
         if entry.is_symlink() and not _inside(entry.resolve(), real_root):
-            raise IntakeError(f"{entry.name!r}: symlink pointing outside {root}")
+            rejected.append((entry.name, f"symlink pointing outside {root}"))
+            continue
         is_zip = entry.is_file() and entry.suffix.lower() == ".zip"
         if not (entry.is_dir() or is_zip):
             continue
-        sid = student_id(entry)
-        if sid in found:
-            raise IntakeError(f"{sid!r}: two submissions ({found[sid].name}, {entry.name})")
-        found[sid] = entry
-    return sorted(found.items())
+        problem = _id_problem(_id_of(entry))
+        if problem is not None:
+            rejected.append((entry.name, problem))
+            continue
+        found.setdefault(_id_of(entry), []).append(entry)
+    accepted = []
+    for sid, entries in sorted(found.items()):
+        if len(entries) == 1:
+            accepted.append((sid, entries[0]))
+            continue
+        names = ", ".join(e.name for e in entries)
+        rejected += [(e.name, f"two submissions for student {sid!r} ({names})")
+                     for e in entries]
+    return accepted, sorted(rejected)
 
 
 def prepare_submission(path: Path, workdir: Path) -> Path:

@@ -4,10 +4,15 @@ The same checks, the same sandbox and the same rubric as the instructor's grader
 the checks marked public (the hidden ones add more cases and scenes). FOLDER (default: the
 current folder) holds your ``color.py`` ... ``pipeline.py``; missing modules are reported and
 skipped.
+
+Like ``lightlab grade``, it refuses to run your code without bubblewrap (the sandbox would
+then only limit resources) unless you pass ``--allow-weak-isolation``, which is reasonable on
+your own machine for your own code: the checks run the same, with weaker walls around them.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 
@@ -17,6 +22,9 @@ def configure(parser) -> None:
     parser.add_argument("--section", action="append", metavar="NAME",
                         help="only this section (color, normals, diffuse, specular, cel, "
                              "pipeline); may be repeated")
+    from .grade import add_isolation_argument
+
+    add_isolation_argument(parser)
 
 
 def format_run(run, checks) -> str:
@@ -48,6 +56,7 @@ def main(args) -> int:
     from . import MODULES
     from .checks import public_checks, run_checks
     from .cli import CommandError
+    from .grade import require_isolation
 
     folder = Path(args.folder)
     if not folder.is_dir():
@@ -59,6 +68,8 @@ def main(args) -> int:
     for s in sections:
         if s not in MODULES:
             raise CommandError(f"--section: expected one of {', '.join(MODULES)}, got {s!r}")
+    require_isolation(args.allow_weak_isolation,
+                      lambda msg: print(f"lightlab check: warning: {msg}", file=sys.stderr))
     checks = public_checks(sections)
     run = run_checks(folder, checks)
     print(format_run(run, checks))

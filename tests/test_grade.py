@@ -17,6 +17,8 @@ from autograder.checks import CheckResult, SubmissionRun
 
 LIGHTLAB = [sys.executable, "-c", "import sys; from autograder.cli import main; sys.exit(main())"]
 GRADESCOPE_VISIBILITY = {"hidden", "after_due_date", "after_published", "visible"}
+#: The end-to-end runs grade wherever the suite runs; the isolation policy has its own tests.
+WEAK_OK = ("--allow-weak-isolation",)
 
 
 def read_csv(path):
@@ -132,7 +134,7 @@ def graded(tmp_path_factory):
     (subs / "bad name!" / "color.py").write_text("x = 1\n")
     (subs / "notes.txt").write_text("not a submission")
     out = base / "out"
-    p = lightlab("grade", subs, "--out", out, "--jobs", "2")
+    p = lightlab("grade", subs, "--out", out, "--jobs", "2", *WEAK_OK)
     return subs, out, p
 
 
@@ -150,6 +152,9 @@ def test_sample_class_grades_and_exits_zero(graded):
         assert 0 < float(rows[who]["total"]) < 100
     assert float(rows["partial"]["normals"]) == 0 and float(rows["partial"]["color"]) == 15
     assert float(rows["crashy"]["color"]) == 0 and float(rows["crashy"]["cel"]) == 0
+    rejected = (out / "rejected.txt").read_text().splitlines()
+    assert len(rejected) == 1 and rejected[0].startswith("bad name!: student id"), rejected
+    assert "rejected 'bad name!'" in p.stderr
     for r in rows.values():
         parts = sum(float(r[s]) for s in rubric.SECTION_MAX)
         assert float(r["total"]) == pytest.approx(parts, abs=0.011)
@@ -165,13 +170,13 @@ def test_regrading_is_identical_and_resume_skips_complete_students(graded, tmp_p
     shutil.copytree(out, again)
     os.remove(again / "sign_slips" / "results.json")     # as if killed while writing it
     (again / "grades.csv").write_text("garbage\n")
-    p = lightlab("grade", subs, "--out", again)
+    p = lightlab("grade", subs, "--out", again, *WEAK_OK)
     assert p.returncode == 0, p.stderr
     assert "1 graded, 5 already graded" in p.stdout
     assert (again / "grades.csv").read_text() == (out / "grades.csv").read_text()
     assert (again / "sign_slips" / "results.json").read_text() == \
         (out / "sign_slips" / "results.json").read_text()
-    forced = lightlab("grade", subs, "--out", again, "--force", "--jobs", "2")
+    forced = lightlab("grade", subs, "--out", again, "--force", "--jobs", "2", *WEAK_OK)
     assert "6 graded" in forced.stdout
     for s in ("perfect", "crashy", "raster_trouble"):
         assert (again / s / "results.json").read_text() == (out / s / "results.json").read_text()
@@ -191,12 +196,183 @@ def test_report_command_rebuilds_reports(graded, tmp_path):
 
 @pytest.mark.slow
 def test_selfcheck_runs_the_public_checks():
-    p = lightlab("check", EXAMPLES_DIR / "class" / "perfect")
+    p = lightlab("check", EXAMPLES_DIR / "class" / "perfect", *WEAK_OK)
     assert p.returncode == 0, p.stderr
     n_public = sum(1 for line in p.stdout.splitlines() if line.strip().startswith("PASS"))
     from autograder.checks import public_checks
 
     assert n_public == len(public_checks())
     assert "FAIL" not in p.stdout
-    partial = lightlab("check", EXAMPLES_DIR / "class" / "sign_slips", "--section", "cel")
+    partial = lightlab("check", EXAMPLES_DIR / "class" / "sign_slips", "--section", "cel",
+                       *WEAK_OK)
     assert partial.returncode == 0 and "FAIL" in partial.stdout
+
+
+# ---- isolation policy and rejected entries (in-process, the probe patched) ----
+
+
+def _parse(module, argv):
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    module.configure(parser)
+    return parser.parse_args([str(a) for a in argv])
+
+
+@pytest.fixture
+def without_bwrap(monkeypatch):
+    """This machine as if bubblewrap were not usable: the sandbox falls back to rlimits."""
+    from autograder.sandbox import RLIMITS, isolation
+
+    monkeypatch.setattr(isolation, "isolation_available", lambda: RLIMITS)
+    return RLIMITS
+
+
+def _one_student_class(tmp_path):
+    subs = tmp_path / "subs"
+    (subs / "ann").mkdir(parents=True)
+    shutil.copy(EXAMPLES_DIR / "class" / "perfect" / "color.py", subs / "ann" / "color.py")
+    return subs
+
+
+@pytest.mark.parametrize("module_name", ["grade", "selfcheck"])
+def test_weak_isolation_is_refused_with_one_line(tmp_path, without_bwrap, module_name, capsys):
+    import importlib
+
+    from autograder.cli import CommandError
+
+    module = importlib.import_module(f"autograder.{module_name}")
+    subs = _one_student_class(tmp_path)
+    argv = ([subs, "--out", tmp_path / "out"] if module_name == "grade"
+            else [subs / "ann"])
+    with pytest.raises(CommandError) as info:
+        module.main(_parse(module, argv))
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert "apt-get install bubblewrap" in msg and "--allow-weak-isolation" in msg
+    assert without_bwrap in msg
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+    assert capsys.readouterr().out == ""
+
+
+def test_weak_isolation_allowed_warns_once_and_is_recorded(tmp_path, without_bwrap, capsys):
+    from autograder import grade
+
+    subs = _one_student_class(tmp_path)
+    out = tmp_path / "out"
+    assert grade.main(_parse(grade, [subs, "--out", out, "--allow-weak-isolation"])) == 0
+    captured = capsys.readouterr()
+    warnings = [line for line in captured.err.splitlines() if "weak isolation" in line]
+    assert len(warnings) == 1 and without_bwrap in warnings[0], captured.err
+    assert f"isolation {without_bwrap}" in captured.out
+    data = json.loads((out / "ann" / "results.json").read_text())
+    assert data["extra_data"]["lightlab"]["isolation"] == without_bwrap
+    assert f"isolation: {without_bwrap}" in data["output"]
+    assert f"<code>{without_bwrap}</code>" in (out / "ann" / "report.html").read_text()
+    assert float(read_csv(out / "grades.csv")[1][1]) == rubric.SECTION_MAX["color"]
+
+
+def test_selfcheck_with_weak_isolation_allowed(without_bwrap, capsys):
+    from autograder import selfcheck
+
+    args = _parse(selfcheck, [EXAMPLES_DIR / "class" / "perfect", "--section", "color",
+                              "--allow-weak-isolation"])
+    assert selfcheck.main(args) == 0
+    captured = capsys.readouterr()
+    assert f"your code ran in isolation: {without_bwrap}" in captured.out
+    assert "FAIL" not in captured.out
+    assert len(captured.err.strip().splitlines()) == 1 and "weak isolation" in captured.err
+
+
+def test_rejected_entries_are_listed_and_the_rest_graded(tmp_path, capsys):
+    from autograder import grade
+
+    subs = _one_student_class(tmp_path)
+    (subs / "bad id!").mkdir()
+    (subs / "ann.zip").write_bytes(b"PK\x05\x06" + bytes(18))  # ann twice: both rejected
+    (subs / "bob").mkdir()
+    (subs / "link").symlink_to(tmp_path)
+    out = tmp_path / "out"
+    counts = grade.grade_class(subs, out, progress=False, warn=lambda m: print(m))
+    assert counts["rejected"] == 4 and counts["students"] == 1
+    lines = (out / "rejected.txt").read_text().splitlines()
+    assert [line.split(":")[0] for line in lines] == ["ann", "ann.zip", "bad id!", "link"]
+    printed = capsys.readouterr().out.splitlines()
+    assert sum(line.startswith("rejected ") for line in printed) == 4
+    assert [r[0] for r in read_csv(out / "grades.csv")[1:]] == ["bob"]
+    assert read_csv(out / "grades.csv")[0] == list(res.CSV_HEADER)
+    # a later run without rejected entries leaves no stale list behind
+    for name in ("bad id!", "ann.zip", "link"):
+        p = subs / name
+        p.rmdir() if p.is_dir() and not p.is_symlink() else p.unlink()
+    counts = grade.grade_class(subs, out, progress=False, warn=lambda m: None)
+    assert counts["rejected"] == 0 and counts["students"] == 2
+    assert not (out / "rejected.txt").exists()
+
+
+def check_isolation_policy(require, set_level):
+    """Bubblewrap passes silently; anything weaker is refused, or warned about once when allowed."""
+    from autograder.cli import CommandError
+    from autograder.sandbox import BUBBLEWRAP, RLIMITS, UNSHARE
+
+    for level in (BUBBLEWRAP, UNSHARE, RLIMITS):
+        set_level(level)
+        for allow in (False, True):
+            warned = []
+            if level != BUBBLEWRAP and not allow:
+                try:
+                    require(allow, warned.append)
+                except CommandError:
+                    continue
+                raise AssertionError(f"{level!r} accepted without --allow-weak-isolation")
+            try:
+                got = require(allow, warned.append)
+            except CommandError as exc:
+                raise AssertionError(f"{level!r} refused although allowed: {exc}") from None
+            assert got == level, (level, got)
+            assert len(warned) == (0 if level == BUBBLEWRAP else 1), (level, allow, warned)
+
+
+def _require_unshare_ok(allow_weak, warn):
+    from autograder.sandbox import UNSHARE, isolation
+
+    if isolation.isolation_available() == UNSHARE:
+        return UNSHARE  # "no network and a pid namespace is enough": but solutions/ is readable
+    from autograder.grade import require_isolation
+
+    return require_isolation(allow_weak, warn)
+
+
+def _require_silent(allow_weak, warn):
+    from autograder.grade import require_isolation
+
+    return require_isolation(allow_weak, lambda msg: None)
+
+
+def _require_flag_ignored(allow_weak, warn):
+    from autograder.grade import require_isolation
+
+    return require_isolation(False, warn)
+
+
+POLICY_MUTANTS = {"unshare counted as strong": _require_unshare_ok,
+                  "no warning when allowed": _require_silent,
+                  "flag ignored": _require_flag_ignored}
+
+
+def _level_setter(monkeypatch):
+    from autograder.sandbox import isolation
+
+    return lambda level: monkeypatch.setattr(isolation, "isolation_available", lambda: level)
+
+
+def test_isolation_policy(monkeypatch):
+    from autograder.grade import require_isolation
+
+    check_isolation_policy(require_isolation, _level_setter(monkeypatch))
+
+
+@pytest.mark.parametrize("name", sorted(POLICY_MUTANTS))
+def test_isolation_policy_mutants_are_rejected(monkeypatch, name):
+    with pytest.raises(AssertionError):
+        check_isolation_policy(POLICY_MUTANTS[name], _level_setter(monkeypatch))

@@ -145,26 +145,91 @@ def test_unsafe_student_ids(tmp_path, bad):
         intake.student_id(tmp_path / bad)
 
 
-def test_discover_sorts_and_validates(tmp_path):
+def _class_folder(tmp_path):
+    """A submissions folder with three good entries and four that must be rejected."""
     root = tmp_path / "subs"
     root.mkdir()
     (root / "zed").mkdir()
     (root / "amy").mkdir()
     make_zip(root / "bob.zip", GOOD)
+    make_zip(root / "cat.zip", GOOD)
+    (root / "cat").mkdir()                      # two submissions for cat: both rejected
+    (root / "evil").symlink_to(tmp_path)        # points outside the folder
+    (root / "inside").symlink_to(root / "zed")  # points inside: a normal submission
+    (root / "bad name").mkdir()
     (root / "README.txt").write_text("ignored")
     (root / ".DS_Store").write_text("ignored")
-    assert [sid for sid, _ in discover(root)] == ["amy", "bob", "zed"]
-    make_zip(root / "amy.zip", GOOD)
-    with pytest.raises(IntakeError, match="two submissions"):
-        discover(root)
-    os.remove(root / "amy.zip")
-    (root / "evil").symlink_to(tmp_path)
-    with pytest.raises(IntakeError, match="outside"):
-        discover(root)
-    os.remove(root / "evil")
-    (root / "bad name").mkdir()
-    with pytest.raises(IntakeError, match="student id"):
-        discover(root)
+    return root
+
+
+def check_discover(discover, tmp_path):
+    """Good entries come back sorted; bad ones as (name, one-line reason), never an error."""
+    root = _class_folder(tmp_path)
+    accepted, rejected = discover(root)
+    assert [sid for sid, _ in accepted] == ["amy", "bob", "inside", "zed"], accepted
+    assert all(path.parent == root for _, path in accepted)
+    names = [name for name, _ in rejected]
+    assert names == ["bad name", "cat", "cat.zip", "evil"], rejected
+    reasons = dict(rejected)
+    assert "student id" in reasons["bad name"]
+    assert "two submissions" in reasons["cat"] and "two submissions" in reasons["cat.zip"]
+    assert "outside" in reasons["evil"]
+    for name, reason in rejected:
+        assert reason and "\n" not in reason and not reason.startswith(repr(name)), reason
+
+
+def test_discover_accepts_the_good_and_rejects_the_bad(tmp_path):
+    check_discover(discover, tmp_path)
+
+
+def test_discover_refuses_a_missing_folder(tmp_path):
+    with pytest.raises(IntakeError, match="does not exist"):
+        discover(tmp_path / "missing")
+
+
+def _naive_discover(*, follow_links=False, first_wins=False, check_ids=True):
+    """A simpler discover with one property left out (for the mutant test)."""
+    def run(root):
+        found, rejected = {}, []
+        for entry in sorted(Path(root).iterdir()):
+            if entry.name.startswith("."):
+                continue
+            if (not follow_links and entry.is_symlink()
+                    and Path(root).resolve() not in entry.resolve().parents):
+                rejected.append((entry.name, "symlink pointing outside"))
+                continue
+            if not (entry.is_dir() or entry.suffix == ".zip"):
+                continue
+            sid = entry.stem if entry.suffix == ".zip" else entry.name
+            if check_ids and not intake.STUDENT_ID.match(sid):
+                rejected.append((entry.name, "student id must be safe"))
+                continue
+            found.setdefault(sid, []).append(entry)
+        accepted = []
+        for sid, entries in sorted(found.items()):
+            if len(entries) == 1 or first_wins:
+                accepted.append((sid, entries[0]))
+            else:
+                rejected += [(e.name, "two submissions") for e in entries]
+        return accepted, sorted(rejected)
+    return run
+
+
+DISCOVER_MUTANTS = {
+    "symlinks outside followed": _naive_discover(follow_links=True),
+    "first of two submissions wins": _naive_discover(first_wins=True),
+    "ids not validated": _naive_discover(check_ids=False),
+}
+
+
+def test_the_naive_discover_without_mutations_passes(tmp_path):
+    check_discover(_naive_discover(), tmp_path)  # so the mutants differ by one property only
+
+
+@pytest.mark.parametrize("name", sorted(DISCOVER_MUTANTS))
+def test_discover_mutants_are_rejected(tmp_path, name):
+    with pytest.raises(AssertionError):
+        check_discover(DISCOVER_MUTANTS[name], tmp_path)
 
 
 # --------------------------------------------------------------------------- mutants

@@ -52,7 +52,9 @@ def report(tmp_path_factory) -> Path:
     subs = root / "subs"
     subs.mkdir()
     shutil.copytree(EXAMPLES_DIR / "class" / "gamma_shortcuts", subs / "gamma_shortcuts")
-    assert cli_main(["grade", str(subs), "--out", str(root / "out"), "--jobs", "1"]) == 0
+    # our own sample student: the weaker fallback is acceptable where bubblewrap is missing
+    args = ["grade", str(subs), "--out", str(root / "out"), "--jobs", "1", "--allow-weak-isolation"]
+    assert cli_main(args) == 0
     path = root / "out" / "gamma_shortcuts" / "report.html"
     assert path.exists()
     return path
