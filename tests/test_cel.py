@@ -301,8 +301,13 @@ def test_tone_index_range_and_integer(x, n_tones):
     assert got.shape == x.shape
     assert np.issubdtype(got.dtype, np.integer)
     assert np.all((got >= 0) & (got <= n_tones - 1))
-    for idx in np.ndindex(x.shape):  # Fraction(float) is the float's exact value
-        assert got[idx] == exact_tone(Fraction(float(x[idx])), n_tones)
+    for idx in np.ndindex(x.shape):
+        # The contract's formula in IEEE double arithmetic (Python floats, not NumPy): the
+        # product x * n_tones is rounded before the floor, so an x just below k / n_tones may
+        # land on tone k (0.93 * 100 == 93.0); the exact rational floor may be one lower.
+        x_ = min(max(float(x[idx]), 0.0), 1.0)
+        assert got[idx] == min(math.floor(x_ * n_tones), n_tones - 1)
+        assert got[idx] - exact_tone(Fraction(float(x[idx])), n_tones) in (0, 1)
 
 
 @HYPOTHESIS
