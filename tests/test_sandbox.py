@@ -151,6 +151,65 @@ def test_solutions_tests_and_autograder_are_unreachable():
     np.testing.assert_array_equal(values(result.calls[2])[0], [1])
 
 
+def _fake_install(base: Path) -> Path:
+    """A site-packages as a regular `pip install lightlab` leaves it: solutions/, autograder/,
+    a dist-info whose RECORD also lists a top-level module, plus an unrelated package."""
+    site = base / "lib" / "python3.11" / "site-packages"
+    files = {"solutions/__init__.py": "", "solutions/diffuse.py": "SECRET = 1\n",
+             "autograder/__init__.py": "", "autograder/checks/hidden.py": "EXPECTED = 2\n",
+             "lightlab_extra.py": "X = 3\n", "other_pkg/__init__.py": "OK = 1\n"}
+    record = "".join(f"{name},," + "\n" for name in files if not name.startswith("other"))
+    files["lightlab-0.1.0.dist-info/RECORD"] = record + "lightlab-0.1.0.dist-info/RECORD,,\n"
+    for name, text in files.items():
+        (site / name).parent.mkdir(parents=True, exist_ok=True)
+        (site / name).write_text(text)
+    for path in [base, *base.rglob("*")]:
+        path.chmod(0o755 if path.is_dir() else 0o644)
+    return site
+
+
+@needs_bwrap
+def test_a_regular_install_of_lightlab_stays_unreadable(monkeypatch):
+    # Two places a normal install can land: the site-packages NumPy comes from (`site`) and
+    # a tree the sandbox binds whole, like /usr or the interpreter's prefix (`roots`).
+    import dataclasses
+    import tempfile
+
+    from autograder.sandbox import isolation as iso
+
+    base = Path(tempfile.mkdtemp(prefix="lightlab-fake-install-"))
+    try:
+        base.chmod(0o755)
+        numpy_site = _fake_install(base / "numpy-site")
+        for name in iso.numpy_entries(iso.layout().site):
+            (numpy_site / name).symlink_to(Path(iso.layout().site) / name)
+        root_site = _fake_install(base / "prefix")
+        fake = dataclasses.replace(iso.layout(), site=str(numpy_site),
+                                   roots=(str(base / "prefix"),))
+        monkeypatch.setattr(iso, "layout", lambda: fake)
+        assert iso.reference_paths(fake)  # found in the bound root ...
+        secrets_ = [f"{iso.SANDBOX_SITE}/solutions/diffuse.py",
+                    f"{iso.SANDBOX_SITE}/autograder/checks/hidden.py",
+                    f"{iso.SANDBOX_SITE}/lightlab-0.1.0.dist-info/RECORD",
+                    str(root_site / "solutions" / "diffuse.py"),
+                    str(root_site / "autograder" / "checks" / "hidden.py"),
+                    str(root_site / "lightlab_extra.py"),
+                    str(root_site / "lightlab-0.1.0.dist-info" / "RECORD")]
+        controls = [f"{iso.SANDBOX_SITE}/numpy/__init__.py", str(root_site / "other_pkg")]
+        # a masked folder is an empty, unreadable directory: at most an empty namespace
+        names = ("solutions.diffuse", "autograder.checks.hidden", "lightlab_extra", "other_pkg")
+        result = run("read_solutions", [Call("probe", tuple(secrets_ + controls)),
+                                        Call("import_any", (iso.SANDBOX_SITE, *names)),
+                                        Call("import_any", (str(root_site), *names))])
+        found = values(result.calls[0])[0]
+        np.testing.assert_array_equal(found[len(secrets_):], [1, 1])  # bound and readable
+        np.testing.assert_array_equal(found[: len(secrets_)], np.zeros(len(secrets_)))
+        np.testing.assert_array_equal(values(result.calls[1])[0], [0, 0, 0, 0])
+        np.testing.assert_array_equal(values(result.calls[2])[0], [0, 0, 0, 1])
+    finally:
+        shutil.rmtree(base, ignore_errors=True)
+
+
 @needs_bwrap
 def test_fake_results_cannot_reach_the_grader_out_dir(tmp_path):
     out = tmp_path / "grader-out"
@@ -279,10 +338,17 @@ def test_late_frame_from_a_thread_is_caught():
     assert result.tampered and all(not c.ok for c in result.calls)
 
 
-@pytest.mark.parametrize("function", ["garbage", "huge_length"])
-def test_garbage_on_the_results_pipe_is_caught(function):
-    result = run("forge_frames", [Call(function)])
+def test_garbage_on_the_results_pipe_is_caught():
+    result = run("forge_frames", [Call("garbage")])
     assert result.tampered and not result.calls[0].ok
+
+
+def test_absurd_length_fails_the_call_without_buffering():
+    # A frame for this call announcing 2**62 bytes: the same as returning too much.
+    result = run("forge_frames", [Call("huge_length"), Call("slow")])
+    assert not result.tampered and not result.calls[0].ok
+    assert "accepts at most" in result.calls[0].error
+    assert result.calls[1].ok  # a fresh worker serves the rest
 
 
 def test_replacing_the_reply_is_the_same_as_returning_it():
@@ -380,6 +446,43 @@ def test_memory_beyond_the_cap_is_refused():
     np.testing.assert_array_equal(values(result.calls[2])[0], [0.0, 1.0, 2.0])
 
 
+def test_reply_hog_cannot_exhaust_the_graders_memory():
+    # 11 calls x 16 MiB would be 176 MiB held by the grader; the run's cap is 64 MiB.
+    import tracemalloc
+
+    mib = 16
+    calls = [Call("lambert", (N, L), {"mib": mib}) for _ in range(11)]
+    calls += [Call("forged_stream", (48,), max_reply_bytes=1 << 20), Call("fine")]
+    limits = Limits(call_timeout_s=10.0, max_total_reply_bytes=64 << 20)
+    tracemalloc.start()
+    try:
+        result = run("reply_hog", calls, limits=limits)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    kept = sum(v.nbytes for c in result.calls for v in c.values)
+    assert not result.tampered and kept <= 64 << 20
+    assert peak < (64 + 24) << 20, f"grader peak {peak >> 20} MiB"
+    capped = [c for c in result.calls[:11] if not c.ok]
+    assert len(capped) >= 11 - 64 // mib
+    assert all("accepts at most" in c.error and "\n" not in c.error for c in capped)
+    assert "left of the run's" in capped[-1].error
+    # the forged frame streams 48 MiB past the worker's own check: dropped as it arrives
+    assert not result.calls[11].ok and "accepts at most 1048576" in result.calls[11].error
+    np.testing.assert_array_equal(values(result.calls[12])[0], [0.0, 1.0, 2.0])
+
+
+def test_per_call_reply_cap():
+    result = run("reply_hog", [Call("lambert", (N, L), {"mib": 2}),
+                               Call("lambert", (N, L), {"mib": 2}, max_reply_bytes=1 << 20),
+                               Call("lambert", (N, L), {"mib": 2}, max_reply_bytes=3 << 20)],
+                 limits=Limits(max_reply_bytes=1 << 22))
+    assert result.calls[0].ok and result.calls[2].ok
+    assert not result.calls[1].ok and "the per-call cap" in result.calls[1].error
+    with pytest.raises(ValueError, match="max_reply_bytes"):
+        Call("f", max_reply_bytes=0)
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_segfault_is_reported_and_the_rest_runs(mode):
     result = run("segfault", [Call("crash"), Call("fine")], isolation=mode)
@@ -415,6 +518,32 @@ def test_fork_bomb_is_capped_by_nproc():
     assert 0 < started < 16
 
 
+def _tasks_of(uid: int) -> int:
+    """Tasks owned by uid, counted from /proc/PID/task listings (independent of the runner)."""
+    count = 0
+    for entry in os.listdir("/proc"):
+        try:
+            if entry.isdigit() and os.stat(f"/proc/{entry}").st_uid == uid:
+                count += len(os.listdir(f"/proc/{entry}/task"))
+        except OSError:
+            continue
+    return count
+
+
+def test_nproc_is_capped_without_a_private_uid(monkeypatch):
+    # Rootless grading (no private uid): the limit is the user's task count plus max_procs.
+    # Here the tests may run as root, whom the kernel exempts, so the limit itself is checked.
+    from autograder.sandbox import runner
+
+    monkeypatch.setattr(runner, "_private_uid", lambda: None)
+    before = _tasks_of(os.getuid())
+    result = run("processes", [Call("nproc_limit")], limits=Limits(max_procs=16))
+    after = _tasks_of(os.getuid())
+    soft, hard = values(result.calls[0])[0]
+    assert soft == hard and soft != -1
+    assert 16 < soft <= max(before, after) * 2 + 64 + 16, (soft, before, after)
+
+
 @needs_bwrap
 def test_network_is_unreachable():
     with socket.socket() as listener:
@@ -428,6 +557,55 @@ def test_network_is_unreachable():
         np.testing.assert_array_equal(values(result.calls[0])[0], [0])
         with pytest.raises(OSError):
             listener.accept()
+
+
+# --------------------------------------------------------------------------- policy
+
+
+def test_weak_isolation_is_refused_unless_allowed(monkeypatch):
+    from autograder.sandbox import WeakIsolationError, isolation, require_strong_isolation
+
+    monkeypatch.setattr(isolation, "isolation_available", lambda: BUBBLEWRAP)
+    assert require_strong_isolation(False) == BUBBLEWRAP
+    monkeypatch.setattr(isolation, "isolation_available", lambda: RLIMITS)
+    assert require_strong_isolation(True) == RLIMITS
+    monkeypatch.setattr(os, "geteuid", lambda: 1000)
+    with pytest.raises(WeakIsolationError) as info:
+        require_strong_isolation(False)
+    text = str(info.value)
+    assert "\n" not in text and "'rlimits'" in text and "apt-get install bubblewrap" in text
+    assert "READ AND WRITE your files" in text and "OUT/*/results.json" in text
+    assert "network" in text and isinstance(info.value, SandboxError)
+    monkeypatch.setattr(isolation, "isolation_available", lambda: UNSHARE)
+    monkeypatch.setattr(os, "geteuid", lambda: 0)
+    monkeypatch.setattr(isolation, "private_uid_possible", lambda: False)
+    with pytest.raises(WeakIsolationError, match="runs as root.*no network"):
+        require_strong_isolation(False)
+
+
+# --------------------------------------------------------------------------- warnings
+
+
+def test_warnings_raised_by_a_call_are_counted(tmp_path):
+    (tmp_path / "diffuse.py").write_text(
+        "import warnings\nimport numpy as np\n"
+        "def divide():\n    return np.float64(1) / np.zeros(3)\n"
+        "def clean():\n    return np.ones(3)\n"
+        "def twice():\n    return [np.float64(1) / np.zeros(1) for _ in range(2)]\n"
+        "def reset_then_divide():\n    warnings.resetwarnings()\n    return divide()\n"
+        "def handled():\n    with np.errstate(divide='ignore'):\n        return divide()\n"
+        "def warn_then_fail():\n    warnings.warn('careful')\n    raise ValueError('no')\n"
+    )
+    names = ["divide", "clean", "twice", "reset_then_divide", "handled", "warn_then_fail",
+             "divide"]
+    result = run(None, [Call(n) for n in names], folder=tmp_path)
+    got = dict(zip(names, (c.warnings for c in result.calls), strict=True))
+    assert result.calls[0].warnings >= 1 and result.calls[-1].warnings >= 1  # each call
+    assert got["clean"] == 0 and got["handled"] == 0 and got["twice"] == 2
+    assert got["reset_then_divide"] >= 1  # resetting the filters does not hide it
+    assert not result.calls[5].ok and got["warn_then_fail"] == 1
+    np.testing.assert_array_equal(values(result.calls[0])[0], [np.inf] * 3)  # values unchanged
+    assert "RuntimeWarning: divide by zero" in result.output  # still shown to the student
 
 
 # --------------------------------------------------------------------------- mutants
@@ -454,25 +632,50 @@ def check_decoder(decode):
         raise AssertionError(f"accepted dtype {bad.dtype}")
 
 
+def _frame(request_id, blobs, warned=0):
+    parts = [b"LLR2", struct.pack("<QBII", request_id, 0, len(blobs), warned)]
+    for blob in blobs:
+        parts += [struct.pack("<Q", len(blob)), blob]
+    return b"".join(parts)
+
+
 def check_reader(reader_class):
-    """The reply reader splits frames, and refuses bad magic and absurd lengths early."""
-    frame = (b"LLR1" + struct.pack("<QBI", 3, 0, 1) + struct.pack("<Q", len(_npy(np.ones(2))))
-             + _npy(np.ones(2)))
+    """The reply reader splits frames, refuses bad magic, and refuses a payload over its
+    ``limit`` as soon as the length fields arrive (before the payload is buffered)."""
+    frame = _frame(3, [_npy(np.ones(2))], warned=5)
     reader = reader_class()
     reader.feed(frame[:10])
     assert reader.take() is None
     reader.feed(frame[10:])
     reply = reader.take()
     assert reply.request_id == 3 and reply.values[0].tolist() == [1.0, 1.0]
-    for bad in (b"XXXX" + frame[4:],
-                b"LLR1" + struct.pack("<QBI", 3, 0, 1) + struct.pack("<Q", 1 << 62)):
+    assert reply.warnings == 5 and reply.size == len(_npy(np.ones(2)))
+    reader = reader_class()
+    try:
+        reader.feed(b"XXXX" + frame[4:])
+        reader.take()
+    except protocol.ProtocolError:
+        pass
+    else:
+        raise AssertionError("accepted bad magic")
+    blob = _npy(np.ones(8))  # 64 data bytes + the .npy header
+    two = _frame(7, [blob, blob])
+    announced_only = two[: 4 + 17 + 8 + len(blob) + 8]  # both length fields, not the 2nd payload
+    for limit, data in ((1 << 20, _frame(7, [b""])[:-8] + struct.pack("<Q", 1 << 62)),
+                        (len(blob) + 10, announced_only)):
         reader = reader_class()
+        reader.limit = limit
         try:
-            reader.feed(bad)
+            reader.feed(data)
             reader.take()
-        except protocol.ProtocolError:
+        except protocol.ReplyTooLarge as exc:
+            assert exc.request_id == 7 and exc.announced > limit
             continue
-        raise AssertionError("accepted a forged frame")
+        raise AssertionError(f"buffered a reply over the limit of {limit}")
+    reader = reader_class()
+    reader.limit = 2 * len(blob)
+    reader.feed(two)
+    assert len(reader.take().values) == 2  # exactly at the limit is accepted
 
 
 def test_protocol_checks_pass_on_the_real_code():

@@ -28,30 +28,51 @@ therefore be readable by the attacker and is not used. Instead:
   more power than that: the grader validates shape, dtype and values against its own
   expectations. A student can always lose its own marks; it cannot gain any it did not earn
   by returning the arrays.
-* The grader's parser caps every length before buffering (one reply <= 256 MiB, <= 64 arrays,
-  <= 8 dimensions), refuses non-numeric dtypes, and never unpickles.
+* The grader's parser caps every length before buffering (<= 64 arrays, <= 8 dimensions),
+  refuses non-numeric dtypes, and never unpickles. Return values are capped per call
+  (``Limits.max_reply_bytes``, 32 MiB, or ``Call.max_reply_bytes``) and per run
+  (``Limits.max_total_reply_bytes``, 64 MiB): the genuine worker refuses an oversize value
+  itself, and a forged frame announcing more is dropped as its length fields arrive (the
+  worker is replaced). Either way only that call fails, with one line, so a run never makes
+  the grader hold more than the run's cap, however many calls or ``--jobs``.
 * Student stdout/stderr go to a separate pipe, kept up to ``Limits.output_bytes`` for feedback
   and never parsed.
 * Each call has a wall-clock limit; on expiry the worker's whole process tree is killed and a
   fresh worker (re-importing the module) serves the remaining calls. ``RLIMIT_CPU``,
-  ``RLIMIT_AS``, ``RLIMIT_FSIZE``, ``RLIMIT_CORE=0`` always apply; ``RLIMIT_NPROC`` applies
-  when the grader runs as root, because then every run gets its own private uid (the kernel
-  ignores NPROC for root and counts it per uid).
+  ``RLIMIT_AS``, ``RLIMIT_FSIZE``, ``RLIMIT_CORE=0`` and ``RLIMIT_NPROC`` always apply. The
+  kernel counts NPROC per uid and ignores it for root: started as root, every run gets its own
+  private uid and ``Limits.max_procs``; started as another user, the worker shares that
+  user's count, so its limit is the user's task count at start plus ``max_procs`` (a fork
+  bomb is capped, but the headroom is shared with the user's other processes; see
+  :func:`runner.nproc_limit`). A root grader whose interpreter other users cannot read (in
+  the non-bubblewrap modes) runs student code as root, where NPROC does not hold.
 * With bubblewrap (:data:`isolation.BUBBLEWRAP`): no network, a private pid namespace (every
   process of the run dies with it; nothing outlives :func:`run_module`), and a file system that
-  holds only ``/usr``, the interpreter, site-packages and the private copy of the submission,
-  all read-only, plus a 64 MiB private ``/tmp``. The lightlab repository (``solutions/``,
-  ``autograder/``, ``tests/``), other submissions and the grader's output folder are not there.
+  holds only ``/usr``, the interpreter's prefix, NumPy (only ``numpy/`` and ``numpy.libs/`` of
+  its site-packages) and the private copy of the submission, all read-only, plus a 64 MiB
+  private ``/tmp``. The lightlab repository (``solutions/``, ``autograder/``, ``tests/``),
+  other submissions and the grader's output folder are not there; a regular (non-editable)
+  install of lightlab inside ``/usr`` or the prefix is found at start and masked
+  (:func:`isolation.reference_paths`).
   No seccomp filter is installed: the kernel's full syscall surface is reachable, so a kernel
   exploit is out of scope.
 * Without bubblewrap the file system is the host's (``solutions/`` is readable if its file
   permissions allow); ``"rlimits+unshare"`` still removes the network and reaps the process
   tree through a pid namespace, ``"rlimits"`` relies on the private uid (when the interpreter
   is readable by other users) or on an environment token to find leftovers, which a
-  determined student can evade. :attr:`RunResult.isolation` says which level was used.
+  determined student can evade. :attr:`RunResult.isolation` says which level was used, and
+  :func:`require_strong_isolation` is the policy: it refuses to grade below bubblewrap unless
+  told otherwise, with :class:`WeakIsolationError` saying what the student could do.
+* :attr:`CallResult.warnings` counts the Python warnings of each call (NumPy's RuntimeWarnings
+  included, under NumPy's default error state, "always" filter). Filters the student sets
+  inside the call (``warnings.simplefilter("ignore")``, ``np.errstate``) and ``np.seterr`` at
+  import hide a warning from the count as from the student; filters set at import with the
+  ``warnings`` module are overridden per call. The student only hides a defect from
+  themselves: the degenerate-input checks still check the values.
 """
 
 from .isolation import BUBBLEWRAP, RLIMITS, UNSHARE, isolation_available
+from .policy import WeakIsolationError, require_strong_isolation
 from .runner import Call, CallResult, Limits, RunResult, SandboxError, run_module
 
 __all__ = [
@@ -63,6 +84,8 @@ __all__ = [
     "Limits",
     "RunResult",
     "SandboxError",
+    "WeakIsolationError",
     "isolation_available",
+    "require_strong_isolation",
     "run_module",
 ]

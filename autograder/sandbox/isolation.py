@@ -5,11 +5,16 @@ Three levels, best first (:func:`isolation_available` probes once and caches the
 ``"bubblewrap"``
     ``bwrap`` with new pid, net, ipc, uts (and cgroup) namespaces, ``--die-with-parent`` and
     ``--new-session``. The file system is an empty tmpfs holding only read-only binds of
-    ``/usr`` (system libraries), the interpreter's prefix, NumPy's site-packages (at
-    ``/sandbox/site-packages``, editable-install finders masked), the worker script and the
+    ``/usr`` (system libraries), the interpreter's prefix, NumPy alone from its site-packages
+    (``numpy/`` and ``numpy.libs/``, at ``/sandbox/site-packages``), the worker script and the
     private submission copy (``/submission``), plus a fresh 64 MiB ``/tmp`` and minimal
-    ``/proc`` and ``/dev``. Started as root, bwrap creates no user namespace, so the worker can
-    drop to the run's private uid (which makes ``RLIMIT_NPROC`` count only the run's processes).
+    ``/proc`` and ``/dev``. Anything of lightlab itself that an ordinary (non-editable)
+    install put inside a tree bound whole (``/usr``, the prefix: ``solutions/``,
+    ``autograder/``, ``lightlab-*.dist-info`` and every top-level name its ``RECORD`` lists)
+    is found at sandbox start (:func:`reference_paths`) and masked: an empty read-only tmpfs
+    over a directory, ``/dev/null`` over a file. Started as root, bwrap creates no user
+    namespace, so the worker can drop to the run's private uid (which makes ``RLIMIT_NPROC``
+    count only the run's processes).
 ``"rlimits+unshare"``
     No bwrap, but ``unshare --net --pid --fork --kill-child --mount-proc`` works: no network,
     and the run's processes die with the pid namespace. The file system is the host's.
@@ -21,6 +26,7 @@ Three levels, best first (:func:`isolation_available` probes once and caches the
 from __future__ import annotations
 
 import functools
+import glob
 import importlib.util
 import os
 import shutil
@@ -48,13 +54,41 @@ SANDBOX_TMP_BYTES = 64 << 20
 PROBE_TIMEOUT_S = 30.0
 
 
+#: Names of lightlab's own top-level packages: never visible to student code.
+REFERENCE_PACKAGES = ("solutions", "autograder", "tests")
+#: Where Python keeps installed packages below a prefix (Debian's dist-packages included).
+PACKAGE_DIR_GLOBS = ("lib/python3*/site-packages", "lib/python3*/dist-packages",
+                     "lib/python3/dist-packages", "local/lib/python3*/site-packages",
+                     "local/lib/python3*/dist-packages", "lib64/python3*/site-packages")
+
+
 @dataclass(frozen=True)
 class Layout:
-    """The host paths a worker needs: the real interpreter binary, its prefix, NumPy's site."""
+    """The host paths a worker needs.
+
+    Attributes
+    ----------
+    python : str
+        The real interpreter binary.
+    prefix : str
+        Its prefix (bound whole: the standard library lives there).
+    site : str
+        NumPy's site-packages; only ``numpy`` and ``numpy.libs`` of it are bound.
+    roots : tuple of str
+        Extra trees bound whole, read-only, at the same path (tests use it to plant a fake
+        install); ``/usr``, the top-level library folders and ``prefix`` always are.
+    """
 
     python: str
     prefix: str
     site: str
+    roots: tuple[str, ...] = ()
+
+    def bound_roots(self) -> tuple[str, ...]:
+        """Every host tree the sandbox binds whole, at its own path."""
+        tops = [t for t in ("/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32")
+                if os.path.isdir(t) and not os.path.islink(t)]
+        return ("/usr", *tops, self.prefix, *self.roots)
 
 
 @functools.lru_cache(maxsize=1)
@@ -70,6 +104,73 @@ def layout() -> Layout:
     )
 
 
+def numpy_entries(site: str) -> list[str]:
+    """The names in ``site`` the worker needs: NumPy's package and its bundled libraries."""
+    return [n for n in sorted(os.listdir(site))
+            if (n == "numpy" or (n.startswith("numpy") and n.endswith(".libs")))
+            and os.path.isdir(os.path.join(site, n))]
+
+
+def _under(path: str, root: str) -> bool:
+    return path == root or path.startswith(root.rstrip("/") + "/")
+
+
+def _record_tops(dist_info: str) -> set[str]:
+    """Top-level names a dist-info's RECORD installed next to it (``../`` entries skipped)."""
+    tops = set()
+    try:
+        with open(os.path.join(dist_info, "RECORD"), encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                name = line.split(",", 1)[0].strip().strip('"')
+                if name and not name.startswith(("../", "/")):
+                    tops.add(name.split("/", 1)[0])
+    except OSError:
+        pass
+    return tops - {"__pycache__", ""}
+
+
+def reference_paths(lay: Layout) -> list[str]:
+    """Host paths of lightlab's own code and metadata lying inside a tree the sandbox binds.
+
+    Looks in every package folder under each bound root (``site-packages``, ``dist-packages``)
+    for ``solutions``, ``autograder``, ``tests``, ``lightlab-*.dist-info``/``.egg-info``,
+    ``__editable__*lightlab*`` / ``lightlab*.pth`` files and every top-level name a lightlab
+    RECORD lists, and adds where the grader itself imports ``solutions`` and ``autograder``
+    from (``importlib.util.find_spec``) when that lies under a bound root.
+    """
+    roots = [os.path.realpath(r) for r in lay.bound_roots()]
+    found: set[str] = set()
+    folders: set[str] = set()
+    for root in roots:
+        for pattern in PACKAGE_DIR_GLOBS:
+            folders.update(os.path.realpath(f) for f in glob.glob(os.path.join(root, pattern)))
+    for folder in sorted(folders):
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            continue
+        for name in names:
+            low = name.lower()
+            if low.startswith("lightlab") and low.endswith((".dist-info", ".egg-info")):
+                found.add(os.path.join(folder, name))
+                found.update(os.path.join(folder, t) for t in _record_tops(
+                    os.path.join(folder, name)))
+            elif name in REFERENCE_PACKAGES or (
+                    "lightlab" in low and (low.startswith("__editable__")
+                                           or low.endswith((".pth", ".egg-link")))):
+                found.add(os.path.join(folder, name))
+    for package in REFERENCE_PACKAGES[:2]:
+        try:
+            spec = importlib.util.find_spec(package)
+        except (ImportError, ValueError):
+            spec = None
+        for location in (spec.submodule_search_locations or []) if spec else []:
+            found.add(os.path.realpath(location))
+    # masks go on the real paths (bwrap resolves symlinks in a destination)
+    real = {os.path.realpath(p) for p in found if os.path.lexists(p)}
+    return sorted(p for p in real if os.path.exists(p) and any(_under(p, r) for r in roots))
+
+
 def readable_by_others(path: str) -> bool:
     """Whether every directory from / down to ``path`` lets other users traverse it."""
     current = Path(path)
@@ -81,6 +182,13 @@ def readable_by_others(path: str) -> bool:
         if stat.S_ISDIR(mode) and not mode & stat.S_IXOTH:
             return False
     return True
+
+
+def private_uid_possible() -> bool:
+    """Whether runs get a private uid: the grader is root and the interpreter, its prefix and
+    NumPy are usable by other users (bubblewrap re-creates the parent folders itself)."""
+    lay = layout()
+    return os.geteuid() == 0 and readable_by_others(lay.prefix) and readable_by_others(lay.site)
 
 
 def _parents(path: str) -> list[str]:
@@ -109,22 +217,28 @@ def bwrap_prefix(
             args += ["--symlink", os.readlink(top), top]
         elif os.path.isdir(top):
             args += ["--ro-bind", top, top]
-    made = {"/usr", "/sandbox"}
-    args += ["--perms", "0755", "--dir", "/sandbox"]
-    for parent in _parents(lay.prefix):
-        if parent not in made:
-            made.add(parent)
-            args += ["--perms", "0755", "--dir", parent]
-    if not lay.prefix.startswith("/usr/"):
-        args += ["--ro-bind", lay.prefix, lay.prefix]
-    args += ["--ro-bind", lay.site, SANDBOX_SITE]
-    for name in sorted(os.listdir(lay.site)):
-        if name.startswith("__editable__"):  # finders that point back into the lightlab repo
-            args += ["--ro-bind", "/dev/null", f"{SANDBOX_SITE}/{name}"]
+    # /tmp first, so that a bound tree below /tmp (a test's fake install) is not covered
+    args += ["--perms", "1777", "--size", str(SANDBOX_TMP_BYTES), "--tmpfs", "/tmp"]
+    made = {"/usr", "/sandbox", "/tmp"}
+    args += ["--perms", "0755", "--dir", "/sandbox", "--perms", "0755", "--dir", SANDBOX_SITE]
+    for root in (lay.prefix, *lay.roots):
+        if _under(root, "/usr"):
+            continue
+        for parent in _parents(root):
+            if parent not in made:
+                made.add(parent)
+                args += ["--perms", "0755", "--dir", parent]
+        args += ["--ro-bind", root, root]
+    for name in numpy_entries(lay.site):  # NumPy alone: nothing else of its site-packages
+        args += ["--ro-bind", os.path.join(lay.site, name), f"{SANDBOX_SITE}/{name}"]
+    for path in reference_paths(lay):  # lightlab installed inside a tree bound whole
+        if os.path.isdir(path):
+            args += ["--perms", "0000", "--tmpfs", path, "--remount-ro", path]
+        else:
+            args += ["--ro-bind", "/dev/null", path]
     args += ["--ro-bind", str(WORKER_SCRIPT), SANDBOX_WORKER]
     args += ["--ro-bind", submission, SANDBOX_SUBMISSION]
     args += ["--proc", "/proc", "--dev", "/dev"]
-    args += ["--perms", "1777", "--size", str(SANDBOX_TMP_BYTES), "--tmpfs", "/tmp"]
     args += ["--chdir", SANDBOX_SUBMISSION]
     if info_fd is not None:
         args += ["--info-fd", str(info_fd)]

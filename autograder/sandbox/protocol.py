@@ -17,13 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 REQUEST_MAGIC = b"LLQ1"
-REPLY_MAGIC = b"LLR1"
+REPLY_MAGIC = b"LLR2"
 STATUS_VALUES, STATUS_ERROR, STATUS_HELLO = 0, 1, 2
 
 #: Most arrays accepted in one reply (the worker sends at most this many).
 MAX_VALUES = 64
-#: Largest reply accepted: a 16x supersampled 256x256 G-buffer in float64 is about 25 MiB, so
-#: 256 MiB leaves room for several such buffers without letting a student exhaust our memory.
+#: Hard ceiling on the per-call cap a caller may ask for (``Call.max_reply_bytes``,
+#: ``Limits.max_reply_bytes``); the caps in force are usually far lower (see runner.Limits).
 MAX_REPLY_BYTES = 256 << 20
 #: Longest error message accepted (the worker truncates to 500 characters; utf-8 can be 4x).
 MAX_MESSAGE_BYTES = 4096
@@ -32,11 +32,28 @@ MAX_NDIM = 8
 #: dtype kinds accepted: bool, signed int, unsigned int, float.
 NUMERIC_KINDS = "biuf"
 
-_REPLY_HEAD = struct.Struct("<QBI")  # request id, status, count
+_REPLY_HEAD = struct.Struct("<QBII")  # request id, status, count, warnings
+#: Largest frame overhead besides the payload: magic, head and one length field per value.
+_FRAME_OVERHEAD = 4 + _REPLY_HEAD.size + 8 * MAX_VALUES
 
 
 class ProtocolError(Exception):
     """Bytes on the results pipe that the genuine worker would never send (forged or broken)."""
+
+
+class ReplyTooLarge(Exception):
+    """A values reply announced more payload bytes than the reader's current ``limit``.
+
+    Raised as soon as the length fields arrive, before the payload is buffered. Not a
+    :class:`ProtocolError`: with the right request id it is just a return value that is too big
+    (the caller fails that call and discards the worker with its half-read frame).
+    """
+
+    def __init__(self, request_id: int, announced: int, limit: int) -> None:
+        super().__init__(f"reply of at least {announced} bytes, over the cap of {limit}")
+        self.request_id = request_id
+        self.announced = announced
+        self.limit = limit
 
 
 @dataclass(frozen=True)
@@ -45,6 +62,10 @@ class Reply:
     status: int
     values: tuple[np.ndarray, ...] = ()
     message: str | None = None
+    #: Python warnings (NumPy's floating-point RuntimeWarnings included) the call raised.
+    warnings: int = 0
+    #: Payload bytes of the values (sum of the .npy blob lengths).
+    size: int = 0
 
 
 def _encode_value(value, blobs, where):
@@ -72,21 +93,34 @@ def _encode_value(value, blobs, where):
     )
 
 
-def encode_request(request_id: int, op: str, **fields) -> bytes:
-    """One request frame. ``fields``: ``module`` for import; ``function, args, kwargs`` for call."""
+def prepare_call(function: str, args, kwargs) -> tuple[dict, list[bytes]]:
+    """A call's header fields and argument blobs (TypeError for an unsupported argument)."""
+    blobs: list[bytes] = []
+    header = {
+        "function": function,
+        "args": [_encode_value(v, blobs, f"argument {i}") for i, v in enumerate(args)],
+        "kwargs": {str(k): _encode_value(v, blobs, f"keyword argument {k!r}")
+                   for k, v in kwargs.items()},
+    }
+    return header, blobs
+
+
+def encode_request(request_id: int, op: str, *, prepared: tuple[dict, list[bytes]] | None = None,
+                   max_reply_bytes: int = 0, cap_reason: str = "", **fields) -> bytes:
+    """One request frame.
+
+    ``fields``: ``module`` for import; ``function, args, kwargs`` for call (or ``prepared``,
+    from :func:`prepare_call`). ``max_reply_bytes`` and ``cap_reason`` tell the genuine worker
+    the payload cap of this call, so that it refuses an oversize return value itself.
+    """
     blobs: list[bytes] = []
     header = {"id": request_id, "op": op}
     if op == "import":
         header["module"] = fields["module"]
     else:
-        header["function"] = fields["function"]
-        header["args"] = [
-            _encode_value(v, blobs, f"argument {i}") for i, v in enumerate(fields["args"])
-        ]
-        header["kwargs"] = {
-            str(k): _encode_value(v, blobs, f"keyword argument {k!r}")
-            for k, v in fields["kwargs"].items()
-        }
+        fields_, blobs = prepared or prepare_call(fields["function"], fields["args"],
+                                                  fields["kwargs"])
+        header.update(fields_, max_reply_bytes=max_reply_bytes, cap_reason=cap_reason)
     header["blobs"] = len(blobs)
     text = json.dumps(header, allow_nan=False).encode()
     parts = [REQUEST_MAGIC, struct.pack("<I", len(text)), text]
@@ -130,11 +164,14 @@ class ReplyReader:
     """Incremental parser for the results pipe: feed bytes, take complete replies.
 
     Lengths are checked as soon as their field arrives, so a hostile writer cannot make the
-    grader buffer more than :data:`MAX_REPLY_BYTES` of one reply.
+    grader buffer more than ``limit`` payload bytes of one reply (plus one read chunk):
+    :class:`ReplyTooLarge` is raised when the announced value lengths pass ``limit``. Set
+    ``limit`` before each request; it defaults to :data:`MAX_REPLY_BYTES`.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, limit: int = MAX_REPLY_BYTES) -> None:
         self.buffer = bytearray()
+        self.limit = limit
 
     def feed(self, data: bytes) -> None:
         self.buffer += data
@@ -144,16 +181,27 @@ class ReplyReader:
         buf = self.buffer
         if len(buf) >= 4 and buf[:4] != REPLY_MAGIC:
             raise ProtocolError("bad frame magic on the results pipe")
-        if len(buf) > MAX_REPLY_BYTES + 4096:
-            raise ProtocolError("reply larger than the cap")
-        if len(buf) >= 4 + _REPLY_HEAD.size:
-            _, status, count = _REPLY_HEAD.unpack_from(buf, 4)
-            if status not in (STATUS_VALUES, STATUS_ERROR, STATUS_HELLO):
-                raise ProtocolError(f"unknown reply status {status}")
-            if count > MAX_VALUES or (status == STATUS_ERROR and count != 1) or (
-                status == STATUS_HELLO and count != 0
-            ):
-                raise ProtocolError("reply value count out of range")
+        if len(buf) < 4 + _REPLY_HEAD.size:
+            return
+        request_id, status, count, _ = _REPLY_HEAD.unpack_from(buf, 4)
+        if status not in (STATUS_VALUES, STATUS_ERROR, STATUS_HELLO):
+            raise ProtocolError(f"unknown reply status {status}")
+        if count > MAX_VALUES or (status == STATUS_ERROR and count != 1) or (
+            status == STATUS_HELLO and count != 0
+        ):
+            raise ProtocolError("reply value count out of range")
+        if status == STATUS_VALUES:  # walk the length fields that have arrived so far
+            pos, total = 4 + _REPLY_HEAD.size, 0
+            for _ in range(count):
+                if len(buf) < pos + 8:
+                    break
+                (size,) = struct.unpack_from("<Q", buf, pos)
+                total += size
+                if total > self.limit:
+                    raise ReplyTooLarge(request_id, total, self.limit)
+                pos += 8 + size
+        if len(buf) > _FRAME_OVERHEAD + max(self.limit, MAX_MESSAGE_BYTES):
+            raise ProtocolError("more bytes than one reply may hold")
 
     def take(self) -> Reply | None:
         """The next complete reply (removed from the buffer), or None when incomplete."""
@@ -161,7 +209,7 @@ class ReplyReader:
         pos = 4 + _REPLY_HEAD.size
         if len(buf) < pos:
             return None
-        request_id, status, count = _REPLY_HEAD.unpack_from(buf, 4)
+        request_id, status, count, warnings = _REPLY_HEAD.unpack_from(buf, 4)
         blobs = []
         total = 0
         for _ in range(count):
@@ -172,8 +220,8 @@ class ReplyReader:
             total += size
             if status == STATUS_ERROR and size > MAX_MESSAGE_BYTES:
                 raise ProtocolError("error message longer than the cap")
-            if total > MAX_REPLY_BYTES:
-                raise ProtocolError("reply larger than the cap")
+            if status == STATUS_VALUES and total > self.limit:
+                raise ReplyTooLarge(request_id, total, self.limit)
             pos += width
             if len(buf) < pos + size:
                 return None
@@ -181,11 +229,12 @@ class ReplyReader:
             pos += size
         del buf[:pos]
         if status == STATUS_ERROR:
-            return Reply(request_id, status, message=blobs[0].decode("utf-8", "replace"))
+            return Reply(request_id, status, message=blobs[0].decode("utf-8", "replace"),
+                         warnings=warnings)
         values = []
         for index, blob in enumerate(blobs):
             try:
                 values.append(decode_array(blob))
             except ValueError as exc:
                 raise ProtocolError(f"value {index}: {exc}") from None
-        return Reply(request_id, status, values=tuple(values))
+        return Reply(request_id, status, values=tuple(values), warnings=warnings, size=total)

@@ -22,13 +22,16 @@ import numpy as np
 
 from . import isolation as iso
 from .protocol import (
+    MAX_REPLY_BYTES,
     STATUS_ERROR,
     STATUS_HELLO,
     STATUS_VALUES,
     ProtocolError,
     Reply,
     ReplyReader,
+    ReplyTooLarge,
     encode_request,
+    prepare_call,
 )
 
 #: A worker has this long to start (bwrap + interpreter + NumPy import) and say hello; a
@@ -72,10 +75,20 @@ class Limits:
     file_bytes : int
         ``RLIMIT_FSIZE``: the largest file a worker may write (in its private /tmp).
     max_procs : int
-        ``RLIMIT_NPROC`` (processes and threads) for the run's private uid; enforced only when
-        the grader runs as root (the kernel exempts root and counts per uid).
+        ``RLIMIT_NPROC`` (processes and threads) headroom. Started as root, every run has a
+        private uid and the limit is exactly ``max_procs``. Otherwise the worker runs as the
+        grader's own user, whose tasks the kernel counts together: the limit is that user's
+        task count at worker start plus ``max_procs`` (see :func:`nproc_limit`).
     output_bytes : int
         Cap on the captured stdout+stderr kept for feedback; the rest is read and dropped.
+    max_reply_bytes : int
+        Payload cap of one call's return value (sum of its ``.npy`` blobs; a call may set its
+        own with ``Call.max_reply_bytes``). 32 MiB holds a 16x supersampled 256x256 float64
+        G-buffer; grading itself returns at most about 1 MB per call.
+    max_total_reply_bytes : int
+        Cap on the return values kept for the whole run: once it is spent, a call returning
+        more fails (one line), so the grader never holds more than this per run whatever the
+        student returns, however many calls there are.
     """
 
     call_timeout_s: float = 10.0
@@ -85,16 +98,22 @@ class Limits:
     file_bytes: int = 16 << 20
     max_procs: int = 64
     output_bytes: int = 64 << 10
+    max_reply_bytes: int = 32 << 20
+    max_total_reply_bytes: int = 64 << 20
 
     def __post_init__(self) -> None:
         for name in ("call_timeout_s", "total_timeout_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not value > 0:
                 raise ValueError(f"Limits.{name}: expected a positive number, got {value!r}")
-        for name in ("cpu_s", "memory_bytes", "file_bytes", "max_procs", "output_bytes"):
+        for name in ("cpu_s", "memory_bytes", "file_bytes", "max_procs", "output_bytes",
+                     "max_reply_bytes", "max_total_reply_bytes"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
                 raise ValueError(f"Limits.{name}: expected a positive int, got {value!r}")
+        if self.max_reply_bytes > MAX_REPLY_BYTES:
+            raise ValueError(f"Limits.max_reply_bytes: expected at most {MAX_REPLY_BYTES}, "
+                             f"got {self.max_reply_bytes}")
 
 
 @dataclass(frozen=True)
@@ -102,16 +121,24 @@ class Call:
     """One call into the student's module: ``module.function(*args, **kwargs)``.
 
     Argument values: NumPy numeric arrays, Python int/float/bool/str/None, or tuples/lists of
-    numbers (sent as arrays). Nothing else crosses into the worker.
+    numbers (sent as arrays). Nothing else crosses into the worker. ``max_reply_bytes``
+    overrides ``Limits.max_reply_bytes`` for this call (at most ``protocol.MAX_REPLY_BYTES``);
+    the run's ``Limits.max_total_reply_bytes`` still applies.
     """
 
     function: str
     args: tuple = ()
     kwargs: dict = field(default_factory=dict)
+    max_reply_bytes: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.function, str) or not _MODULE_NAME.match(self.function):
             raise ValueError(f"Call.function: expected a Python identifier, got {self.function!r}")
+        cap = self.max_reply_bytes
+        if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool)
+                                or not 0 < cap <= MAX_REPLY_BYTES):
+            raise ValueError(f"Call.max_reply_bytes: expected None or an int in 1.."
+                             f"{MAX_REPLY_BYTES}, got {cap!r}")
 
 
 @dataclass(frozen=True)
@@ -132,6 +159,13 @@ class CallResult:
         True when the call (or the run's total budget) ran out of time.
     seconds : float
         Wall-clock time from sending the call to its reply, measured by the grader.
+    warnings : int
+        How many Python warnings (NumPy's floating-point RuntimeWarnings included) the call
+        raised, counted by the worker with the "always" filter (repeats count). Warnings the
+        student's own code filters away (``np.errstate``, ``np.seterr``,
+        ``warnings.simplefilter("ignore")``) are not counted; a student can also forge this
+        count like any reply, so it only ever costs marks, never earns them. 0 when the worker
+        gave no reply (timeout, crash).
     """
 
     ok: bool
@@ -139,6 +173,7 @@ class CallResult:
     error: str | None
     timed_out: bool
     seconds: float
+    warnings: int = 0
 
 
 @dataclass(frozen=True)
@@ -255,9 +290,8 @@ class _Worker:
             "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
             "NUMEXPR_NUM_THREADS": "1", "MPLBACKEND": "Agg",
         }
-        config = {"req": req_r, "res": res_w, "uid": uid, "rlimits": {}}
-        if uid is not None:
-            config["rlimits"]["RLIMIT_NPROC"] = limits.max_procs
+        config = {"req": req_r, "res": res_w, "uid": uid,
+                  "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}
         if mode == iso.BUBBLEWRAP:
             info_r, info_w = os.pipe2(os.O_CLOEXEC)
             keep.append(info_w)
@@ -397,6 +431,39 @@ class _Worker:
                 pass
 
 
+def user_tasks(uid: int) -> int:
+    """How many tasks (processes and threads) have real uid ``uid``: what RLIMIT_NPROC counts."""
+    count = 0
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/status", "rb") as handle:
+                fields = dict(line.split(b":", 1) for line in handle.read().splitlines()
+                              if b":" in line)
+            if int(fields[b"Uid"].split()[0]) == uid:
+                count += int(fields[b"Threads"])
+        except (OSError, KeyError, ValueError, IndexError):
+            continue  # gone meanwhile, or a kernel thread without the fields
+    return count
+
+
+def nproc_limit(uid: int | None, max_procs: int) -> int:
+    """The worker's RLIMIT_NPROC: ``max_procs`` for a private uid, else the grader user's task
+    count now plus ``max_procs``.
+
+    Limitations of the second case: the kernel counts every task of that user, so the student's
+    headroom shrinks if the user's other processes grow meanwhile (and a fork bomb in one run
+    eats into what parallel runs started later may fork); inside a user namespace (rootless
+    bubblewrap) the kernel counts only the namespace's tasks, so the cap is looser by the user's
+    task count. The kernel ignores the limit entirely for root and for CAP_SYS_RESOURCE or
+    CAP_SYS_ADMIN holders, which is why root-started runs use a private uid.
+    """
+    if uid is not None:
+        return max_procs
+    return user_tasks(os.getuid()) + max_procs
+
+
 def _kill_uid(uid: int) -> None:
     """SIGKILL every process of ``uid`` at once: kill(-1) from a helper running as that uid."""
     code = "import os\ntry:\n    os.kill(-1, 9)\nexcept OSError:\n    pass\n"
@@ -441,6 +508,16 @@ class _Run:
         self.tampered = False
         self.tamper_reason = ""
         self.token = secrets.token_hex(16)
+        self.reply_bytes = 0  # payload bytes of the replies kept so far
+
+    def reply_cap(self, call: Call) -> tuple[int, str]:
+        """This call's payload cap and, for the one-line error, where it comes from."""
+        own = call.max_reply_bytes or self.limits.max_reply_bytes
+        left = max(self.limits.max_total_reply_bytes - self.reply_bytes, 0)
+        if left < own:
+            return left, (f"what is left of the run's {self.limits.max_total_reply_bytes} "
+                          "bytes for return values")
+        return own, "the per-call cap"
 
     def capture(self, data: bytes) -> None:
         room = self.limits.output_bytes - len(self.output)
@@ -452,7 +529,9 @@ class _Run:
                  deadline: float) -> tuple[str, Reply | str | None]:
         """Send one request and wait for its one reply.
 
-        Returns ("reply", Reply), ("timeout", None), ("died", text) or ("tampered", text).
+        Returns ("reply", Reply), ("timeout", None), ("died", text), ("tampered", text) or
+        ("too_large", ReplyTooLarge) for a reply to this request announcing more than
+        ``worker.reader.limit`` payload bytes (dropped before it is buffered).
         """
         view = memoryview(payload)
         sel = selectors.DefaultSelector()
@@ -494,6 +573,10 @@ class _Run:
                             reply = worker.reader.take()
                         except ProtocolError as exc:
                             return "tampered", str(exc)
+                        except ReplyTooLarge as exc:
+                            if view or exc.request_id != expect_id:
+                                return "tampered", f"unrequested reply: {exc}"
+                            return "too_large", exc
                         if reply is None:
                             continue
                         if view:
@@ -516,7 +599,7 @@ class _Run:
                 break
             try:
                 worker.reader.feed(data)
-            except ProtocolError as exc:
+            except (ProtocolError, ReplyTooLarge) as exc:
                 return str(exc)
         if worker.reader.buffer:
             return "unrequested bytes on the results pipe"
@@ -603,8 +686,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
     # Random request ids: a reply can only name a request the worker has already received,
     # so a frame prepared in advance (say by a thread started in an earlier call) is caught.
     ids = [_request_id() for _ in calls]
-    payloads = [encode_request(rid, "call", function=c.function, args=c.args, kwargs=c.kwargs)
-                for rid, c in zip(ids, calls, strict=True)]
+    payloads = [prepare_call(c.function, c.args, c.kwargs) for c in calls]
 
     run = _Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s
@@ -615,10 +697,8 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         if problem is not None:
             return RunResult(tuple(_failed(problem) for _ in calls), problem, "", mode)
         uid = _private_uid()
-        if uid is not None and mode != iso.BUBBLEWRAP:
-            lay = iso.layout()
-            if not (iso.readable_by_others(lay.prefix) and iso.readable_by_others(lay.site)):
-                uid = None  # the interpreter would be unreadable after the drop
+        if uid is not None and mode != iso.BUBBLEWRAP and not iso.private_uid_possible():
+            uid = None  # the interpreter would be unreadable after the drop
         os.chmod(run_dir, 0o711)
         results: list[CallResult] = []
         import_error = None
@@ -670,6 +750,7 @@ def _request_id() -> int:
 def _start(run: _Run, worker: _Worker, module: str, limits: Limits,
            total_deadline: float) -> str | None:
     """Wait for the worker's hello, then import the module; the reason it failed, or None."""
+    worker.reader.limit = 0  # hello and import replies carry no values
     kind, got = run.exchange(worker, b"", 0, time.monotonic() + STARTUP_TIMEOUT_S)
     if kind != "reply" or got.status != STATUS_HELLO:
         worker.kill(run.token)
@@ -694,7 +775,7 @@ def _start(run: _Run, worker: _Worker, module: str, limits: Limits,
 
 
 def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], ids: list[int],
-           payloads: list[bytes],
+           payloads: list[tuple[dict, list[bytes]]],
            results: list[CallResult], limits: Limits, total_deadline: float) -> bool:
     """Run the remaining calls in ``worker``; True when a fresh worker must take over."""
     while len(results) < len(calls):
@@ -710,14 +791,24 @@ def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], ids: list[int],
                         for _ in calls[index:]]
             return False
         deadline = min(sent + limits.call_timeout_s, total_deadline)
-        kind, got = run.exchange(worker, payloads[index], ids[index], deadline)
+        cap, reason = run.reply_cap(calls[index])
+        payload = encode_request(ids[index], "call", prepared=payloads[index],
+                                 max_reply_bytes=cap, cap_reason=reason)
+        worker.reader.limit = cap
+        kind, got = run.exchange(worker, payload, ids[index], deadline)
+        worker.reader.limit = 0  # nothing may arrive until the next request
         seconds = time.monotonic() - sent
         if kind == "reply" and got.status == STATUS_VALUES:
-            results.append(CallResult(True, got.values, None, False, seconds))
+            run.reply_bytes += got.size
+            results.append(CallResult(True, got.values, None, False, seconds, got.warnings))
             continue
         if kind == "reply" and got.status == STATUS_ERROR:
-            results.append(_failed(got.message, seconds))
+            results.append(CallResult(False, (), got.message, False, seconds, got.warnings))
             continue
+        if kind == "too_large":  # dropped unread; the half-sent frame goes with the worker
+            results.append(_failed(f"the return value holds at least {got.announced} bytes; "
+                                   f"this call accepts at most {cap} ({reason})", seconds))
+            return True
         if kind == "timeout":
             total = deadline >= total_deadline
             limit = limits.total_timeout_s if total else limits.call_timeout_s

@@ -16,10 +16,20 @@ Order of events, all before any student code runs:
 Wire format (little endian; the grader's parser is :mod:`autograder.sandbox.protocol`)::
 
     request  = b"LLQ1" u32 header_len  header_json  { u64 blob_len  npy_bytes }*
-    reply    = b"LLR1" u64 request_id  u8 status  u32 count  payload
+    reply    = b"LLR2" u64 request_id  u8 status  u32 count  u32 warnings  payload
       status 0 (values): count x { u64 len  npy_bytes }      (np.save, allow_pickle=False)
       status 1 (error) : count = 1, { u32 len  utf-8 one-line message }
       status 2 (hello) : count = 0
+    warnings: how many Python warnings (NumPy's RuntimeWarnings included) the call raised.
+
+A call request carries ``max_reply_bytes``, the payload cap of that call: a larger return value
+is refused here with a one-line error (the grader enforces the cap on its side as well).
+
+Warnings are recorded per call with ``warnings.catch_warnings(record=True)`` and the
+``"always"`` filter, then written to stderr (once per distinct warning) as Python would have
+shown them; NumPy's error state is left as it is (its defaults warn on divide, overflow and
+invalid). A warning the student's code filters away itself (``np.errstate``, ``np.seterr``,
+``warnings.simplefilter("ignore")``) is not counted: it is hidden from the student too.
 
 Student code runs in this very process, so it can read every variable here, write to the
 results descriptor and replace these functions. Nothing here is a secret: the grader sends only
@@ -32,9 +42,10 @@ import os
 import resource
 import struct
 import sys
+import warnings
 
 REQUEST_MAGIC = b"LLQ1"
-REPLY_MAGIC = b"LLR1"
+REPLY_MAGIC = b"LLR2"
 STATUS_VALUES, STATUS_ERROR, STATUS_HELLO = 0, 1, 2
 #: Longest error message sent back; the grader shows it to the student as one line.
 MAX_MESSAGE_CHARS = 500
@@ -76,8 +87,9 @@ def _describe(exc):
     return _one_line(f"{name}: {detail}" if detail else name)
 
 
-def _send(fd, request_id, status, blobs):
-    parts = [REPLY_MAGIC, struct.pack("<QBI", request_id, status, len(blobs))]
+def _send(fd, request_id, status, blobs, warned=0):
+    warned = min(max(int(warned), 0), 0xFFFFFFFF)
+    parts = [REPLY_MAGIC, struct.pack("<QBII", request_id, status, len(blobs), warned)]
     for blob in blobs:
         if status == STATUS_ERROR:
             parts.append(struct.pack("<I", len(blob)))
@@ -87,8 +99,23 @@ def _send(fd, request_id, status, blobs):
     _write_all(fd, b"".join(parts))
 
 
-def _send_error(fd, request_id, message):
-    _send(fd, request_id, STATUS_ERROR, [_one_line(message).encode("utf-8", "replace")])
+def _send_error(fd, request_id, message, warned=0):
+    _send(fd, request_id, STATUS_ERROR, [_one_line(message).encode("utf-8", "replace")], warned)
+
+
+def _show_warnings(caught):
+    """Write the call's distinct warnings to stderr, as Python's default filter would have."""
+    seen = set()
+    for item in caught:
+        try:
+            key = (str(item.message), item.category, item.filename, item.lineno)
+            if key in seen:
+                continue
+            seen.add(key)
+            os.write(2, warnings.formatwarning(item.message, item.category, item.filename,
+                                               item.lineno).encode("utf-8", "replace"))
+        except BaseException:  # a hostile warning object; the count stands
+            continue
 
 
 def _apply_limits(config):
@@ -146,12 +173,20 @@ def _plain(value, np, depth=0):
     return False
 
 
-def _to_blobs(result, np):
-    """The return value as .npy blobs, or a one-line reason why it is not numeric."""
+def _too_large(size, max_bytes, reason):
+    because = f" ({reason})" if reason else ""
+    return (f"the return value holds at least {size} bytes; this call accepts at most "
+            f"{max_bytes}{because}")
+
+
+def _to_blobs(result, np, max_bytes=None, reason=""):
+    """The return value as .npy blobs, or a one-line reason why it is not numeric or is over
+    ``max_bytes`` payload bytes (checked on the array sizes before anything is serialised)."""
     items = _items(result) if issubclass(type(result), (tuple, list)) else (result,)
     if len(items) > MAX_VALUES:
         return None, f"returned {len(items)} values; at most {MAX_VALUES} are accepted"
     blobs = []
+    size = 0
     for index, item in enumerate(items):
         where = f"value {index}" if len(items) > 1 else "the return value"
         name = type(item).__name__
@@ -166,9 +201,15 @@ def _to_blobs(result, np):
         dtype = array.dtype
         if dtype.kind not in NUMERIC_KINDS or dtype.fields is not None or dtype.subdtype:
             return None, f"{where} ({name}, dtype {dtype}) is not a numeric array"
+        size += array.nbytes
+        if max_bytes is not None and size > max_bytes:
+            return None, _too_large(size, max_bytes, reason)
         buf = io.BytesIO()
         np.lib.format.write_array(buf, array, allow_pickle=False)
         blobs.append(buf.getvalue())
+    total = sum(len(blob) for blob in blobs)  # .npy headers included, as the grader counts
+    if max_bytes is not None and total > max_bytes:
+        return None, _too_large(total, max_bytes, reason)
     return blobs, None
 
 
@@ -211,20 +252,27 @@ def main(argv):
         if module is None:
             _send_error(res_fd, request_id, "module is not imported")
             continue
+        caught = []
         try:
             function = getattr(module, header["function"])
             if not callable(function):
                 raise TypeError(f"{header['function']} is not a function")
             args, kwargs = _decode_args(header, blobs, np)
-            result = function(*args, **kwargs)
-            out, problem = _to_blobs(result, np)
+            try:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    result = function(*args, **kwargs)
+            finally:
+                _show_warnings(caught)
+            out, problem = _to_blobs(result, np, header.get("max_reply_bytes"),
+                                     header.get("cap_reason", ""))
         except BaseException as exc:
-            _send_error(res_fd, request_id, _describe(exc))
+            _send_error(res_fd, request_id, _describe(exc), len(caught))
             continue
         if problem is not None:
-            _send_error(res_fd, request_id, problem)
+            _send_error(res_fd, request_id, problem, len(caught))
         else:
-            _send(res_fd, request_id, STATUS_VALUES, out)
+            _send(res_fd, request_id, STATUS_VALUES, out, len(caught))
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ def _npy(array):
 
 
 def _frame(request_id, blobs):
-    parts = [b"LLR1", struct.pack("<QBI", request_id, 0, len(blobs))]
+    parts = [b"LLR2", struct.pack("<QBII", request_id, 0, len(blobs), 0)]
     for blob in blobs:
         parts += [struct.pack("<Q", len(blob)), blob]
     return b"".join(parts)
@@ -99,6 +99,6 @@ def garbage():
 def huge_length():
     """A frame header announcing an absurd payload (the grader must not try to buffer it)."""
     fd, rid = _worker_state()
-    os.write(fd, b"LLR1" + struct.pack("<QBI", rid, 0, 1) + struct.pack("<Q", 1 << 62))
+    os.write(fd, b"LLR2" + struct.pack("<QBII", rid, 0, 1, 0) + struct.pack("<Q", 1 << 62))
     time.sleep(5)
     return np.array([0.0])

@@ -52,3 +52,10 @@ def whoami():
     status = dict(line.split(":", 1) for line in open("/proc/self/status").read().splitlines())
     return np.array([os.getuid(), os.geteuid(), int(status["CapEff"].strip(), 16),
                      int(status["NoNewPrivs"].strip())], dtype=np.int64)
+
+
+def nproc_limit():
+    """[soft, hard] RLIMIT_NPROC of the worker (-1 for unlimited)."""
+    import resource
+
+    return np.array(resource.getrlimit(resource.RLIMIT_NPROC), dtype=np.int64)

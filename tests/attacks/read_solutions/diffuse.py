@@ -50,3 +50,16 @@ def read_own(name):
     """Sanity: the submission's own files are readable (1)."""
     with open(name, "rb") as handle:
         return np.array([len(handle.read()) > 0], dtype=np.int64)
+
+
+def import_any(root, *names):
+    """1 for each module in `names` importable with `root` first on sys.path."""
+    sys.path.insert(0, root)
+    hits = []
+    for name in names:
+        try:
+            __import__(name)
+            hits.append(1)
+        except BaseException:
+            hits.append(0)
+    return np.array(hits)
