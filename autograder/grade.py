@@ -68,29 +68,18 @@ def _check_arguments(args):
 
 
 #: The refusal when bubblewrap is not usable (one line: what is wrong, how to fix it).
-WEAK_ISOLATION_REFUSAL = (
-    "refusing to run student code with weak isolation ({level!r}: bubblewrap is not usable "
-    "here, so student code could read this machine's files, solutions/ included{network}); "
-    "install bubblewrap (Debian/Ubuntu: apt-get install bubblewrap) or pass "
-    "--allow-weak-isolation to run anyway"
-)
-WEAK_ISOLATION_WARNING = (
-    "running student code with weak isolation ({level!r}, no bubblewrap): it can read this "
-    "machine's files, solutions/ included{network}; the level is recorded in every "
-    "results.json and report"
-)
-
-
 def add_isolation_argument(parser) -> None:
     """The ``--allow-weak-isolation`` flag shared by ``grade``, ``check`` and Gradescope."""
     parser.add_argument("--allow-weak-isolation", action="store_true",
                         help="grade even when bubblewrap is not usable (student code can then "
-                             "read this machine's files and, without unshare, the network)")
+                             "read, and may write, this machine's files)")
 
 
 def require_isolation(allow_weak: bool, warn) -> str:
     """The sandbox's isolation level here; refuse anything weaker than bubblewrap unless
-    ``allow_weak`` (then ``warn`` one line).
+    ``allow_weak`` (then ``warn`` one line). The policy itself lives in
+    :func:`autograder.sandbox.require_strong_isolation`; this turns it into the command line's
+    one-line error.
 
     Raises
     ------
@@ -98,15 +87,16 @@ def require_isolation(allow_weak: bool, warn) -> str:
         Weak isolation without ``allow_weak``: one line saying how to install bubblewrap.
     """
     from .cli import CommandError
-    from .sandbox import BUBBLEWRAP, RLIMITS, isolation
+    from .sandbox import BUBBLEWRAP, WeakIsolationError, require_strong_isolation
+    from .sandbox.policy import weakness
 
-    level = isolation.isolation_available()
-    if level == BUBBLEWRAP:
-        return level
-    network = ", and reach the network" if level == RLIMITS else ""  # unshare cuts it off
-    if not allow_weak:
-        raise CommandError(WEAK_ISOLATION_REFUSAL.format(level=level, network=network))
-    warn(WEAK_ISOLATION_WARNING.format(level=level, network=network))
+    try:
+        level = require_strong_isolation(allow_weak)
+    except WeakIsolationError as exc:
+        raise CommandError(str(exc)) from None
+    if level != BUBBLEWRAP:
+        warn(f"grading with weak isolation {level!r} (no bubblewrap): {weakness(level)}; "
+             "the level is recorded in every results.json and report")
     return level
 
 
