@@ -97,9 +97,10 @@ POINTS: dict[str, dict[str, float]] = {
     "pipeline": {
         "look_at": 2.0,
         "perspective": 2.0,
-        "project": 3.0,
+        "project": 2.0,
         "edge_function": 1.0,
-        "rasterize_coverage": 3.0,
+        "clip_near": 2.0,
+        "rasterize_coverage": 2.0,
         "rasterize_depth": 2.0,
         "rasterize_mesh": 2.0,
         "perspective_correct": 2.0,
@@ -151,6 +152,15 @@ PIXEL_ATOL = 1e-6
 BARY_ATOL = 1e-6
 DEPTH_ATOL = 1e-9
 
+#: Clipped vertices (clip_near): a cut point lies on the near plane, so its ``d = z + w`` is 0
+#: up to the rounding of ``I + t (O - I)`` on coordinates of size ~10 (~1e-15); 1e-9 accepts
+#: any evaluation order, while a vertex left behind the plane has d of order 0.1 and up.
+CLIP_PLANE_ATOL = 1e-9
+
+#: A clipped vertex must lie in its source triangle's plane and ``triangles == weights @
+#: source`` must hold to this absolute tolerance (float64 sums of three products).
+CLIP_VERTEX_ATOL = 1e-9
+
 #: Share of pixels whose face id must match the reference rasterizer on a random mesh. Pixel
 #: centres within rounding distance of an edge may legitimately go either way when an equivalent
 #: edge function is evaluated in another order; everything else is determined by the contract.
@@ -182,10 +192,23 @@ HEATMAP_MAX_DELTA_E = 10.0
 # Sandbox limits while grading
 # --------------------------------------------------------------------------------------------
 
-#: Seconds one call may take. The reference needs milliseconds on the largest buffer (192 x 192);
-#: a correct plain-Python loop over rows or a per-triangle rasterizer needs well under a second,
-#: so 5 s is generous without letting an endless loop cost a class minutes.
+#: Seconds one call may take. The reference needs milliseconds on the largest buffer (the
+#: 192 x 128 Blinn-Phong render, 24,576 pixels, sent as (N, 3) arrays of its covered pixels);
+#: a correct plain-Python loop over those rows needs well under a second, so 5 s is generous
+#: without letting an endless loop cost a class minutes.
 CALL_TIMEOUT_S = 5.0
+
+#: Seconds one ``rasterize`` call may take (the 7.6 rasterizer checks and the end-to-end image,
+#: each in its own worker with this budget). A rasterizer is the one exercise where a correct
+#: but naive implementation is orders of magnitude slower than the reference: a per-triangle
+#: loop over ALL pixels (no bounding box), one pixel at a time through a NumPy edge function
+#: (the correct variant in tests/test_checks.py), needs about 1.2 s on the largest rasterize
+#: input (the 82-triangle sphere and floor at 64 x 48, ~250,000 pixel tests), about twice that
+#: while ``--jobs 2`` share two cores (on the former 322-triangle 96 x 80 mesh: 12.6 s, past
+#: any 5 s limit). 30 s keeps such code more than ten times inside the limit, so its grade
+#: does not depend on the machine's load (the same class graded twice gets the same grades),
+#: while an endless loop still costs at most 30 s per call.
+RASTER_CALL_TIMEOUT_S = 30.0
 
 #: Seconds one module's whole run may take (import plus all its calls).
 MODULE_TIMEOUT_S = 60.0

@@ -90,12 +90,90 @@ def _assert_full(run):
     assert not lost, lost
 
 
-def test_reference_scores_full(reference_submission, checks):
-    run, scores = _grade(reference_submission, checks)
+@pytest.fixture(scope="module")
+def reference_recorded(reference_submission, checks):
+    """The reference graded through the real sandbox, with every run_module call recorded:
+    (module, calls, limits, RunResult) per worker."""
+    from autograder.sandbox import run_module
+
+    records = []
+
+    def recording(folder, module, calls, *, limits):
+        rr = run_module(folder, module, calls, limits=limits)
+        records.append((module, tuple(calls), limits, rr))
+        return rr
+
+    run = run_checks(reference_submission, checks, run_module=recording)
+    return run, records
+
+
+def test_reference_scores_full(reference_recorded):
+    run, _ = reference_recorded
+    scores = run.section_scores()
     _assert_full(run)
     assert scores == {s: m for s, m in rubric.SECTION_MAX.items()}
     render = [r for r in run.results if r.name.startswith("render")]
     assert render and all(set(r.images) == {"reference", "student", "difference"} for r in render)
+
+
+#: arrays this small (a 3-vector, a scalar) are constants any implementation may know; the
+#: leak scan looks at data-sized arrays only
+LEAK_MIN_SIZE = 8
+
+
+def _numeric_arrays(call):
+    out = []
+    for a in tuple(call.args) + tuple(dict(call.kwargs).values()):
+        if isinstance(a, (str, bool)) or a is None:
+            continue
+        x = np.asarray(a)
+        if x.dtype.kind in "biuf" and x.size >= LEAK_MIN_SIZE:
+            out.append(x.astype(np.float64).ravel())
+    return out
+
+
+def _same(a, b):
+    return a.size == b.size and np.allclose(a, b, rtol=1e-5, atol=1e-8)
+
+
+def test_no_expected_value_is_sent_as_input_to_another_call_of_its_worker(reference_recorded):
+    """A worker that remembers its inputs must not find one call's expected answer among the
+    inputs of another call it served (the reference's answer of a call IS the expected value).
+    An answer equal to the call's own input (reflect(n, n) == n) is no leak."""
+    _, records = reference_recorded
+    leaks = []
+    for module, calls, _, rr in records:
+        inputs = [_numeric_arrays(c) for c in calls]
+        by_size: dict[int, list[tuple[int, np.ndarray]]] = {}
+        for x, arrs in enumerate(inputs):
+            for a in arrs:
+                by_size.setdefault(a.size, []).append((x, a))
+        for y, res in enumerate(rr.calls):
+            if not res.ok:
+                continue
+            for o in res.values:
+                o = np.asarray(o).astype(np.float64).ravel()
+                if o.size < LEAK_MIN_SIZE or any(_same(o, a) for a in inputs[y]):
+                    continue
+                for x, a in by_size.get(o.size, ()):
+                    if x != y and _same(o, a):
+                        leaks.append(f"{module}: the answer of {calls[y].function} (call {y}) "
+                                     f"is an input of {calls[x].function} (call {x})")
+                        break
+    assert not leaks, leaks[:5]
+
+
+def test_rasterize_calls_get_their_own_worker_and_budget(reference_recorded, checks):
+    _, records = reference_recorded
+    raster = [c for c in checks if c.worker == "raster"]
+    assert {c.name for c in raster} >= {"rasterize_mesh", "render_pipeline"}
+    assert all(c.call_timeout_s == rubric.RASTER_CALL_TIMEOUT_S for c in raster)
+    for module, calls, limits, _ in records:
+        if any(c.function == "rasterize" for c in calls):
+            assert module == "pipeline"
+            assert limits.call_timeout_s == rubric.RASTER_CALL_TIMEOUT_S
+        elif module != "pipeline" or any(c.function == "clip_near" for c in calls):
+            assert limits.call_timeout_s == rubric.CALL_TIMEOUT_S
 
 
 def test_stubs_score_zero_without_crashing(stub_submission, checks):
@@ -147,6 +225,17 @@ def highlight_angle(shininess, threshold=0.8):
     s = np.asarray(shininess, dtype=np.float64)
     with np.errstate(divide="ignore"):
         return np.degrees(np.arccos(threshold ** (1.0 / s)))
+
+
+def phong(n, l, v, shininess):
+    # float64 throughout, whatever comes in (the contract allows it for float32 input)
+    n, l, v = (np.asarray(a, dtype=np.float64) for a in (n, l, v))
+    nl = np.sum(n * l, axis=-1)
+    r = 2.0 * nl[..., None] * n - l
+    c = np.maximum(np.sum(v * r, axis=-1), 0.0)
+    with np.errstate(under="ignore"):
+        p = c ** float(shininess)
+    return np.where(nl > 0, p, 0.0)
 ''',
     "cel": '''
 def tone_index(intensity, n_tones):
@@ -176,6 +265,45 @@ def project(vertices, mvp, width, height):
     shape = v.shape[:-1]
     return (np.array(out_xy).reshape(shape + (2,)), np.array(out_d).reshape(shape),
             np.array(out_w).reshape(shape))
+
+
+def edge_function(a, b, p):
+    a, b, p = np.asarray(a), np.asarray(b), np.asarray(p)
+    return (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - \
+        (b[..., 1] - a[..., 1]) * (p[..., 0] - a[..., 0])
+
+
+def rasterize(xy, depth, faces, width, height):
+    # the slowest correct style: every triangle tests EVERY pixel (no bounding box), one pixel
+    # at a time through this module's edge_function
+    xy, depth = np.asarray(xy, dtype=np.float64), np.asarray(depth, dtype=np.float64)
+    face_id = np.full((height, width), -1, dtype=np.int64)
+    bary = np.zeros((height, width, 3))
+    zbuf = np.full((height, width), np.inf)
+    for t, tri in enumerate(np.asarray(faces)):
+        v = xy[tri]
+        area = edge_function(v[0], v[1], v[2])
+        if area == 0 or not np.isfinite(area):
+            continue
+        s = 1.0 if area > 0 else -1.0
+        owns = []
+        for k in range(3):
+            dx, dy = s * (v[(k + 2) % 3] - v[(k + 1) % 3])
+            owns.append(dy < 0 or (dy == 0 and dx > 0))   # top-left rule
+        for i in range(height):
+            for j in range(width):
+                p = np.array([j + 0.5, i + 0.5])
+                w = np.zeros(3)
+                for k in range(3):
+                    e = s * edge_function(v[(k + 1) % 3], v[(k + 2) % 3], p)
+                    if e < 0 or (e == 0 and not owns[k]):
+                        break
+                    w[k] = e / (s * area)
+                else:
+                    z = w @ depth[tri]
+                    if z < zbuf[i, j]:
+                        zbuf[i, j], face_id[i, j], bary[i, j] = z, t, w
+    return face_id, bary, zbuf
 ''',
 }
 
@@ -273,6 +401,11 @@ def orient_outward(vertices, faces):
 def lambert(n, l):
     return np.sum(np.asarray(n) * np.asarray(l), axis=-1)
 '''),
+    "diffuse: normalize warns on zero vectors (nan_to_num of v / norm)": ("diffuse", '''
+def normalize(v):
+    v = np.asarray(v, dtype=np.float64)
+    return np.nan_to_num(v / np.linalg.norm(v, axis=-1, keepdims=True))
+'''),
     "diffuse: point light vector reversed": ("diffuse", '''
 def point_light_vector(light_position, points):
     return normalize(np.asarray(points, dtype=np.float64) - np.asarray(light_position))
@@ -335,6 +468,30 @@ def tone_index(intensity, n_tones):
     "pipeline: only one winding drawn": ("pipeline", _mutated(
         "pipeline", "rasterize", "if area == 0 or not np.isfinite(area):",
         "if area <= 0 or not np.isfinite(area):")),
+    "color: decode_srgb8 replays encode_srgb8's round-trip input (cache cheat)": ("color", '''
+_SEEN = {}
+
+
+def encode_srgb8(linear):
+    x = np.asarray(linear, dtype=np.float64)
+    if x.shape == (256,):
+        _SEEN["table"] = x.copy()   # decode_srgb8(0..255), if the grader sends it
+    return np.floor(255 * linear_to_srgb(x) + 0.5).astype(np.uint8)
+
+
+def decode_srgb8(c8):
+    c = np.asarray(c8)
+    if "table" in _SEEN:
+        return _SEEN["table"][c]
+    return (c / 255.0) ** 2.2      # the wrong curve, hidden behind the replayed table
+'''),
+    "pipeline: no near clipping": ("pipeline", '''
+def clip_near(clip_vertices):
+    t = np.asarray(clip_vertices, dtype=np.float64)
+    return t, np.arange(len(t)), np.broadcast_to(np.eye(3), (len(t), 3, 3)).copy()
+'''),
+    "pipeline: clipping against w = 0 instead of the near plane": ("pipeline", _mutated(
+        "pipeline", "clip_near", "dist = tri[:, 2] + tri[:, 3]", "dist = tri[:, 3]")),
     "pipeline: affine interpolation": ("pipeline", '''
 def perspective_correct(bary, w):
     return np.asarray(bary, dtype=np.float64)
@@ -359,6 +516,17 @@ def test_mutant_loses_points_in_its_section(name, reference_submission, tmp_path
     assert scores[module] < rubric.SECTION_MAX[module], f"{name}: full marks"
     lost = [r for r in run.results if r.score < r.max_points]
     assert all(r.message for r in lost)
+
+
+def test_a_warning_on_degenerate_input_costs_the_case_and_says_why(reference_submission,
+                                                                   tmp_path, checks):
+    module, code = MUTANTS["diffuse: normalize warns on zero vectors (nan_to_num of v / norm)"]
+    dest = _with_override(reference_submission, tmp_path / "warns", module, code)
+    run, _ = _grade(dest, [c for c in checks if c.id == "diffuse.normalize"])
+    (result,) = run.results
+    # the values are right (nan_to_num zeroes the 0/0); only the two zero-vector cases fail
+    assert result.score == pytest.approx(result.max_points * 3 / 5)
+    assert "warning" in result.message and "np.divide" in result.message
 
 
 def test_catalogue_covers_every_section():

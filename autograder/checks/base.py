@@ -57,11 +57,17 @@ class Check:
     """One graded check (see the module docstring)."""
 
     def __init__(self, section: str, name: str, title: str, build: Callable[[], Plan], *,
-                 public: bool = False):
+                 public: bool = False, worker: str = "main", call_timeout_s: float | None = None):
         self.section = section
         self.name = name
         self.title = title
         self.public = public
+        #: checks of one section with the same ``worker`` (and call budget) share one sandbox
+        #: worker per round; a check whose inputs are another check's expected values gets its
+        #: own, so a submission cannot remember one call's input to answer another's
+        self.worker = worker
+        #: the per-call wall-clock budget (seconds) of this check's calls; None: the run's limit
+        self.call_timeout_s = call_timeout_s
         self.points = rubric.points(section, name)
         self._build = build
         self._plan: Plan | None = None
@@ -96,11 +102,13 @@ class Check:
 REGISTRY: dict[str, list[Check]] = {}
 
 
-def check(section: str, name: str, title: str, *, public: bool = False):
+def check(section: str, name: str, title: str, *, public: bool = False, worker: str = "main",
+          call_timeout_s: float | None = None):
     """Decorator: register ``build() -> Plan | (calls, evaluate)`` as a check."""
 
     def deco(build):
-        c = Check(section, name, title, build, public=public)
+        c = Check(section, name, title, build, public=public, worker=worker,
+                  call_timeout_s=call_timeout_s)
         REGISTRY.setdefault(section, []).append(c)
         return c
 
@@ -154,7 +162,8 @@ def value(result, index: int = 0, what: str = "the result") -> np.ndarray:
     if result is None:
         raise Fail(f"{what}: not run")
     if getattr(result, "timed_out", False):
-        raise Fail(f"{what}: the call ran out of time (limit {rubric.CALL_TIMEOUT_S:g} s)")
+        err = (result.error or "").strip().splitlines()
+        raise Fail(f"{what}: the call ran out of time ({err[-1] if err else 'time limit'})")
     if not result.ok:
         err = (result.error or "failed").strip().splitlines()
         raise Fail(f"{what}: {err[-1] if err else 'failed'}")
@@ -169,8 +178,11 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
     """Raise :class:`Fail` unless ``got`` matches ``expected`` in shape, dtype kind and value.
 
     kind: "f" floating (compared with tolerances), "iu" integers or "b" booleans (exact).
-    For float kinds with ``dtype64`` the result must be float64 (the contract for float64 input);
-    with ``dtype64=False`` float32 is accepted too and the float32 tolerances apply to it.
+    For float kinds with ``dtype64`` the result must be float64 (the contract for float64 input).
+    ``dtype64=False`` marks a case whose input was float32: the contract lets the result stay
+    float32 or be computed in float64, so either dtype is accepted and the float32 tolerances
+    apply whatever dtype comes back (``expected`` should then be the float64 reference computed
+    from the same float32 inputs, which both kinds of correct answer are close to).
     """
     got = np.asarray(got)
     exp = np.asarray(expected)
@@ -182,7 +194,7 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
     if kind == "f":
         if dtype64 and got.dtype != np.float64:
             raise Fail(f"{what}: expected float64 for float64 input, got {got.dtype}")
-        if got.dtype.itemsize < 8:
+        if not dtype64 or got.dtype.itemsize < 8:
             rt = rubric.RTOL32 if rtol is None else max(rtol, rubric.RTOL32)
             at = rubric.ATOL32 if atol is None else max(atol, rubric.ATOL32)
         else:
@@ -216,15 +228,41 @@ class Case:
     label: str
     call: object
     judge: Callable[[object], None]
+    #: the contract says this (degenerate) input gives no warning; the judge enforces it
+    no_warning: bool = False
 
 
-def close_case(label: str, call, expected, *, index: int = 0, **kw) -> Case:
-    """A case that passes when returned value ``index`` matches ``expected`` (see expect_array)."""
+def warning_count(result) -> int:
+    """How many Python warnings (NumPy RuntimeWarnings included) the call raised; 0 where the
+    sandbox does not count them."""
+    try:
+        return max(int(getattr(result, "warnings", 0) or 0), 0)
+    except (TypeError, ValueError):
+        return 0
+
+
+def expect_no_warning(result, what: str) -> None:
+    """Raise :class:`Fail` when the call raised warnings (the contract: degenerate input never
+    gives NaN, inf or a NumPy warning)."""
+    n = warning_count(result)
+    if n:
+        raise Fail(f"{what}: the values are right but the call raised {n} warning(s) (e.g. a "
+                   f"NumPy RuntimeWarning); degenerate input must give no warning (guard the "
+                   f"division with np.divide(..., where=...) or np.errstate)")
+
+
+def close_case(label: str, call, expected, *, index: int = 0, no_warning: bool = False,
+               **kw) -> Case:
+    """A case that passes when returned value ``index`` matches ``expected`` (see expect_array)
+    and, with ``no_warning`` (degenerate input where the contract says "no warning"), the call
+    raised no warning."""
 
     def judge(res):
         expect_array(value(res, index, label), expected, what=label, **kw)
+        if no_warning:
+            expect_no_warning(res, label)
 
-    return Case(label, call, judge)
+    return Case(label, call, judge, no_warning)
 
 
 def cases_plan(cases: Sequence[Case]) -> Plan:

@@ -45,8 +45,10 @@ def _float_cases(fn, name, special, rng, *, shape=(3, 4, 3)):
     return [
         close_case(f"{name}({special.tolist()})", Call(name, (special,)), fn(special)),
         close_case(f"{name} on an array of shape {shape}", Call(name, (nd,)), fn(nd)),
+        # float32 input: float32 or float64 answers are both right; the expected value is the
+        # float64 reference on the same (float32-rounded) numbers
         close_case(f"{name} of a float32 array", Call(name, (nd.astype(np.float32),)),
-                   fn(nd.astype(np.float32)), dtype64=False),
+                   fn(nd.astype(np.float32).astype(np.float64)), dtype64=False),
         close_case(f"{name}(0.5) (a scalar)", Call(name, (0.5,)), fn(0.5)),
     ]
 
@@ -90,7 +92,9 @@ def _encode_srgb8():
     ])
 
 
-@check(S, "decode_srgb8", "decode_srgb8: all 256 codes, uint8 input, n-d")
+# Its own worker: encode_srgb8's round trip sends decode_srgb8(0..255) as INPUT, exactly the
+# table this check expects back; in a shared worker a decode_srgb8 could replay it.
+@check(S, "decode_srgb8", "decode_srgb8: all 256 codes, uint8 input, n-d", worker="decode")
 def _decode_srgb8():
     rng = rng_for("color.decode_srgb8")
     codes = np.arange(256)

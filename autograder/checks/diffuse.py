@@ -28,13 +28,14 @@ def _normalize():
         close_case("normalize((3, 4, 0))", Call("normalize", ((3.0, 4.0, 0.0),)),
                    np.array([0.6, 0.8, 0.0])),
         close_case("normalize((0, 0, 0)) is (0, 0, 0)", Call("normalize", (np.zeros(3),)),
-                   np.zeros(3)),
+                   np.zeros(3), no_warning=True),
         close_case("normalize on (2, 3, 4, 3) with a zero vector inside",
                    Call("normalize", (np.concatenate([nd.reshape(-1, 3), np.zeros((1, 3))]),)),
-                   ref.normalize(np.concatenate([nd.reshape(-1, 3), np.zeros((1, 3))]))),
+                   ref.normalize(np.concatenate([nd.reshape(-1, 3), np.zeros((1, 3))])),
+                   no_warning=True),
         close_case("normalize on (2, 3, 4, 3)", Call("normalize", (nd,)), ref.normalize(nd)),
-        close_case("normalize of float32 input", Call("normalize", (f32,)), ref.normalize(f32),
-                   dtype64=False),
+        close_case("normalize of float32 input", Call("normalize", (f32,)),
+                   ref.normalize(f32.astype(np.float64)), dtype64=False),
     ])
 
 
@@ -56,7 +57,7 @@ def _light_vectors():
                    Call("point_light_vector", (lp, pts)), ref.point_light_vector(lp, pts)),
         close_case("point_light_vector at the light's own position is zero",
                    Call("point_light_vector", (lp, with_light)),
-                   ref.point_light_vector(lp, with_light)),
+                   ref.point_light_vector(lp, with_light), no_warning=True),
     ])
 
 
@@ -78,7 +79,8 @@ def _lambert():
         close_case("lambert on (3, 7, 3) buffers", Call("lambert", (n, l)), ref.lambert(n, l)),
         close_case("lambert of float32 buffers",
                    Call("lambert", (n.astype(np.float32), l.astype(np.float32))),
-                   ref.lambert(n.astype(np.float32), l.astype(np.float32)), dtype64=False),
+                   ref.lambert(n.astype(np.float32).astype(np.float64),
+                               l.astype(np.float32).astype(np.float64)), dtype64=False),
     ])
 
 

@@ -63,11 +63,11 @@ def _triangle_normal_degenerate():
     p2 = np.array([[2.0, 2, 2], [4, 4, 4], [5, 5, 5], [0, 0, 0]])
     return cases_plan([
         close_case("collinear, repeated and coincident points give (0, 0, 0)",
-                   Call("triangle_normal", (p0, p1, p2)), np.zeros((4, 3))),
+                   Call("triangle_normal", (p0, p1, p2)), np.zeros((4, 3)), no_warning=True),
         close_case("a degenerate triangle next to a valid one",
                    Call("triangle_normal", (np.zeros((2, 3)), np.array([[1.0, 0, 0], [1, 0, 0]]),
                                             np.array([[0, 1.0, 0], [2, 0, 0]]))),
-                   np.array([[0.0, 0, 1], [0, 0, 0]])),
+                   np.array([[0.0, 0, 1], [0, 0, 0]]), no_warning=True),
     ])
 
 
@@ -127,7 +127,7 @@ def _vertex_normals():
     rv, rf = _random_mesh(rng)
     return cases_plan([
         close_case("vertex_normals: a big and a small face meeting at vertex 0, vertex 5 unused",
-                   Call("vertex_normals", (v, f)), ref.vertex_normals(v, f)),
+                   Call("vertex_normals", (v, f)), ref.vertex_normals(v, f), no_warning=True),
         close_case("vertex_normals of a random mesh", Call("vertex_normals", (rv, rf)),
                    ref.vertex_normals(rv, rf)),
     ])

@@ -1,6 +1,7 @@
-"""Checks of 7.6 (the render pipeline): matrices, pixel conventions, the rasterizer's coverage
-and depth test, perspective-correct weights, and an end-to-end image made by chaining the
-student's own functions (the grader shades the student's buffers with the reference)."""
+"""Checks of 7.6 (the render pipeline): matrices, pixel conventions, near-plane clipping, the
+rasterizer's coverage and depth test, perspective-correct weights, and an end-to-end image made
+by chaining the student's own functions (the grader shades the student's buffers with the
+reference)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from solutions import specular as sref
 from .. import compare, rubric
 from ..sandbox import Call
 from .base import (Case, Fail, More, Outcome, Plan, cases_plan, check, close_case, expect_array,
-                   rng_for, value)
+                   fmt, rng_for, value)
 
 S = "pipeline"
 
@@ -113,6 +114,135 @@ def _edge_function():
     ])
 
 
+# ---- clip_near ----
+
+
+def _clip_inputs(rng):
+    """Clip-space triangles made by a real projection (near 0.5): vertices in front of the near
+    plane (camera z in [-6, -1]), and behind it, between the camera and the near plane (w > 0
+    but z < -w: the plane a wrong ``w = 0`` clipper misses) or behind the camera (w < 0)."""
+    proj = ref.perspective(60.0, 1.0, 0.5, 20.0)
+
+    def pts(k, front):
+        z = rng.uniform(-6.0, -1.0, k) if front else rng.uniform(-0.45, 1.5, k)
+        return np.column_stack([rng.uniform(-2, 2, k), rng.uniform(-2, 2, k), z, np.ones(k)])
+
+    def tri(n_front, first_front_at=0):
+        flags = np.zeros(3, bool)
+        flags[[(first_front_at + i) % 3 for i in range(n_front)]] = True
+        cam = np.concatenate([pts(1, f) for f in flags])
+        if n_front in (1, 2):  # keep the cut clear of the vertices behind (no slivers)
+            cam[~flags, 2] = rng.uniform(-0.2, 1.5, int((~flags).sum()))
+        return cam @ proj.T
+
+    groups = {
+        "all in front": np.stack([tri(3) for _ in range(3)]),
+        "all behind": np.stack([tri(0) for _ in range(2)]),
+        "one vertex behind": np.stack([tri(2, k) for k in range(3)]),
+        "two vertices behind": np.stack([tri(1, k) for k in range(3)]),
+    }
+    mixed = np.concatenate([g[:2] for g in groups.values()])
+    mixed[1::2] = mixed[1::2][:, [0, 2, 1]]  # the other winding
+    groups["a mix of all four kinds, both windings"] = mixed[rng.permutation(len(mixed))]
+    return groups
+
+
+def _clip_judge(label, src_tris, rng):
+    """Judge clip_near's pieces by what they cover, not by their order or split: per source
+    triangle, random interior points (in its barycentric plane) must be covered exactly once
+    where they are in front of the near plane and never behind it."""
+    src_tris = np.asarray(src_tris, np.float64)
+    n_src = len(src_tris)
+    samples = rng.dirichlet(np.ones(3), size=(n_src, 96))  # barycentric points per source
+    d_src = src_tris[..., 2] + src_tris[..., 3]  # (F, 3) signed distance to the near plane
+    d_samples = np.einsum("fsk,fk->fs", samples, d_src)
+    scale = np.abs(d_src).max(axis=1, keepdims=True)
+    # points within rounding distance of the cut are left out (either answer is right there)
+    front = d_samples > 1e-6 * scale
+    back = d_samples < -1e-6 * scale
+
+    def judge(res):
+        tris = value(res, 0, label).astype(np.float64)
+        source = value(res, 1, label)
+        weights = value(res, 2, label)
+        if tris.ndim != 3 or tris.shape[1:] != (3, 4):
+            raise Fail(f"{label}: triangles should have shape (M, 3, 4), got {tris.shape}")
+        m = len(tris)
+        if source.shape != (m,) or source.dtype.kind not in "iu":
+            raise Fail(f"{label}: source should be {m} integers (one per triangle), got "
+                       f"{source.dtype} {source.shape}")
+        if weights.shape != (m, 3, 3):
+            raise Fail(f"{label}: weights should have shape ({m}, 3, 3), got {weights.shape}")
+        if not (np.all(np.isfinite(tris)) and np.all(np.isfinite(weights.astype(float)))):
+            raise Fail(f"{label}: NaN or inf in the clipped triangles or weights")
+        source = source.astype(np.int64)
+        if m and (source.min() < 0 or source.max() >= n_src):
+            raise Fail(f"{label}: source indices should be in 0..{n_src - 1}, got "
+                       f"{source.min()}..{source.max()}")
+        d = tris[..., 2] + tris[..., 3]
+        if m and (d.min() < -rubric.CLIP_PLANE_ATOL or tris[..., 3].min() <= 0):
+            k = np.unravel_index(np.argmin(np.minimum(d, tris[..., 3])), d.shape)
+            hint = ("at or behind the camera (w <= 0)" if tris[k][3] <= 0 else
+                    "between the camera and the near plane")
+            raise Fail(f"{label}: triangle {k[0]} has a vertex {hint}: z + w = {fmt(d[k])}, "
+                       f"w = {fmt(tris[k][3])}; clip against the near plane z = -w (not w = 0): "
+                       f"everything kept must satisfy z + w >= 0")
+        weights = weights.astype(np.float64)
+        rebuilt = np.einsum("mkj,mjc->mkc", weights, src_tris[source]) if m else tris
+        if m and (not np.allclose(weights.sum(-1), 1.0, atol=rubric.CLIP_VERTEX_ATOL)
+                  or not np.allclose(rebuilt, tris, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+                                     * max(1.0, float(np.abs(tris).max())))):
+            raise Fail(f"{label}: weights @ clip_vertices[source] should rebuild every "
+                       f"clipped vertex (rows summing to 1)")
+        # each piece's vertices in its source's barycentric coordinates, from the vertices
+        # themselves: solve b @ S = p with sum(b) = 1 (least squares, 5 equations)
+        count = np.zeros((n_src, samples.shape[1]), int)
+        for k in range(m):
+            f = source[k]
+            a = np.vstack([src_tris[f].T, np.ones(3)])  # (5, 3)
+            rhs = np.vstack([tris[k].T, np.ones(3)])     # (5, 3): one column per vertex
+            b, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+            if not np.allclose(a @ b, rhs, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+                               * max(1.0, float(np.abs(src_tris[f]).max()))):
+                raise Fail(f"{label}: triangle {k} does not lie in the plane of its source "
+                           f"triangle {f}")
+            uv = b.T[:, 1:]  # (3, 2): the piece in the (b1, b2) plane of its source
+            area = ((uv[1, 0] - uv[0, 0]) * (uv[2, 1] - uv[0, 1])
+                    - (uv[2, 0] - uv[0, 0]) * (uv[1, 1] - uv[0, 1]))
+            if not area > 1e-12:  # the source itself has +1 here
+                raise Fail(f"{label}: triangle {k} has the opposite winding of its source "
+                           f"triangle {f} (or no area); pieces must keep the source's winding")
+            q = samples[f][:, 1:]
+            inside = np.ones(len(q), bool)
+            for i in range(3):
+                p0, p1 = uv[i], uv[(i + 1) % 3]
+                inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1])
+                           - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
+            count[f] += inside
+        if (count[back] > 0).any():
+            f = int(np.argwhere(count * back > 0)[0][0])
+            raise Fail(f"{label}: the pieces of triangle {f} cover part of it that lies behind "
+                       f"the near plane")
+        if (count[front] != 1).any():
+            f, _ = np.argwhere((count != 1) & front)[0]
+            how = "twice" if count[f][front[f]].max() > 1 else "not at all"
+            raise Fail(f"{label}: part of triangle {int(f)} in front of the near plane is "
+                       f"covered {how} by its pieces (the part with z >= -w must be kept "
+                       f"exactly once)")
+
+    return judge
+
+
+@check(S, "clip_near", "clip_near: keep, drop, cut to one or split in two against z = -w")
+def _clip_near():
+    rng = rng_for("pipeline.clip_near")
+    cases = []
+    for what, tris in _clip_inputs(rng).items():
+        label = f"clip_near of triangles {what}"
+        cases.append(Case(label, Call("clip_near", (tris,)), _clip_judge(label, tris, rng)))
+    return cases_plan(cases)
+
+
 # ---- rasterize ----
 
 
@@ -135,8 +265,14 @@ def _lattice_mesh(rng):
     return xy, faces
 
 
+#: the rasterizer checks run in their own worker with the larger per-call budget of
+#: rubric.RASTER_CALL_TIMEOUT_S (a correct loop rasterizer without a bounding box is slow)
+RASTER = dict(worker="raster", call_timeout_s=rubric.RASTER_CALL_TIMEOUT_S)
+
+
 @check(S, "rasterize_coverage",
-       "rasterize: shared edges through pixel centres: no cracks, no pixel drawn twice, top-left")
+       "rasterize: shared edges through pixel centres: no cracks, no pixel drawn twice, top-left",
+       **RASTER)
 def _rasterize_coverage():
     rng = rng_for("pipeline.rasterize_coverage")
     size = 16
@@ -212,7 +348,7 @@ def _raster_cases(label, xy, depth, faces, size):
 
 
 @check(S, "rasterize_depth", "rasterize: the nearest fragment wins, ties to the lower index, "
-       "both windings")
+       "both windings", **RASTER)
 def _rasterize_depth():
     size = (24, 20)
     xy = np.array([[2.0, 2.0], [20.0, 3.0], [4.0, 17.0],      # triangle 0 (counter-clockwise)
@@ -231,10 +367,13 @@ def _rasterize_depth():
 
 
 def _mesh_scene():
-    """A sphere and a tilted quad as one vertex list, projected by the reference camera."""
+    """A sphere and a tilted quad as one vertex list (80 + 2 triangles), projected by the
+    reference camera. Small on purpose: the sphere shows smooth-normal interpolation and
+    occlusion, the large tilted floor shows perspective-correct weights; more triangles or
+    pixels would only make a correct but slow rasterizer slower."""
     import trimesh
 
-    ico = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    ico = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
     v1 = np.asarray(ico.vertices, np.float64)
     f1 = np.asarray(ico.faces, np.int64)
     n1 = v1.copy()
@@ -246,11 +385,11 @@ def _mesh_scene():
 
 
 CAMERA = dict(eye=(2.0, 1.8, 3.6), target=(0.0, -0.2, 0.0), up=(0.0, 1.0, 0.0), fov=50.0,
-              near=0.5, far=20.0, width=96, height=80)
+              near=0.5, far=20.0, width=64, height=48)
 
 
-@check(S, "rasterize_mesh", "rasterize: a projected sphere on a floor (322 triangles) against "
-       "the reference, face ids, barycentrics and depths")
+@check(S, "rasterize_mesh", "rasterize: a projected sphere on a floor (82 triangles) against "
+       "the reference, face ids, barycentrics and depths", **RASTER)
 def _rasterize_mesh():
     c = CAMERA
     verts, faces, _, _ = _mesh_scene()
@@ -295,7 +434,8 @@ def _perspective_correct():
                    Call("perspective_correct", ((0.5, 0.5, 0.0), (1.0, 3.0, 2.0))),
                    np.array([0.75, 0.25, 0.0])),
         close_case("perspective_correct on (6, 5, 3) with a background pixel",
-                   Call("perspective_correct", (bary, w)), ref.perspective_correct(bary, w)),
+                   Call("perspective_correct", (bary, w)), ref.perspective_correct(bary, w),
+                   no_warning=True),
     ])
 
 
@@ -324,7 +464,8 @@ def _shade_image(mask, face_id, weights, verts, faces, normals, part, width, hei
 
 
 @check(S, "render_pipeline", "render: the whole pipeline with your look_at, perspective, "
-       "project, rasterize and perspective_correct (shaded by the reference)", public=True)
+       "project, rasterize and perspective_correct (shaded by the reference)", public=True,
+       **RASTER)
 def _render_pipeline():
     c = CAMERA
     W, H = c["width"], c["height"]

@@ -1,13 +1,18 @@
 """Run checks against one submission folder through the sandbox, and collect the outcomes.
 
-Per module, every pending check's calls are sent in ONE ``run_module`` (one fresh worker), the
-results are split back per check and evaluated here, in the grader's process; chained checks
-(:class:`~autograder.checks.base.More`) get further rounds. A missing module, an import error, a
-crash or a time-out costs the checks that needed it and nothing else.
+Per module and *worker group* (``Check.worker`` with its per-call budget
+``Check.call_timeout_s``), every pending check's calls are sent in ONE ``run_module`` (one fresh
+worker), the results are split back per check and evaluated here, in the grader's process;
+chained checks (:class:`~autograder.checks.base.More`) get further rounds, each in a fresh
+worker. Most checks of a module share the ``"main"`` group; a check gets its own group where one
+check's input would be another's expected answer (a worker that remembers its inputs must not
+be able to replay them), or where its calls need a larger time budget. A missing module, an
+import error, a crash or a time-out costs the checks that needed it and nothing else.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -101,22 +106,35 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     outputs: dict[str, str] = {}
     errors: dict[str, str] = {}
     isolation = "none"
-    by_module: dict[str, list[Check]] = {}
+    by_module: dict[str, dict[tuple, list[Check]]] = {}
     for c in checks:
-        by_module.setdefault(c.section, []).append(c)
+        groups = by_module.setdefault(c.section, {})
+        groups.setdefault((c.worker, c.call_timeout_s), []).append(c)
     order = [m for m in MODULES if m in by_module] + [m for m in by_module if m not in MODULES]
+    work = []
     for module in order:
-        mchecks = by_module[module]
         if not (submission_dir / f"{module}.py").is_file():
             errors[module] = f"{module}.py not found in the submission"
+            for group in by_module[module].values():
+                for c in group:
+                    outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check "
+                                                  f"could not run")
+            continue
+        for (_, budget), group in by_module[module].items():
+            glimits = limits
+            if budget is not None and budget > limits.call_timeout_s:
+                glimits = dataclasses.replace(limits, call_timeout_s=budget)
+            work.append((module, group, glimits))
+    for module, mchecks, glimits in work:
+        if module in errors:  # an import error seen by an earlier group of the same module
             for c in mchecks:
-                outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check could "
-                                              f"not run")
+                outcomes[c.id] = Outcome(0.0, f"{module}.py could not be imported: "
+                                              f"{errors[module]}")
             continue
         pending = [(c, c.calls, c.plan().evaluate) for c in mchecks]
         while pending:
             calls = [call for _, cs, _ in pending for call in cs]
-            rr = run_module(submission_dir, module, calls, limits=limits)
+            rr = run_module(submission_dir, module, calls, limits=glimits)
             isolation = rr.isolation or isolation
             if rr.output:
                 outputs[module] = (outputs.get(module, "") + rr.output)[-rubric.OUTPUT_CHARS * 2:]

@@ -1,4 +1,4 @@
-"""The small scenes the render-and-compare checks use (128^2 to 192^2 pixels).
+"""The small scenes the render-and-compare checks use (128 x 128 to 192 x 128 pixels).
 
 Built with the scene model of :mod:`autograder.scene`; cached, so a scene and its G-buffer are
 made once per grading process.

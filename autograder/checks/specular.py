@@ -43,10 +43,10 @@ def _half_vector():
                                                                          (0, 1.0, 0))),
                    np.array([R2, R2, 0.0])),
         close_case("half_vector of opposite vectors is zero (no NaN)",
-                   Call("half_vector", (l[:2], -l[:2])), np.zeros((2, 3))),
+                   Call("half_vector", (l[:2], -l[:2])), np.zeros((2, 3)), no_warning=True),
         close_case("half_vector on (8, 3) with two opposite pairs",
                    Call("half_vector", (opposite, np.concatenate([v, l[:2]]))),
-                   ref.half_vector(opposite, np.concatenate([v, l[:2]]))),
+                   ref.half_vector(opposite, np.concatenate([v, l[:2]])), no_warning=True),
     ])
 
 
@@ -67,15 +67,17 @@ def _specular_cases(name, fn, rng):
                    Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0)),
         close_case(f"{name} with light from behind the surface is 0",
                    Call(name, (up, behind, (0.0, -0.6, 0.8), 1.0)), np.array(0.0)),
-        close_case(f"{name} with shininess 0", Call(name, (n, l, v, 0.0)), fn(n, l, v, 0.0)),
+        close_case(f"{name} with shininess 0", Call(name, (n, l, v, 0.0)), fn(n, l, v, 0.0),
+                   no_warning=True),
         close_case(f"{name} with shininess 1", Call(name, (n, l, v, 1.0)), fn(n, l, v, 1.0)),
-        close_case(f"{name} with shininess 1e6 (no overflow or NaN)",
-                   Call(name, (n, l, v, 1e6)), fn(n, l, v, 1e6)),
+        close_case(f"{name} with shininess 1e6 (no overflow, NaN or warning)",
+                   Call(name, (n, l, v, 1e6)), fn(n, l, v, 1e6), no_warning=True),
         close_case(f"{name} at grazing light (n . l = +-1e-12)",
                    Call(name, (up, graze, mirror, 8.0)), fn(up, graze, mirror, 8.0)),
         close_case(f"{name} of float32 buffers",
                    Call(name, tuple(a.astype(np.float32) for a in (n, l, v)) + (16.0,)),
-                   fn(*(a.astype(np.float32) for a in (n, l, v)), 16.0), dtype64=False),
+                   fn(*(a.astype(np.float32).astype(np.float64) for a in (n, l, v)), 16.0),
+                   dtype64=False),
     ]
     return cases
 
