@@ -15,10 +15,10 @@ import inspect
 import math
 import sys
 import types
-import warnings
 
 import numpy as np
 import pytest
+from helpers import close, expect_error, strict
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -42,35 +42,6 @@ N_AXIS = np.array([0.0, 0.0, 1.0])
 
 
 # ------------------------------------------------------------------ helpers (test side only)
-
-
-def strict(fn, *args, **kwargs):
-    """Call ``fn`` with warnings and every NumPy floating-point flag turned into AssertionError."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with np.errstate(all="raise"):
-            try:
-                return fn(*args, **kwargs)
-            except (FloatingPointError, Warning, ZeroDivisionError, OverflowError) as exc:
-                raise AssertionError(f"{fn.__name__} warned: {type(exc).__name__}: {exc}") from exc
-
-
-def expect_error(exc_type, match, fn, *args, **kwargs):
-    """Assert that ``fn(*args, **kwargs)`` raises ``exc_type`` with ``match`` in its message."""
-    try:
-        fn(*args, **kwargs)
-    except exc_type as exc:
-        assert match in str(exc), f"{fn.__name__}: message {str(exc)!r} does not name {match!r}"
-    else:
-        raise AssertionError(f"{fn.__name__} did not raise {exc_type.__name__} ({match})")
-
-
-def close(got, want, tol=TOL, what=""):
-    got = np.asarray(got, dtype=np.float64)
-    want = np.asarray(want, dtype=np.float64)
-    assert got.shape == want.shape, f"{what}: shape {got.shape}, expected {want.shape}"
-    assert np.all(np.isfinite(got)), f"{what}: non-finite result {got}"
-    assert np.allclose(got, want, rtol=tol, atol=tol), f"{what}: got {got}, expected {want}"
 
 
 def unit(theta_deg, phi_deg=0.0):
