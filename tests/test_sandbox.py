@@ -731,7 +731,9 @@ def test_file_size_limit():
 def test_cpu_limit_kills_the_worker():
     limits = Limits(call_timeout_s=20.0, cpu_s=1)
     result = run("infinite_loop", [Call("hang", (0,)), Call("good", (1,))], limits=limits)
-    assert not result.calls[0].timed_out and "SIGXCPU" in result.calls[0].error
+    # unshare --fork loses the child's signal (see runner.exit_text): the message says so
+    expected = "CPU time limit" if BEST == UNSHARE else "SIGXCPU"
+    assert not result.calls[0].timed_out and expected in result.calls[0].error
     assert float(values(result.calls[1])[0]) == 2.0
 
 

@@ -393,6 +393,11 @@ class _Worker:
         if signum:
             name = _signal_name(signum)
             return f"was killed by {name}{_SIGNAL_HINTS.get(name, '')}"
+        if self.mode == iso.UNSHARE and code in (0, 1):
+            # util-linux's `unshare --fork` tries to re-raise a signal that killed its child
+            # and, failing ("sigprocmask unblock failed"), exits 0 or 1: the signal is lost.
+            return ("died without replying (under unshare the cause is not passed on: the CPU "
+                    "time limit, a crash or an exit of the student's code)")
         return f"exited with status {code}"
 
     def kill(self, token: str) -> None:
