@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 import json
 import shutil
 import subprocess
@@ -250,3 +251,46 @@ def test_marker_error_is_one_line_through_the_cli(tmp_path, capsys, monkeypatch)
     assert cli_main(["stubs"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "solutions/color.py:2: unterminated" in err
+
+
+def _nbgrader_clear(source: str) -> str:
+    """nbgrader's own ClearSolutions on ``source`` as one solution cell (the oracle)."""
+    import warnings
+
+    import nbformat
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # nbgrader's dependencies warn on import; not ours
+        from nbgrader.preprocessors import ClearSolutions
+
+        nb = nbformat.v4.new_notebook()
+        cell = nbformat.v4.new_code_cell(source)
+        cell.metadata["nbgrader"] = {"solution": True, "grade": False, "locked": False,
+                                     "grade_id": "module", "schema_version": 3}
+        nb.cells.append(cell)
+        nb, _ = ClearSolutions().preprocess(nb, {"language": "python"})
+    return nb.cells[0].source
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_function_regions_match_nbgrader_clear_solutions(name):
+    """Inside functions our generator does exactly what nbgrader does: same stub, same place.
+
+    Differences by design, normalised away here: our header, the hint in the raise, the flat
+    imports, and module-level regions (removed whole by us, a module-level raise for nbgrader).
+    """
+    source = (SOLUTIONS_DIR / f"{name}.py").read_text()
+    kept, inside_top = [], False
+    for line in source.splitlines(keepends=True):
+        if line.startswith(BEGIN):
+            inside_top = True
+        elif line.startswith(END):
+            inside_top = False
+        elif not inside_top:
+            kept.append(line)
+    expected = _nbgrader_clear("".join(kept))
+    expected = re.sub(r"^(\s*)from \.(\w+) import ", r"\1from \2 import ", expected, flags=re.M)
+    ours = make_stub(source, f"{name}.py").split("\n", 2)[2]  # drop the two header lines
+    ours = re.sub(r"raise NotImplementedError\(.*\)$", "raise NotImplementedError()", ours,
+                  flags=re.M)
+    assert ours.rstrip("\n") == expected.rstrip("\n")
