@@ -98,3 +98,31 @@ def perspective_correct(bary, w):
     out = np.zeros_like(scaled)
     np.divide(scaled, total, out=out, where=total != 0)
     return out
+
+
+def clip_near(clip_vertices):
+    # Sutherland-Hodgman against the single plane z + w = 0, one triangle at a time; the kept
+    # polygon (3 or 4 corners) is cut into a fan from its first corner, so the winding stays.
+    tris = np.asarray(clip_vertices, dtype=np.float64)
+    pieces, sources, weights = [], [], []
+    eye3 = np.eye(3)
+    for f, tri in enumerate(tris):
+        dist = tri[:, 2] + tri[:, 3]
+        poly = []  # (point, weight) pairs
+        for k in range(3):
+            j = (k + 1) % 3
+            if dist[k] >= 0:
+                poly.append((tri[k], eye3[k]))
+            if (dist[k] >= 0) != (dist[j] >= 0):
+                # the same formula from the inside end whichever way the edge is walked
+                i, o = (k, j) if dist[k] >= 0 else (j, k)
+                t = dist[i] / (dist[i] - dist[o])
+                poly.append((tri[i] + t * (tri[o] - tri[i]), eye3[i] + t * (eye3[o] - eye3[i])))
+        for a in range(1, len(poly) - 1):
+            corner = [poly[0], poly[a], poly[a + 1]]
+            pieces.append(np.array([c[0] for c in corner]))
+            weights.append(np.array([c[1] for c in corner]))
+            sources.append(f)
+    if not pieces:
+        return np.zeros((0, 3, 4)), np.zeros(0, dtype=np.int64), np.zeros((0, 3, 3))
+    return np.array(pieces), np.array(sources, dtype=np.int64), np.array(weights)
