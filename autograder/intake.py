@@ -24,8 +24,10 @@ MAX_FILE_BYTES = 1 << 20
 MAX_ARCHIVE_BYTES = 64 << 20
 #: Most entries in an archive (a notebook folder with images stays far below).
 MAX_ARCHIVE_ENTRIES = 2000
-#: Student ids: letters, digits, dot, dash, underscore; 1-64 characters, not starting with a dot.
-STUDENT_ID = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,63}\Z")
+#: Student ids: letters, digits, dot, dash, underscore; 1-64 characters, not starting with a dot or a dash.
+# The first character is a letter, digit or underscore: never '.', and never '-' (an id such as
+# "-2+3" would read as an option on a command line and as a formula in a spreadsheet).
+STUDENT_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,63}\Z")
 MODULE_FILES = tuple(f"{name}.py" for name in MODULES)
 #: Folders that archivers add and that never hold a submission.
 IGNORED_DIRS = ("__MACOSX",)
@@ -39,7 +41,7 @@ def _id_problem(name: str) -> str | None:
     """Why ``name`` is not an acceptable student id (None when it is)."""
     if STUDENT_ID.match(name):
         return None
-    return (f"student id must be 1-64 of A-Z a-z 0-9 . _ - (not starting with '.'), "
+    return (f"student id must be 1-64 of A-Z a-z 0-9 . _ - (not starting with '.' or '-'), "
             f"got {name!r}")
 
 

@@ -139,7 +139,7 @@ def test_folder_symlink_inside_becomes_a_regular_file(tmp_path):
     assert (out / "diffuse.py").read_text() == "Z = 1\n" and not (out / "diffuse.py").is_symlink()
 
 
-@pytest.mark.parametrize("bad", [".hidden", "a b", "x;rm", "é", "a" * 65, "-" * 0 + "$HOME"])
+@pytest.mark.parametrize("bad", [".hidden", "a b", "x;rm", "é", "a" * 65, "$HOME", "-2+3", "-x"])
 def test_unsafe_student_ids(tmp_path, bad):
     with pytest.raises(IntakeError, match="student id"):
         intake.student_id(tmp_path / bad)
