@@ -24,7 +24,7 @@ MAX_FILE_BYTES = 1 << 20
 MAX_ARCHIVE_BYTES = 64 << 20
 #: Most entries in an archive (a notebook folder with images stays far below).
 MAX_ARCHIVE_ENTRIES = 2000
-#: Student ids: letters, digits, dot, dash, underscore; 1-64 characters, not starting with a dot or a dash.
+#: Student ids: letters, digits, dot, dash, underscore; 1-64 characters; no leading dot or dash.
 # The first character is a letter, digit or underscore: never '.', and never '-' (an id such as
 # "-2+3" would read as an option on a command line and as a formula in a spreadsheet).
 STUDENT_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,63}\Z")
