@@ -132,6 +132,7 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
     from .results import write_student
 
     error = None
+    digest = intake.fingerprint(path)
     with tempfile.TemporaryDirectory(prefix="lightlab-intake-") as tmp:
         try:
             folder = intake.prepare_submission(path, Path(tmp))
@@ -140,7 +141,7 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
             run = zero_run(checks, f"not graded: {error}")
         else:
             run = run_checks(folder, checks, limits=limits, run_module=run_module)
-    return write_student(out_dir, student, run, error=error)
+    return write_student(out_dir, student, run, error=error, fingerprint=digest)
 
 
 def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, checks=None,
@@ -161,7 +162,9 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
         warn(f"rejected {name!r}: {reason}")
     write_rejected(out, rejected)
     ids = [sid for sid, _ in students]
-    todo = [(sid, p) for sid, p in students if force or not is_complete(out, sid)]
+    # a complete results.json of the same files is kept; changed files are graded again
+    todo = [(sid, p) for sid, p in students
+            if force or not is_complete(out, sid, intake.fingerprint(p))]
     checks = all_checks() if checks is None else checks
     prepare(checks)  # reference values and renders once, before the threads start
     failed = 0

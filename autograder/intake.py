@@ -133,7 +133,17 @@ def prepare_submission(path: Path, workdir: Path) -> Path:
         entries, encrypted or unreadable archives, no module file, or an unsafe id.
     """
     path = Path(path)
-    sid = student_id(path)
+    files = _module_files(path)
+    dest = Path(workdir) / student_id(path)
+    dest.mkdir(parents=True, exist_ok=False)
+    for name, data in sorted(files.items()):
+        (dest / name).write_bytes(data)
+    return dest
+
+
+def _module_files(path: Path) -> dict[str, bytes]:
+    """The module files a submission hands in (name -> bytes); IntakeError when refused."""
+    student_id(path)
     if path.is_symlink():
         raise IntakeError(f"{path.name!r}: a submission may not be a symlink")
     if path.is_dir():
@@ -145,11 +155,27 @@ def prepare_submission(path: Path, workdir: Path) -> Path:
     if not files:
         expected = ", ".join(MODULE_FILES)
         raise IntakeError(f"{path.name!r}: no module file found (expected {expected})")
-    dest = Path(workdir) / sid
-    dest.mkdir(parents=True, exist_ok=False)
-    for name, data in sorted(files.items()):
-        (dest / name).write_bytes(data)
-    return dest
+    return files
+
+
+def fingerprint(path: Path) -> str:
+    """SHA-256 of what :func:`prepare_submission` would take in (or of its refusal).
+
+    Stored in each results.json, so that a rerun of ``lightlab grade`` regrades a student whose
+    modules changed since, and skips one whose modules did not; files that are not graded
+    (notebooks, images) do not count.
+    """
+    import hashlib
+
+    digest = hashlib.sha256()
+    try:
+        files = _module_files(Path(path))
+    except IntakeError as exc:
+        digest.update(b"refused\0" + str(exc).encode())
+    else:
+        for name, data in sorted(files.items()):
+            digest.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
+    return digest.hexdigest()
 
 
 def _inside(target: Path, root: Path) -> bool:

@@ -90,7 +90,7 @@ def _fmt(x: float) -> str:
 
 
 def build_results(student: str, run, *, images: dict | None = None,
-                  error: str | None = None) -> dict:
+                  error: str | None = None, fingerprint: str | None = None) -> dict:
     """The results.json object for one student (``run``: a SubmissionRun).
 
     ``images``: check id -> {kind: relative PNG path}; ``error``: a one-line reason when the
@@ -134,6 +134,7 @@ def build_results(student: str, run, *, images: dict | None = None,
             "sections": sections,
             "section_max": dict(rubric.SECTION_MAX),
             "isolation": run.isolation,
+            "submission_sha256": fingerprint,
             "error": error,
             "module_errors": dict(sorted(run.module_errors.items())),
             "captured_output": captured,
@@ -145,7 +146,7 @@ def build_results(student: str, run, *, images: dict | None = None,
 
 
 def write_student(out_dir: Path, student: str, run, *, error: str | None = None,
-                  report: bool = True) -> dict:
+                  report: bool = True, fingerprint: str | None = None) -> dict:
     """Write a student's images, report and (last) results.json; return the results object."""
     sdir = Path(out_dir) / student
     images: dict[str, dict[str, str]] = {}
@@ -154,7 +155,7 @@ def write_student(out_dir: Path, student: str, run, *, error: str | None = None,
             rel = f"images/{r.id}.{kind}.png"
             write_bytes_atomic(sdir / rel, png_bytes(img))
             images.setdefault(r.id, {})[kind] = rel
-    results = build_results(student, run, images=images, error=error)
+    results = build_results(student, run, images=images, error=error, fingerprint=fingerprint)
     if report:
         from .report import write_report
 
@@ -179,8 +180,13 @@ def load_results(path: Path) -> dict | None:
     return data
 
 
-def is_complete(out_dir: Path, student: str) -> bool:
-    return load_results(Path(out_dir) / student / RESULTS) is not None
+def is_complete(out_dir: Path, student: str, fingerprint: str | None = None) -> bool:
+    """A valid results.json exists, and (given ``fingerprint``) it graded these same files."""
+    data = load_results(Path(out_dir) / student / RESULTS)
+    if data is None:
+        return False
+    return fingerprint is None or data["extra_data"]["lightlab"].get("submission_sha256") == (
+        fingerprint)
 
 
 def grades_rows(out_dir: Path, students) -> list[list[str]]:

@@ -376,3 +376,20 @@ def test_isolation_policy(monkeypatch):
 def test_isolation_policy_mutants_are_rejected(monkeypatch, name):
     with pytest.raises(AssertionError):
         check_isolation_policy(POLICY_MUTANTS[name], _level_setter(monkeypatch))
+
+
+@pytest.mark.slow
+def test_a_changed_submission_is_graded_again_without_force(tmp_path):
+    subs, out = tmp_path / "subs", tmp_path / "out"
+    shutil.copytree(EXAMPLES_DIR / "class" / "partial", subs / "partial")
+    first = lightlab("grade", subs, "--out", out, *WEAK_OK)
+    assert "1 graded, 0 already graded" in first.stdout, first.stderr
+    (subs / "partial" / "notes.md").write_text("not graded, so no reason to regrade\n")
+    same = lightlab("grade", subs, "--out", out, *WEAK_OK)
+    assert "0 graded, 1 already graded" in same.stdout, same.stderr
+    color = subs / "partial" / "color.py"
+    color.write_text(color.read_text() + "\n\ndef luminance(linear):\n    return 0.0\n")
+    changed = lightlab("grade", subs, "--out", out, *WEAK_OK)
+    assert "1 graded, 0 already graded" in changed.stdout, changed.stderr
+    row = dict(zip(*read_csv(out / "grades.csv"), strict=True))
+    assert float(row["color"]) < 15
