@@ -21,9 +21,15 @@ shortest edges (any two edges of a triangle give the same vector in exact arithm
 shorter edges make smaller products and smaller errors), (3) evaluates each difference of
 products without losing the cancelled digits (Dekker's error-free products, as pbrt-v4's
 ``DifferenceOfProducts`` does with a fused multiply-add), and (4) rescales the edges by a power
-of two first, so tiny and huge triangles neither underflow nor overflow. The result is the
-exact normal of the given float corners to a few units in the last place, also at 1e8 from the
-origin. Coordinates must be finite.
+of two first, so tiny and huge triangles neither underflow nor overflow. That is the exact
+normal to a few units in the last place unless the two edges are parallel to within about
+1e-14 radians, where the few rounding errors left (the products of the edges' rounding errors,
+the dropped bits of a tiny edge's rounding error) can be as big as the answer itself. So (5)
+the fast version also bounds its own error, and the rare triangle whose bound is not far below
+its result (an exactly collinear one included) is computed again in exact integer arithmetic:
+a floating-point filter, as in Shewchuk's robust geometric predicates. The result is the exact
+normal of the given float corners to a few units in the last place for any finite corners,
+far from the origin, tiny or huge, or as thin as floats allow.
 
 :func:`orient_outward` expects closed, orientable meshes (each edge shared by two faces). It
 makes the winding consistent by walking across shared edges, component by component, and then

@@ -19,9 +19,15 @@ shortest edges (any two edges of a triangle give the same vector in exact arithm
 shorter edges make smaller products and smaller errors), (3) evaluates each difference of
 products without losing the cancelled digits (Dekker's error-free products, as pbrt-v4's
 ``DifferenceOfProducts`` does with a fused multiply-add), and (4) rescales the edges by a power
-of two first, so tiny and huge triangles neither underflow nor overflow. The result is the
-exact normal of the given float corners to a few units in the last place, also at 1e8 from the
-origin. Coordinates must be finite.
+of two first, so tiny and huge triangles neither underflow nor overflow. That is the exact
+normal to a few units in the last place unless the two edges are parallel to within about
+1e-14 radians, where the few rounding errors left (the products of the edges' rounding errors,
+the dropped bits of a tiny edge's rounding error) can be as big as the answer itself. So (5)
+the fast version also bounds its own error, and the rare triangle whose bound is not far below
+its result (an exactly collinear one included) is computed again in exact integer arithmetic:
+a floating-point filter, as in Shewchuk's robust geometric predicates. The result is the exact
+normal of the given float corners to a few units in the last place for any finite corners,
+far from the origin, tiny or huge, or as thin as floats allow.
 
 :func:`orient_outward` expects closed, orientable meshes (each edge shared by two faces). It
 makes the winding consistent by walking across shared edges, component by component, and then
@@ -110,15 +116,34 @@ def _difference_of_products(a, b, c, d):
     return s + ((ab_err - cd_err) + s_err)
 
 
+#: The fast cross product's error beyond rounding its result, per unit of
+#: ``|a_j b_k| + |a_k b_j|`` (the size of the two products it subtracts): about 12 u**2 in all
+#: (u = eps / 2) from the products of rounding errors and the sums of the correction terms;
+#: 4 eps**2 = 16 u**2 leaves room for rounding the bound itself.
+_CROSS_ERROR = 4.0 * np.finfo(np.float64).eps ** 2
+#: Absolute error that underflow can add (the edges are scaled to at most 1, so each of the few
+#: dozen operations per component loses at most 2**-1074 when its result is subnormal); far
+#: above that, and far below any normal of a scaled edge pair that is not nearly zero.
+_UNDERFLOW_ERROR = 2.0**-1000
+#: The fast result is kept when its error bound is at most this fraction of its largest
+#: component: a quarter of a unit in the last place on top of its own rounding.
+_TRUST = np.finfo(np.float64).eps / 4
+
+
 def _area_vectors(p0, p1, p2, *, common_scale=False):
     """``cross(p1 - p0, p2 - p0)`` (twice the area, along the normal), carefully, in float64,
-    times a power of two.
+    times a power of two; and a bound on its error.
 
     Shapes ``(..., 3)`` broadcast. The edges are first scaled by a power of two (exactly) so
     their largest component is about 1: the products then neither overflow nor underflow,
     whether the triangle is 1e-200 or 1e200 across. With ``common_scale`` one power of two
     serves all triangles (their areas keep their ratios, as vertex normals need); otherwise
     each triangle gets its own (only the direction is then meaningful).
+
+    Returns ``(area (..., 3), error (...))``: ``error`` bounds, for every component, how far the
+    result is from the exact cross product beyond the rounding of the component itself
+    (``eps * |component|``). It is zero where an edge is exactly zero (the result, zero, is
+    then exact). NaN where a corner is not finite or an edge overflows.
     """
     p = np.broadcast_arrays(*(np.asarray(q, dtype=np.float64) for q in (p0, p1, p2)))
     # The three edges, each exactly as value + rounding error. Going round the triangle,
@@ -126,6 +151,9 @@ def _area_vectors(p0, p1, p2, *, common_scale=False):
     diffs = [_two_diff(p[(i + 1) % 3], p[i]) for i in range(3)]
     value = np.stack([d for d, _ in diffs], axis=-2)  # (..., 3 edges, 3 coordinates)
     error = np.stack([e for _, e in diffs], axis=-2)
+    # x - y == 0 only for x == y: an edge is exactly zero where its value is (checked before
+    # scaling, which may flush a subnormal edge to zero).
+    zero = np.all(value == 0, axis=-1)[..., np.newaxis]  # (..., 3 edges, 1)
     biggest = np.max(np.abs(value), axis=(-2, -1), keepdims=True)
     if common_scale:
         biggest = np.max(biggest, initial=0.0)
@@ -140,16 +168,36 @@ def _area_vectors(p0, p1, p2, *, common_scale=False):
     a, a_err = pick(value, 1), pick(error, 1)
     b, b_err = pick(value, 2), pick(error, 2)
     out = np.zeros(a.shape)
+    size = np.zeros(a.shape)  # |a_j b_k| + |a_k b_j| per component
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
         main = _difference_of_products(a[..., j], b[..., k], a[..., k], b[..., j])
         # First-order terms of the edges' rounding errors; the products of two errors are a
-        # rounding error smaller still and are left out.
+        # rounding error smaller still and are left out (the error bound counts them).
         fix = (a[..., j] * b_err[..., k] + a_err[..., j] * b[..., k]) - (
             a[..., k] * b_err[..., j] + a_err[..., k] * b[..., j]
         )
         out[..., i] = main + fix
-    return out
+        size[..., i] = np.abs(a[..., j] * b[..., k]) + np.abs(a[..., k] * b[..., j])
+    zero_edge = pick(zero, 1)[..., 0] | pick(zero, 2)[..., 0]
+    bound = _CROSS_ERROR * np.max(size, axis=-1) + _UNDERFLOW_ERROR
+    return out, np.where(zero_edge, 0.0, bound)
+
+
+def _exact_area_vector(p0, p1, p2):
+    """``cross(p1 - p0, p2 - p0)`` of three finite float corners (sequences of 3) computed
+    exactly with Python integers, then divided by a power of two so its largest component is in
+    ``[0.5, 1)`` and rounded once per component to float. Zero for a degenerate triangle."""
+    # Every finite float is an integer over a power of two; over the largest of those powers
+    # all nine coordinates are integers, and their differences and products are exact.
+    ratios = [float(x).as_integer_ratio() for q in (p0, p1, p2) for x in q]
+    denominator = max(d for _, d in ratios)
+    q = [n * (denominator // d) for n, d in ratios]
+    a = [q[3 + i] - q[i] for i in range(3)]
+    b = [q[6 + i] - q[i] for i in range(3)]
+    n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    scale = 1 << max(abs(x) for x in n).bit_length()
+    return [x / scale for x in n]  # int / int is correctly rounded, also for huge ints
 
 
 def _unit(v):
@@ -251,8 +299,21 @@ def triangle_normal(p0, p1, p2):
     ### BEGIN SOLUTION cross two edges (carefully), then normalise
     p0, p1, p2 = (_as_points(p, name) for p, name in ((p0, "p0"), (p1, "p1"), (p2, "p2")))
     dtype = _result_dtype(p0, p1, p2)
-    with np.errstate(invalid="ignore", over="ignore"):  # only non-finite corners get here
-        return _unit(_area_vectors(p0, p1, p2)).astype(dtype, copy=False)
+    p = np.broadcast_arrays(*(q.astype(np.float64) for q in (p0, p1, p2)))
+    shape = p[0].shape
+    p = [q.reshape(-1, 3) for q in p]  # one row per triangle
+    finite = np.all(np.isfinite(p[0]) & np.isfinite(p[1]) & np.isfinite(p[2]), axis=-1)
+    # Non-finite corners (or edges overflowing past 1.8e308) give inf or NaN here: not trusted.
+    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
+        area, error = _area_vectors(*p)
+        trusted = (error <= _TRUST * np.max(np.abs(area), axis=-1)) & np.all(
+            np.isfinite(area), axis=-1
+        )
+    area[~finite] = 0.0
+    # The rare triangle whose fast result may be off (nearly or exactly collinear): exactly.
+    for t in np.flatnonzero(finite & ~trusted):
+        area[t] = _exact_area_vector(p[0][t], p[1][t], p[2][t])
+    return _unit(area).reshape(shape).astype(dtype, copy=False)
     ### END SOLUTION
 
 
@@ -311,7 +372,7 @@ def vertex_normals(vertices, faces):
     dtype = _result_dtype(vertices)
     corners = vertices[faces]
     # (F, 3): along each face's normal, lengths proportional to the faces' areas.
-    area = _area_vectors(corners[:, 0], corners[:, 1], corners[:, 2], common_scale=True)
+    area, _ = _area_vectors(corners[:, 0], corners[:, 1], corners[:, 2], common_scale=True)
     total = np.zeros((len(vertices), 3))
     # np.add.at accumulates repeated indices (total[faces[:, c]] += area would keep only one).
     for corner in range(3):

@@ -183,6 +183,58 @@ def check_triangle_normal_tiny_and_huge(impl):
         np.testing.assert_allclose(got, want, rtol=0, atol=EXACT_ATOL, err_msg=f"scale {scale}")
 
 
+#: Coordinates that make edges cancel to the last bit, tiny products and subnormal edges.
+NASTY = (0.0, 1.0, 3.0, 1e3, EPS, 2.18545951e-162, 1e-300, 2.2250738585072014e-308, 0.1, 1 / 3)
+
+
+def _collinear_to_the_last_bit(rng, count):
+    """Corners on a line (each rounded) with one coordinate nudged by an ulp or a nasty tiny
+    number, and multiples of one direction: the two shortest edges parallel to within (far
+    less than) a rounding error, where products of the edges' rounding errors decide."""
+    out = []
+    for _ in range(count):
+        if rng.random() < 0.5:
+            p0 = rng.normal(size=3) * 10.0 ** rng.integers(-3, 9)
+            d = rng.normal(size=3)
+            t = np.array([p0, p0 + d, p0 + rng.uniform(-3, 3) * d])
+        else:
+            d = rng.choice(NASTY, size=3)
+            t = np.array([d * rng.choice(NASTY) for _ in range(3)])
+        i, j = rng.integers(3), rng.integers(3)
+        t[i, j] = rng.choice([np.nextafter(t[i, j], np.inf), t[i, j] + rng.choice(NASTY)])
+        out.append(t)
+    return np.array(out)
+
+
+def check_triangle_normal_collinear_to_the_last_bit(impl):
+    """Thinner than a rounding error: every order of the corners against exact arithmetic
+    (which also asks that cyclic relabellings agree and a swap flips the normal)."""
+    eps_line = np.full(3, EPS)  # on the line through the origin along (1, 1, 1), like (3, 3, 3)
+    cases = [
+        ((3.0, 3.0, 3.0), eps_line, (2.18545951e-162, 0.0, 0.0)),  # found by hypothesis in CI
+        ((0.0, 0.0, 0.0), (1e-300, 0.0, 0.0), (1.0, 1e-300, 0.0)),  # area 1e-600 underflows
+        ((2.18545951e-163, EPS / 10, 3.0), (0.0, 5e-324, 0.0), (0.0, 0.0, 0.0)),  # subnormal edge
+        ((1e308, 0.0, 0.0), (-1e308, 0.0, 0.0), (0.0, 1e308, 0.0)),  # edges overflow
+        (
+            (1e8, 1e8, 1e8),
+            (1e8 + 1, 1e8 + 2, 1e8 + 3),
+            (1e8 + 2, 1e8 + 4, np.nextafter(1e8 + 6, 0)),
+        ),
+    ]
+    tri = np.concatenate(
+        [np.array(cases), _collinear_to_the_last_bit(np.random.default_rng(26), 150)]
+    )
+    for order in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (0, 2, 1), (2, 1, 0), (1, 0, 2)):
+        t = tri[:, order]
+        got = _no_warnings(impl.triangle_normal, t[:, 0], t[:, 1], t[:, 2])
+        want = np.array([_exact_normal(*c) for c in t])
+        err = np.abs(got - want).max(axis=-1)
+        worst = int(np.argmax(err))
+        assert err[worst] <= EXACT_ATOL, (
+            f"corners {t[worst].tolist()}: got {got[worst]}, exact {want[worst]}"
+        )
+
+
 def check_triangle_normal_float32(impl):
     rng = np.random.default_rng(23)
     tri = _thin_triangles(rng, 1e3, 40).astype(np.float32)
@@ -356,6 +408,7 @@ CHECKS = {
         check_triangle_normal_well_shaped_far_away,
         check_triangle_normal_degenerate,
         check_triangle_normal_tiny_and_huge,
+        check_triangle_normal_collinear_to_the_last_bit,
         check_triangle_normal_float32,
         check_triangle_normal_broadcasts,
         check_face_normals_trimesh,
@@ -409,6 +462,16 @@ def _unguarded_normal(p0, p1, p2):
     p0, p1, p2 = (np.asarray(p, dtype=float) for p in (p0, p1, p2))
     n = np.cross(p1 - p0, p2 - p0)
     return n / np.linalg.norm(n, axis=-1, keepdims=True)  # NaN and a warning for zero area
+
+
+def _unfiltered_normal(p0, p1, p2):
+    """The reference's careful cross product trusted without its error bound (no exact
+    fallback): a few ulp almost always, but zero or a wrong direction for triangles thinner
+    than a rounding error, depending on which corner comes first."""
+    p = [np.asarray(q, dtype=float) for q in (p0, p1, p2)]
+    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
+        area, _ = ref._area_vectors(*p)
+        return ref._unit(np.nan_to_num(area, nan=0.0, posinf=0.0, neginf=0.0))
 
 
 def _face_normals_reversed(vertices, faces):
@@ -490,6 +553,10 @@ MUTANTS = {
     "triangle_normal_naive_cross": (
         _mutant(triangle_normal=_naive_normal),
         ["triangle_normal_exact"],
+    ),
+    "triangle_normal_unfiltered": (
+        _mutant(triangle_normal=_unfiltered_normal),
+        ["triangle_normal_collinear_to_the_last_bit"],
     ),
     "triangle_normal_unguarded_zero_area": (
         _mutant(triangle_normal=_unguarded_normal),
@@ -588,6 +655,32 @@ def test_triangle_normal_unit_orthogonal_and_broadcasting(shape, data):
         np.testing.assert_allclose(ref.triangle_normal(*(q[idx] for q in p)), n[idx], atol=EPS)
     np.testing.assert_allclose(ref.triangle_normal(p[1], p[2], p[0]), n, atol=4 * EPS)
     np.testing.assert_allclose(ref.triangle_normal(p[0], p[2], p[1]), -n, atol=4 * EPS)
+    want = np.zeros((*shape, 3))
+    for idx in np.ndindex(*shape):
+        want[idx] = _exact_normal(*(q[idx] for q in p))
+    np.testing.assert_allclose(n, want, rtol=0, atol=EXACT_ATOL)
+
+
+nasty = st.sampled_from(NASTY).flatmap(lambda x: st.sampled_from([x, -x]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    hnp.arrays(np.float64, (3,), elements=st.one_of(nasty, coords)),
+    hnp.arrays(np.float64, (3,), elements=st.one_of(nasty, coords)),
+    st.tuples(*[st.one_of(nasty, st.floats(-3, 3, allow_subnormal=False))] * 2),
+    st.tuples(st.integers(0, 2), st.integers(0, 2), nasty),
+)
+def test_triangle_normal_exact_for_nearly_collinear_corners(p0, d, t, nudge):
+    """p1 and p2 on (rounded) points of the line p0 + t d, one coordinate nudged."""
+    p = np.array([p0, p0 + t[0] * d, p0 + t[1] * d])
+    i, j, by = nudge
+    p[i, j] += by
+    for order in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (0, 2, 1)):
+        q = p[list(order)]
+        np.testing.assert_allclose(
+            ref.triangle_normal(*q), _exact_normal(*q), rtol=0, atol=EXACT_ATOL, err_msg=str(q)
+        )
 
 
 @settings(max_examples=50, deadline=None)
