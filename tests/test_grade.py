@@ -393,3 +393,29 @@ def test_a_changed_submission_is_graded_again_without_force(tmp_path):
     assert "1 graded, 0 already graded" in changed.stdout, changed.stderr
     row = dict(zip(*read_csv(out / "grades.csv"), strict=True))
     assert float(row["color"]) < 15
+
+
+@pytest.mark.slow
+def test_kill_9_mid_run_loses_and_duplicates_nothing(graded, tmp_path):
+    """A real SIGKILL of the whole grader while it writes, then a rerun: same grades as a
+    clean run, one row per student, no temporary file left behind."""
+    import signal
+    import time
+
+    subs, clean_out, _ = graded
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([*LIGHTLAB, "grade", str(subs), "--out", str(out), *WEAK_OK],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(out.glob("*/results.json"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    done_before = len(list(out.glob("*/results.json")))
+    assert 2 <= done_before < 6, f"the kill came too late or too early ({done_before} graded)"
+    p = lightlab("grade", subs, "--out", out, *WEAK_OK)
+    assert p.returncode == 0, p.stderr
+    assert f"{6 - done_before} graded, {done_before} already graded" in p.stdout
+    assert (out / "grades.csv").read_text() == (clean_out / "grades.csv").read_text()
+    assert not [q for q in out.rglob("*") if q.name.endswith(".tmp")]
