@@ -192,25 +192,39 @@ HEATMAP_MAX_DELTA_E = 10.0
 # Sandbox limits while grading
 # --------------------------------------------------------------------------------------------
 
-#: Seconds one call may take. The reference needs milliseconds on the largest buffer (the
+#: Each call is judged by the CPU time (user + system) its sandbox worker's process tree spent
+#: on it, read by the grader from /proc: unlike wall-clock time it does not grow when other
+#: jobs (``--jobs 2`` on two cores, another class) load the machine, so the same class graded
+#: twice gets the same grades. The wall-clock stop (``*_CALL_TIMEOUT_S``) only ends calls that
+#: sleep or block; it is this many times the CPU budget (the sandbox's own default ratio, see
+#: ``autograder.sandbox.runner.WALL_PER_CPU``): a CPU-bound call still gets a quarter of a core.
+CALL_WALL_PER_CPU = 4.0
+
+#: CPU seconds one call may use. The reference needs milliseconds on the largest buffer (the
 #: 192 x 128 Blinn-Phong render, 24,576 pixels, sent as (N, 3) arrays of its covered pixels);
 #: a correct plain-Python loop over those rows needs well under a second, so 5 s is generous
 #: without letting an endless loop cost a class minutes.
-CALL_TIMEOUT_S = 5.0
+CALL_CPU_S = 5.0
+#: Wall-clock stop of one call (20 s): see CALL_WALL_PER_CPU.
+CALL_TIMEOUT_S = CALL_WALL_PER_CPU * CALL_CPU_S
 
-#: Seconds one ``rasterize`` call may take (the 7.6 rasterizer checks and the end-to-end image,
-#: each in its own worker with this budget). A rasterizer is the one exercise where a correct
-#: but naive implementation is orders of magnitude slower than the reference: a per-triangle
-#: loop over ALL pixels (no bounding box), one pixel at a time through a NumPy edge function
-#: (the correct variant in tests/test_checks.py), needs about 1.2 s on the largest rasterize
-#: input (the 82-triangle sphere and floor at 64 x 48, ~250,000 pixel tests), about twice that
-#: while ``--jobs 2`` share two cores (on the former 322-triangle 96 x 80 mesh: 12.6 s, past
-#: any 5 s limit). 30 s keeps such code more than ten times inside the limit, so its grade
-#: does not depend on the machine's load (the same class graded twice gets the same grades),
-#: while an endless loop still costs at most 30 s per call.
-RASTER_CALL_TIMEOUT_S = 30.0
+#: CPU seconds one ``rasterize`` call may use (the 7.6 rasterizer checks and the end-to-end
+#: image, each in its own worker with this budget). A rasterizer is the one exercise where a
+#: correct but naive implementation is orders of magnitude slower than the reference: a
+#: per-triangle loop over ALL pixels (no bounding box), one pixel at a time through a NumPy
+#: edge function (the correct variant in tests/test_checks.py), needs about 1.2 s on the
+#: largest rasterize input (the 82-triangle sphere and floor at 64 x 48, ~250,000 pixel tests;
+#: on the former 322-triangle 96 x 80 mesh: 12.6 s). 30 s of CPU keeps such code more than
+#: ten times inside the limit, on a CPU slower than ours too, while an endless loop still
+#: costs at most 30 s per call.
+RASTER_CALL_CPU_S = 30.0
+#: Wall-clock stop of one ``rasterize`` call (120 s; the run's MODULE_TIMEOUT_S still caps it).
+#: The checks give their group this stop and the grader scales the CPU limit with it
+#: (``Limits.with_call_timeout``), which yields RASTER_CALL_CPU_S.
+RASTER_CALL_TIMEOUT_S = CALL_WALL_PER_CPU * RASTER_CALL_CPU_S
 
-#: Seconds one module's whole run may take (import plus all its calls).
+#: Wall-clock seconds one module's whole run (one worker group) may take: import plus
+#: all its calls.
 MODULE_TIMEOUT_S = 60.0
 
 #: Characters of a student's captured output kept in results.json and the HTML report.

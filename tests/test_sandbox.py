@@ -15,6 +15,8 @@ import secrets
 import shutil
 import socket
 import struct
+import subprocess
+import sys
 import types
 from pathlib import Path
 
@@ -33,6 +35,7 @@ from autograder.sandbox import (
     run_module,
 )
 from autograder.sandbox import protocol
+from autograder.sandbox.runner import wall_stop_s
 
 ATTACKS = Path(__file__).parent / "attacks"
 BEST = isolation_available()
@@ -420,14 +423,118 @@ def test_wrong_return_types():
 # --------------------------------------------------------------------------- limits
 
 
+#: CPU limit of the per-call CPU-time tests, and CPU the "cheap" calls burn: 0.3 s of margin
+#: is 30 clock ticks, far above the grader's own overhead per call (decoding, a few ms).
+CPU_LIMIT_S = 1.0
+CPU_NEED_S = 0.7
+#: /proc counts whole clock ticks (10 ms) per process and field, rounded down: a reading may
+#: fall short of the CPU time really used by a few ticks.
+TICK_SLACK_S = 0.03
+#: What a call costs beyond the CPU time its function burns (request decoding, reply encoding).
+CALL_OVERHEAD_S = 0.15
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_infinite_loop_costs_only_that_call(mode):
-    limits = Limits(call_timeout_s=1.0, total_timeout_s=30.0)
+    limits = Limits(call_cpu_s=0.5, call_timeout_s=30.0, total_timeout_s=60.0)
     result = run("infinite_loop", [Call("good", (1.5,)), Call("hang", (0,)), Call("good", (2,))],
                  limits=limits, isolation=mode)
     assert float(values(result.calls[0])[0]) == 3.0
-    assert result.calls[1].timed_out and not result.calls[1].ok
+    hung = result.calls[1]
+    assert hung.timed_out and not hung.ok
+    assert "used more than 0.5 s of CPU time" in hung.error  # the CPU limit, not the wall stop
+    assert hung.cpu_seconds >= 0.5
     assert float(values(result.calls[2])[0]) == 4.0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_spinning_child_counts_against_its_call(mode):
+    # the worker itself sleeps in waitpid: only the tree walk sees the child's CPU time
+    limits = Limits(call_cpu_s=0.5, call_timeout_s=30.0, total_timeout_s=60.0)
+    result = run("cpu_time", [Call("spin_in_child"), Call("good", (2,))], limits=limits,
+                 isolation=mode)
+    assert result.calls[0].timed_out and "used more than 0.5 s of CPU time" in (
+        result.calls[0].error)
+    assert float(values(result.calls[1])[0]) == 4.0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_sleeping_call_is_stopped_by_the_wall_clock(mode):
+    limits = Limits(call_cpu_s=CPU_LIMIT_S, call_timeout_s=1.5, total_timeout_s=60.0)
+    result = run("cpu_time", [Call("nap", (600.0,)), Call("good", (2,))], limits=limits,
+                 isolation=mode)
+    napped = result.calls[0]
+    assert napped.timed_out and not napped.ok
+    assert "wall-clock stop of 1.5 s" in napped.error and "CPU time" in napped.error
+    assert napped.cpu_seconds < CPU_LIMIT_S
+    assert float(values(result.calls[1])[0]) == 4.0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_cpu_seconds_are_measured_by_the_grader(mode):
+    # oracle: the worker burns a known amount of CPU time (time.process_time); the grader's
+    # /proc figure must match it within one tick per process plus the call's own overhead
+    limits = Limits(call_cpu_s=5.0, call_timeout_s=60.0, total_timeout_s=60.0)
+    need = 0.4
+    result = run("cpu_time", [Call("burn", (need,)), Call("burn_in_thread", (need,)),
+                              Call("burn_in_child", (need,)), Call("good", (1,))],
+                 limits=limits, isolation=mode)
+    for call in result.calls[:3]:
+        assert call.ok, call.error
+        assert need - TICK_SLACK_S <= call.cpu_seconds <= need + CALL_OVERHEAD_S, call
+    assert result.calls[3].ok and result.calls[3].cpu_seconds < 0.1
+
+
+def _busy(seconds: float) -> subprocess.Popen:
+    """A busy-looping process that ends by itself after ``seconds`` of wall time.
+
+    Each in its own session, as the worker is: with the kernel's autogroup scheduling every
+    session shares the CPU as one group, so loops sharing the test's session would slow the
+    worker by far less than their number suggests.
+    """
+    code = f"import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass"
+    return subprocess.Popen([sys.executable, "-I", "-S", "-c", code], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, start_new_session=True)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_load_on_the_machine_does_not_time_a_call_out(mode):
+    # 2 busy loops per core: the worker gets at most a third of a core, so a call needing
+    # CPU_NEED_S of CPU takes well over CPU_LIMIT_S of wall time; a wall-clock per-call limit
+    # of CPU_LIMIT_S would fail it, the CPU limit must not
+    limits = Limits(call_cpu_s=CPU_LIMIT_S, call_timeout_s=60.0, total_timeout_s=120.0)
+    hogs = [_busy(30.0) for _ in range(2 * (os.cpu_count() or 1))]
+    try:
+        result = run("cpu_time", [Call("burn", (CPU_NEED_S,)), Call("good", (1,))],
+                     limits=limits, isolation=mode)
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    loaded = result.calls[0]
+    assert loaded.ok and not loaded.timed_out, loaded.error
+    assert loaded.seconds > CPU_LIMIT_S, f"the load did not slow the call: {loaded}"
+    assert CPU_NEED_S - TICK_SLACK_S <= loaded.cpu_seconds < CPU_LIMIT_S
+    assert result.calls[1].ok
+
+
+def test_a_reply_over_the_cpu_limit_does_not_count():
+    # a call that finishes between two polls, just over its limit, is judged by its CPU time
+    limits = Limits(call_cpu_s=0.3, call_timeout_s=30.0, total_timeout_s=60.0)
+    result = run("cpu_time", [Call("burn", (0.35,)), Call("good", (1,))], limits=limits)
+    assert not result.calls[0].ok and result.calls[0].timed_out
+    assert "used more than 0.3 s of CPU time" in result.calls[0].error
+    assert result.calls[1].ok
+
+
+def test_wall_stop_and_scaled_limits():
+    assert wall_stop_s(10.0) == 40.0 and wall_stop_s(1.0) == 11.0
+    default = Limits()
+    assert default.call_timeout_s == wall_stop_s(default.call_cpu_s)
+    wide = Limits(call_cpu_s=5.0, call_timeout_s=20.0).with_call_timeout(120.0)
+    assert (wide.call_cpu_s, wide.call_timeout_s) == (30.0, 120.0)
+    with pytest.raises(ValueError, match="call_cpu_s"):
+        Limits(call_cpu_s=0)
 
 
 def test_total_time_limit_stops_the_run():

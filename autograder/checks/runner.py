@@ -12,7 +12,6 @@ import error, a crash or a time-out costs the checks that needed it and nothing 
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -74,10 +73,12 @@ class _FailedCall:
 
 
 def grading_limits():
-    """The sandbox limits used while grading (rubric.CALL_TIMEOUT_S, MODULE_TIMEOUT_S)."""
+    """The sandbox limits used while grading (rubric.CALL_CPU_S, CALL_TIMEOUT_S,
+    MODULE_TIMEOUT_S)."""
     from ..sandbox import Limits
 
-    return Limits(call_timeout_s=rubric.CALL_TIMEOUT_S, total_timeout_s=rubric.MODULE_TIMEOUT_S)
+    return Limits(call_cpu_s=rubric.CALL_CPU_S, call_timeout_s=rubric.CALL_TIMEOUT_S,
+                  total_timeout_s=rubric.MODULE_TIMEOUT_S)
 
 
 def _safe(evaluate, results) -> Outcome | More:
@@ -123,7 +124,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
         for (_, budget), group in by_module[module].items():
             glimits = limits
             if budget is not None and budget > limits.call_timeout_s:
-                glimits = dataclasses.replace(limits, call_timeout_s=budget)
+                glimits = limits.with_call_timeout(budget)  # CPU limit scales too
             work.append((module, group, glimits))
     for module, mchecks, glimits in work:
         if module in errors:  # an import error seen by an earlier group of the same module

@@ -37,8 +37,12 @@ therefore be readable by the attacker and is not used. Instead:
   the grader hold more than the run's cap, however many calls or ``--jobs``.
 * Student stdout/stderr go to a separate pipe, kept up to ``Limits.output_bytes`` for feedback
   and never parsed.
-* Each call has a wall-clock limit; on expiry the worker's whole process tree is killed and a
-  fresh worker (re-importing the module) serves the remaining calls. ``RLIMIT_CPU``,
+* Each call has a CPU-time limit (``Limits.call_cpu_s``), judged on the CPU time of the
+  worker's process tree that the grader reads from ``/proc`` (never a number the worker
+  reports), so a machine's load does not change a verdict; a larger wall-clock stop
+  (``Limits.call_timeout_s``) ends calls that sleep or block. On either the worker's whole
+  process tree is killed and a fresh worker (re-importing the module) serves the remaining
+  calls. ``RLIMIT_CPU``,
   ``RLIMIT_AS``, ``RLIMIT_FSIZE``, ``RLIMIT_CORE=0`` and ``RLIMIT_NPROC`` always apply. The
   kernel counts NPROC per uid and ignores it for root: started as root, every run gets its own
   private uid and ``Limits.max_procs``; started as another user, the worker shares that

@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +49,24 @@ MAX_COPY_DEPTH = 4
 UID_BASE, UID_SPAN = 1 << 30, 1 << 30
 #: Environment variable carrying a per-run token, used in the "rlimits" mode to find leftovers.
 RUN_TOKEN_VAR = "LIGHTLAB_SANDBOX_RUN"
+#: The wall-clock stop of a call is ``max(WALL_PER_CPU * cpu, cpu + WALL_MARGIN_S)`` for a CPU
+#: limit ``cpu`` (:func:`wall_stop_s`): a CPU-bound call on two cores shared by three busy
+#: processes gets about 2/3 of a core, so 4x leaves room for far worse load, and the 10 s margin
+#: covers small limits, where scheduling and page-cache misses weigh most.
+WALL_PER_CPU = 4.0
+WALL_MARGIN_S = 10.0
+#: While a call runs, the grader reads its process tree's CPU time this often: a call is
+#: stopped at most about two polls after crossing its CPU limit.
+CPU_POLL_S = 0.025
+#: A call is stopped while running only when this many consecutive polls saw it over its CPU
+#: limit: one sample can count a just-reaped child twice (its own line read before the reap,
+#: its parent's cumulative line after it).
+CPU_OVER_POLLS = 2
+#: Kernel clock ticks per second, the unit of the times in /proc/<pid>/stat.
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: At most this many processes are visited per CPU sample (RLIMIT_NPROC keeps a worker far
+#: below it); a guard against pid reuse racing the walk.
+MAX_TREE_PROCS = 4096
 
 _MODULE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -61,11 +79,17 @@ class SandboxError(RuntimeError):
 class Limits:
     """Resource limits for one :func:`run_module` call.
 
+    A call is judged by the CPU time its worker's process tree spent on it, which does not
+    depend on the machine's load, so the same code gets the same verdict on a busy machine as
+    on an idle one; a wall-clock stop, much larger, catches calls that sleep or block.
+
     Attributes
     ----------
     call_timeout_s : float
-        Wall-clock seconds for one call (and for importing the module); on expiry the worker's
-        whole process tree is killed and a fresh worker serves the remaining calls.
+        Wall-clock stop for one call (and for importing the module): a call that sleeps or
+        blocks, using no CPU, is stopped here. Default 40 s = :func:`wall_stop_s` of the
+        default ``call_cpu_s``. On expiry (as for ``call_cpu_s``) the worker's whole process
+        tree is killed and a fresh worker serves the remaining calls.
     total_timeout_s : float
         Wall-clock seconds for the whole run; calls not started by then are not run.
     cpu_s : int
@@ -89,9 +113,17 @@ class Limits:
         Cap on the return values kept for the whole run: once it is spent, a call returning
         more fails (one line), so the grader never holds more than this per run whatever the
         student returns, however many calls there are.
+    call_cpu_s : float
+        CPU seconds (user + system) that one call (and the import) may use, summed over the
+        worker's process tree: its live processes plus the children they reaped, read by the
+        grader from ``/proc/<pid>/stat`` before and after the call and every
+        :data:`CPU_POLL_S` while it runs (never reported by the worker). A call over it fails
+        as timed out, "used more than N s of CPU time"; one still running is killed with its
+        worker. A process that leaves the tree (re-parented outside the pid namespace, only
+        possible in the "rlimits" mode) is not counted; ``cpu_s`` still caps it.
     """
 
-    call_timeout_s: float = 10.0
+    call_timeout_s: float = 40.0
     total_timeout_s: float = 120.0
     cpu_s: int = 120
     memory_bytes: int = 2 << 30
@@ -100,9 +132,10 @@ class Limits:
     output_bytes: int = 64 << 10
     max_reply_bytes: int = 32 << 20
     max_total_reply_bytes: int = 64 << 20
+    call_cpu_s: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("call_timeout_s", "total_timeout_s"):
+        for name in ("call_timeout_s", "total_timeout_s", "call_cpu_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not value > 0:
                 raise ValueError(f"Limits.{name}: expected a positive number, got {value!r}")
@@ -114,6 +147,17 @@ class Limits:
         if self.max_reply_bytes > MAX_REPLY_BYTES:
             raise ValueError(f"Limits.max_reply_bytes: expected at most {MAX_REPLY_BYTES}, "
                              f"got {self.max_reply_bytes}")
+
+    def with_call_timeout(self, call_timeout_s: float) -> Limits:
+        """These limits with the wall-clock stop ``call_timeout_s`` and the CPU limit scaled in
+        proportion (a check group that needs a larger budget keeps the ratio of the two)."""
+        return replace(self, call_timeout_s=call_timeout_s,
+                       call_cpu_s=self.call_cpu_s * call_timeout_s / self.call_timeout_s)
+
+
+def wall_stop_s(call_cpu_s: float) -> float:
+    """The wall-clock stop that goes with a per-call CPU limit (see :data:`WALL_PER_CPU`)."""
+    return max(WALL_PER_CPU * call_cpu_s, call_cpu_s + WALL_MARGIN_S)
 
 
 @dataclass(frozen=True)
@@ -156,7 +200,8 @@ class CallResult:
     error : str or None
         One line for the student when not ``ok`` (exception, wrong type, timeout, crash).
     timed_out : bool
-        True when the call (or the run's total budget) ran out of time.
+        True when the call used more than ``Limits.call_cpu_s`` of CPU time, reached the
+        wall-clock stop ``Limits.call_timeout_s``, or the run's total budget ran out.
     seconds : float
         Wall-clock time from sending the call to its reply, measured by the grader.
     warnings : int
@@ -166,6 +211,10 @@ class CallResult:
         ``warnings.simplefilter("ignore")``) are not counted; a student can also forge this
         count like any reply, so it only ever costs marks, never earns them. 0 when the worker
         gave no reply (timeout, crash).
+    cpu_seconds : float
+        CPU time (user + system) the worker's process tree spent on the call, measured by the
+        grader from ``/proc`` (resolution: one kernel clock tick, usually 10 ms). 0 for a
+        call that was not run.
     """
 
     ok: bool
@@ -174,6 +223,7 @@ class CallResult:
     timed_out: bool
     seconds: float
     warnings: int = 0
+    cpu_seconds: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -428,12 +478,75 @@ class _Worker:
             self.proc.kill()
             self.proc.wait()
 
+    def cpu_seconds(self) -> float:
+        """CPU seconds used so far by this worker's process tree (see :func:`tree_cpu_ticks`)."""
+        return tree_cpu_ticks(self.proc.pid) / CLK_TCK
+
     def close(self) -> None:
         for fd in (self.req_w, self.res_r, self.out_r):
             try:
                 os.close(fd)
             except OSError:
                 pass
+
+
+def _stat_ticks(pid: int) -> int | None:
+    """utime + stime + cutime + cstime of ``pid`` in clock ticks, or None if it is gone.
+
+    The kernel writes /proc/<pid>/stat; only the command name in it (in parentheses, up to 16
+    bytes) is the process's own choice, so the fields are counted from the LAST ")".
+    """
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            text = handle.read()
+    except OSError:
+        return None
+    fields = text[text.rfind(b")") + 2:].split()
+    try:  # fields 14-17 of proc(5), counted from field 3 (state) here
+        return sum(int(v) for v in fields[11:15])
+    except ValueError:
+        return None
+
+
+def _children(pid: int) -> list[int]:
+    """Direct children of every thread of ``pid`` (a thread's children are listed per thread)."""
+    found: list[int] = []
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return found
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/children", "rb") as handle:
+                found += [int(v) for v in handle.read().split()]
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def tree_cpu_ticks(root: int) -> int:
+    """CPU clock ticks of the process tree under ``root`` (``root`` included).
+
+    Each live process counts its own user + system time (all its threads) plus its reaped
+    children's (``cutime``/``cstime``), so a child counts once whether it is still running or
+    was waited for. In a pid namespace its init (the worker under unshare, bwrap's own init
+    under bubblewrap) reaps orphans, so they are counted too; every mode's tree starts at the
+    process the grader started (bwrap, unshare or the worker itself).
+    """
+    total = 0
+    seen: set[int] = set()
+    todo = [root]
+    while todo and len(seen) < MAX_TREE_PROCS:
+        pid = todo.pop()
+        if pid in seen:
+            continue
+        seen.add(pid)
+        ticks = _stat_ticks(pid)
+        if ticks is None:
+            continue
+        total += ticks
+        todo += _children(pid)
+    return total
 
 
 def user_tasks(uid: int) -> int:
@@ -530,13 +643,17 @@ class _Run:
             self.output += data[:room]
         self.dropped += max(0, len(data) - max(room, 0))
 
-    def exchange(self, worker: _Worker, payload: bytes, expect_id: int,
-                 deadline: float) -> tuple[str, Reply | str | None]:
+    def exchange(self, worker: _Worker, payload: bytes, expect_id: int, deadline: float,
+                 cpu_limit: tuple[float, float] | None = None) -> tuple[str, Reply | str | None]:
         """Send one request and wait for its one reply.
 
-        Returns ("reply", Reply), ("timeout", None), ("died", text), ("tampered", text) or
-        ("too_large", ReplyTooLarge) for a reply to this request announcing more than
-        ``worker.reader.limit`` payload bytes (dropped before it is buffered).
+        ``cpu_limit``, ``(worker CPU seconds when the request was sent, allowed seconds)``,
+        makes the wait read the worker's CPU time every :data:`CPU_POLL_S`.
+
+        Returns ("reply", Reply), ("timeout", None), ("cpu", seconds used), ("died", text),
+        ("tampered", text) or ("too_large", ReplyTooLarge) for a reply to this request
+        announcing more than ``worker.reader.limit`` payload bytes (dropped before it is
+        buffered).
         """
         view = memoryview(payload)
         sel = selectors.DefaultSelector()
@@ -544,11 +661,22 @@ class _Run:
         sel.register(worker.out_r, selectors.EVENT_READ, "out")
         if view:
             sel.register(worker.req_w, selectors.EVENT_WRITE, "req")
+        next_poll = time.monotonic() + CPU_POLL_S
+        over = 0
         try:
             while True:
-                left = deadline - time.monotonic()
+                now = time.monotonic()
+                left = deadline - now
                 if left <= 0:
                     return "timeout", None
+                if cpu_limit is not None:
+                    if now >= next_poll:
+                        used = worker.cpu_seconds() - cpu_limit[0]
+                        over = over + 1 if used > cpu_limit[1] else 0
+                        if over >= CPU_OVER_POLLS:
+                            return "cpu", round(used, 6)
+                        next_poll = now + CPU_POLL_S
+                    left = min(left, max(next_poll - now, 0.0))
                 events = sorted(sel.select(left), key=lambda e: e[0].data != "req")
                 for key, _ in events:
                     if key.data == "req":
@@ -643,8 +771,23 @@ def _private_uid() -> int | None:
     return UID_BASE + secrets.randbelow(UID_SPAN)
 
 
-def _failed(error: str, seconds: float = 0.0, timed_out: bool = False) -> CallResult:
-    return CallResult(ok=False, values=(), error=error, timed_out=timed_out, seconds=seconds)
+def _failed(error: str, seconds: float = 0.0, timed_out: bool = False,
+            cpu_seconds: float = 0.0) -> CallResult:
+    return CallResult(ok=False, values=(), error=error, timed_out=timed_out, seconds=seconds,
+                      cpu_seconds=cpu_seconds)
+
+
+def _cpu_text(limit: float) -> str:
+    return f"used more than {limit:g} s of CPU time"
+
+
+def _final_cpu(worker: _Worker, start: float, limit: float) -> float:
+    """CPU seconds a finished call used; a sample over ``limit`` is taken again and the smaller
+    kept (a double-counted child is transient, real CPU time only grows)."""
+    used = worker.cpu_seconds() - start
+    if used > limit:
+        used = min(used, worker.cpu_seconds() - start)
+    return max(round(used, 6), 0.0)  # whole ticks: drop the float noise of the difference
 
 
 def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
@@ -741,7 +884,8 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
                 break
         if run.tampered:
             reason = f"tampered: {run.tamper_reason}; no result of this module counts"
-            results = [_failed(reason, r.seconds, r.timed_out) for r in results]
+            results = [_failed(reason, r.seconds, r.timed_out, r.cpu_seconds)
+                       for r in results]
             results += [_failed(reason) for _ in calls[len(results):]]
         return RunResult(tuple(results), import_error, run.output_text(), mode, run.tampered)
     finally:
@@ -764,14 +908,20 @@ def _start(run: _Run, worker: _Worker, module: str, limits: Limits,
                            f"{run.output_text()[-500:]!r}")
     deadline = min(time.monotonic() + limits.call_timeout_s, total_deadline)
     import_id = _request_id()
+    cpu_start = worker.cpu_seconds()
     kind, got = run.exchange(worker, encode_request(import_id, "import", module=module),
-                             import_id, deadline)
+                             import_id, deadline, (cpu_start, limits.call_cpu_s))
+    answered = kind == "reply" and got.status in (STATUS_VALUES, STATUS_ERROR)
+    if answered and _final_cpu(worker, cpu_start, limits.call_cpu_s) > limits.call_cpu_s:
+        return f"import timed out: it {_cpu_text(limits.call_cpu_s)}"
     if kind == "reply" and got.status == STATUS_VALUES:
         return None
     if kind == "reply" and got.status == STATUS_ERROR:
         return got.message
+    if kind == "cpu":
+        return f"import timed out: it {_cpu_text(limits.call_cpu_s)}"
     if kind == "timeout":
-        return f"import timed out after {limits.call_timeout_s:g} s"
+        return f"import timed out after {limits.call_timeout_s:g} s (wall-clock stop)"
     if kind == "died":
         return f"the worker {got} while importing {module}"
     run.tampered = True
@@ -800,32 +950,50 @@ def _serve(run: _Run, worker: _Worker, calls: tuple[Call, ...], ids: list[int],
         payload = encode_request(ids[index], "call", prepared=payloads[index],
                                  max_reply_bytes=cap, cap_reason=reason)
         worker.reader.limit = cap
-        kind, got = run.exchange(worker, payload, ids[index], deadline)
+        cpu_start = worker.cpu_seconds()
+        kind, got = run.exchange(worker, payload, ids[index], deadline,
+                                 (cpu_start, limits.call_cpu_s))
         worker.reader.limit = 0  # nothing may arrive until the next request
         seconds = time.monotonic() - sent
+        cpu = got if kind == "cpu" else _final_cpu(worker, cpu_start, limits.call_cpu_s)
+        answered = kind == "reply" and got.status in (STATUS_VALUES, STATUS_ERROR)
+        if kind == "cpu" or (answered and cpu > limits.call_cpu_s):
+            # a reply that came back over the limit is dropped; its worker is idle and stays
+            results.append(_failed(f"timed out: the call {_cpu_text(limits.call_cpu_s)}",
+                                   seconds, timed_out=True, cpu_seconds=cpu))
+            if kind == "cpu":
+                return True
+            continue
         if kind == "reply" and got.status == STATUS_VALUES:
             run.reply_bytes += got.size
-            results.append(CallResult(True, got.values, None, False, seconds, got.warnings))
+            results.append(CallResult(True, got.values, None, False, seconds, got.warnings,
+                                      cpu))
             continue
         if kind == "reply" and got.status == STATUS_ERROR:
-            results.append(CallResult(False, (), got.message, False, seconds, got.warnings))
+            results.append(CallResult(False, (), got.message, False, seconds, got.warnings,
+                                      cpu))
             continue
         if kind == "too_large":  # dropped unread; the half-sent frame goes with the worker
             results.append(_failed(f"the return value holds at least {got.announced} bytes; "
-                                   f"this call accepts at most {cap} ({reason})", seconds))
+                                   f"this call accepts at most {cap} ({reason})", seconds,
+                                   cpu_seconds=cpu))
             return True
         if kind == "timeout":
             total = deadline >= total_deadline
-            limit = limits.total_timeout_s if total else limits.call_timeout_s
-            what = "run's total" if total else "call"
-            results.append(_failed(f"timed out: the {what} limit of {limit:g} s was reached",
-                                   seconds, timed_out=True))
+            if total:
+                text = f"the run's total limit of {limits.total_timeout_s:g} s was reached"
+            else:
+                text = (f"the call's wall-clock stop of {limits.call_timeout_s:g} s was "
+                        f"reached after {cpu:.2f} s of CPU time (sleeping, blocked or "
+                        "starved)")
+            results.append(_failed(f"timed out: {text}", seconds, timed_out=True,
+                                   cpu_seconds=cpu))
             return True
         if kind == "died":
-            results.append(_failed(f"the worker {got}", seconds))
+            results.append(_failed(f"the worker {got}", seconds, cpu_seconds=cpu))
             return True
         run.tampered = True
         run.tamper_reason = got if kind == "tampered" else "unexpected hello"
-        results.append(_failed("tampered", seconds))
+        results.append(_failed("tampered", seconds, cpu_seconds=cpu))
         return False
     return False
