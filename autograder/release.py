@@ -7,7 +7,10 @@ back the six modules as they are:
   them into ``chapters/``),
 * the notebooks ``7.1_color.ipynb`` ... (as ``lightlab notebooks`` builds them),
 * ``plots.py`` and ``nbhelpers.py``, which the notebooks import,
-* a short ``README.md`` for students and a ``requirements.txt``.
+* a short ``README.md`` for students and a ``requirements.txt``,
+* the stand-alone self-check ``selfcheck.py`` (standard library and NumPy only) with its data,
+  ``selfcheck_cases.json`` and ``selfcheck_data.npz``: the public unit checks' inputs and the
+  reference's outputs for them (see :mod:`autograder.selfcheck_pack`; outputs, never code).
 
 Nothing is read from ``solutions/`` into the bundle. Before anything is written, the stubs and
 the notebooks must be up to date (the checks of ``lightlab stubs --check`` and
@@ -74,6 +77,14 @@ are: the grader calls them exactly so.
 
 The last cells of each notebook are self-checks. They are a quick sanity test, not the grade:
 the grader runs more cases and renders whole scenes with your code.
+
+To run the public checks of every section at once, in this folder:
+
+    python selfcheck.py                     (or: python selfcheck.py --section diffuse)
+
+It needs only NumPy. It calls your functions on the inputs of the public checks and reports
+each case as passed, still a stub, or wrong (with the expected value and what came back). It
+exits with status 0 when everything you have written so far passes, 1 when something is wrong.
 
 ## Handing in
 
@@ -220,8 +231,10 @@ def up_to_date_problems(solutions_dir: Path, chapters_dir: Path) -> list[str]:
 
 
 def bundle_files(chapters_dir: Path) -> list[tuple[str, bytes]]:
-    """The release's files (name, bytes): stubs, notebooks, helpers, README, requirements."""
+    """The release's files (name, bytes): stubs, notebooks, helpers, README, requirements and
+    the self-check (script, cases, data)."""
     from . import MODULES, notebooks
+    from .selfcheck_pack import pack_files
 
     chapters_dir = Path(chapters_dir)
     names = [f"{m}.py" for m in MODULES]
@@ -233,6 +246,7 @@ def bundle_files(chapters_dir: Path) -> list[tuple[str, bytes]]:
     files = [(n, (chapters_dir / n).read_bytes()) for n in names]
     files += [("README.md", README.encode("utf-8")),
               ("requirements.txt", REQUIREMENTS.encode("utf-8"))]
+    files += pack_files()
     return sorted(files)
 
 

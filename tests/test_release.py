@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR, release
+from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR, release, selfcheck_pack
 from autograder.cli import CommandError
 from autograder.stubs import flat_solution
 
@@ -34,12 +34,16 @@ def notebook_names():
 
 def test_release_holds_exactly_the_student_files(built):
     out, archive = built
+    generated = {"README.md", "requirements.txt", "selfcheck.py", "selfcheck_cases.json",
+                 "selfcheck_data.npz"}
     expected = {f"{m}.py" for m in MODULES} | set(notebook_names()) | {
-        "plots.py", "nbhelpers.py", "README.md", "requirements.txt"}
+        "plots.py", "nbhelpers.py"} | generated
     assert {p.name for p in out.iterdir()} == expected
     assert len(notebook_names()) == len(MODULES)  # one notebook per section
-    for name in expected - {"README.md", "requirements.txt"}:
+    for name in expected - generated:
         assert (out / name).read_bytes() == (CHAPTERS_DIR / name).read_bytes(), name
+    assert (out / "selfcheck.py").read_bytes() == selfcheck_pack.SCRIPT_SOURCE.read_bytes()
+    assert "python selfcheck.py" in (out / "README.md").read_text()
     with zipfile.ZipFile(archive) as z:
         names = [i.filename for i in z.infolist()]
         assert names == sorted(f"lightlab-ch7/{n}" for n in expected)
@@ -51,7 +55,7 @@ def test_release_holds_exactly_the_student_files(built):
 def test_release_has_nothing_from_solutions(built):
     """Independent of the checker: no solution-only line of length > 15 appears anywhere."""
     out, _ = built
-    text = "\n".join(p.read_text() for p in out.iterdir())
+    text = "\n".join(p.read_text() for p in out.iterdir() if p.suffix != ".npz")
     assert "BEGIN SOLUTION" not in text and "END SOLUTION" not in text
     bundle_lines = {line.strip() for line in text.splitlines()}
     # Oracle: the lines of solutions/*.py that are in NO file of chapters/ (stubs, helpers,
@@ -233,7 +237,7 @@ def _find_raw_lines(files, fp):
     """Lines of the raw bytes only: a notebook's JSON escaping hides solution lines."""
     out = []
     for name, data in files:
-        lines = data.decode().splitlines()
+        lines = data.decode(errors="replace").splitlines()
         if any(ln.strip() in fp or "BEGIN SOLUTION" in ln for ln in lines):
             out.append(name)
     return out

@@ -1,0 +1,260 @@
+"""Check your code against the public checks of the chapter, on your own machine.
+
+Run it in this folder (it needs only Python and NumPy):
+
+    python selfcheck.py                      every section
+    python selfcheck.py --section diffuse    only diffuse.py (may be repeated)
+
+It imports your modules (``color.py`` ... ``pipeline.py``) from the folder it lives in, calls
+your functions on the inputs of the public checks and compares what they return with the
+expected values stored next to it (``selfcheck_cases.json`` and ``selfcheck_data.npz``), with
+the grader's tolerances. Each case is reported as passed, still a stub (your function still
+raises NotImplementedError) or wrong, with what was expected and what came back.
+
+Exit status: 0 when every function you have written passes (stubs are fine), 1 when a case
+fails or a module cannot be imported, 2 for a wrong command line or missing data files.
+
+The public checks are a subset of the grade: the grader runs more cases, and renders whole
+scenes with your code (those render checks are listed at the end, not run here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+import traceback
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+CASES_FILE = HERE / "selfcheck_cases.json"
+DATA_FILE = HERE / "selfcheck_data.npz"
+KNOWN_FORMAT = 1
+SECTIONS = ("color", "normals", "diffuse", "specular", "cel", "pipeline")
+#: the numeric dtype kinds a returned value may have (bool, int, uint, float)
+NUMERIC = "biuf"
+#: how many array entries a message shows in full
+SHOW_VALUES = 6
+
+
+class Wrong(Exception):
+    """A case that did not pass; the message says what was expected and what came back."""
+
+
+class Stub(Exception):
+    """The function still raises NotImplementedError."""
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def _number(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    number = float(v)
+    return "0" if number == 0 else f"{number:.6g}"
+
+
+def _nested(a: np.ndarray) -> str:
+    if a.ndim == 0:
+        return _number(a.item())
+    return "[" + ", ".join(_nested(item) for item in a) + "]"
+
+
+def show(x) -> str:
+    """A short rendering of a value: small arrays in full, larger ones by shape."""
+    a = np.asarray(x)
+    if a.ndim == 0 or a.size <= SHOW_VALUES:
+        return _nested(a)
+    return f"array of shape {a.shape}"
+
+
+# --------------------------------------------------------------------------- comparing
+
+
+def compare(got, expected, case) -> None:
+    """Raise Wrong unless ``got`` has the shape, dtype kind and values of ``expected`` (float
+    values within the case's tolerances: the float32 ones where the input was float32 or the
+    result came back in single precision)."""
+    what = case["label"]
+    kind = case["kind"]
+    got = np.asarray(got)
+    if got.shape != expected.shape:
+        raise Wrong(f"{what}: expected shape {expected.shape}, got shape {got.shape}")
+    if got.dtype.kind not in kind:
+        names = {"f": "floating point", "iu": "integer", "ui": "integer", "u": "unsigned "
+                 "integer", "b": "boolean"}
+        raise Wrong(f"{what}: expected {names.get(kind, kind)} values, got dtype {got.dtype}")
+    if kind == "f":
+        if case["dtype64"] and got.dtype != np.float64:
+            raise Wrong(f"{what}: expected float64 for float64 input, got {got.dtype}")
+        single = not case["dtype64"] or got.dtype.itemsize < 8
+        rtol = case["rtol32"] if single else case["rtol64"]
+        atol = case["atol32"] if single else case["atol64"]
+        g = got.astype(np.float64)
+        e = expected.astype(np.float64)
+        lost = ~np.isfinite(g) & np.isfinite(e)
+        if lost.any():
+            where = tuple(int(i) for i in np.argwhere(lost)[0])
+            raise Wrong(f"{what}: NaN or inf at index {where} (expected {show(e[where])}); "
+                        f"{int(lost.sum())} non-finite values in all")
+        with np.errstate(invalid="ignore"):
+            differ = ~np.isclose(g, e, rtol=rtol, atol=atol, equal_nan=True)
+    else:
+        differ = got != expected
+    if np.any(differ):
+        if expected.ndim == 0 or expected.size <= SHOW_VALUES:
+            raise Wrong(f"{what}: expected {show(expected)}, got {show(got)}")
+        where = tuple(int(i) for i in np.argwhere(differ)[0])
+        raise Wrong(f"{what}: {int(np.sum(differ))} of {differ.size} values differ; first at "
+                    f"index {where}: expected {show(expected[where])}, got {show(got[where])}")
+
+
+def returned_values(result, label: str) -> list:
+    """What the grader reads from a return value: the items of a tuple or list, else the value
+    itself, each as an array."""
+    items = list(result) if type(result) in (tuple, list) else [result]
+    out = []
+    for number, item in enumerate(items):
+        try:
+            array = np.asarray(item)
+        except Exception as exc:  # noqa: BLE001 - any odd value is the student's to fix
+            raise Wrong(f"{label}: value {number} ({type(item).__name__}) is not array-like: "
+                        f"{exc}") from None
+        if array.dtype.kind not in NUMERIC or array.dtype.fields is not None:
+            raise Wrong(f"{label}: value {number} ({type(item).__name__}, dtype "
+                        f"{array.dtype}) is not a numeric array")
+        out.append(array)
+    return out
+
+
+def argument(spec, data):
+    if "array" in spec:
+        return data[spec["array"]].copy()  # a fresh copy: your function may not change it
+    if "float" in spec:
+        return float.fromhex(spec["float"])
+    return spec["value"]
+
+
+def run_case(module, case, data) -> None:
+    """Call the case's function of ``module``; raise Stub or Wrong, or return when it passes."""
+    function = getattr(module, case["function"], None)
+    if not callable(function):
+        raise Wrong(f"{case['label']}: {module.__name__}.py has no function "
+                    f"{case['function']!r}")
+    args = [argument(a, data) for a in case["args"]]
+    kwargs = {k: argument(a, data) for k, a in case["kwargs"].items()}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            result = function(*args, **kwargs)
+        except NotImplementedError as exc:
+            raise Stub(str(exc).strip().splitlines()[0] if str(exc).strip() else "") from None
+        except Exception as exc:  # noqa: BLE001 - reported as a wrong case, in one line
+            frame = traceback.extract_tb(exc.__traceback__)[-1]
+            raise Wrong(f"{case['label']}: raised {type(exc).__name__}: {exc} "
+                        f"({Path(frame.filename).name}, line {frame.lineno})") from None
+    values = returned_values(result, case['label'])
+    index = case["index"]
+    if len(values) <= index:
+        raise Wrong(f"{case['label']}: expected at least {index + 1} returned value(s), got "
+                    f"{len(values)}")
+    compare(values[index], data[case["expected"]], case)
+    if case["no_warning"] and caught:
+        raise Wrong(f"{case['label']}: the values are right but the call raised "
+                    f"{len(caught)} warning(s) ({caught[0].category.__name__}: "
+                    f"{caught[0].message}); degenerate input must give no warning")
+
+
+# --------------------------------------------------------------------------- the report
+
+
+def load():
+    if not CASES_FILE.is_file() or not DATA_FILE.is_file():
+        raise SystemExit(f"selfcheck: {CASES_FILE.name} and {DATA_FILE.name} must be next to "
+                         f"selfcheck.py (they come with the exercise folder)")
+    spec = json.loads(CASES_FILE.read_text(encoding="utf-8"))
+    if spec.get("format") != KNOWN_FORMAT:
+        raise SystemExit(f"selfcheck: {CASES_FILE.name} has format {spec.get('format')!r}; "
+                         f"this selfcheck.py reads format {KNOWN_FORMAT}")
+    with np.load(DATA_FILE, allow_pickle=False) as npz:
+        data = {name: npz[name] for name in npz.files}
+    return spec, data
+
+
+def import_section(name):
+    """The student's module, or (None, one-line reason)."""
+    if not (HERE / f"{name}.py").is_file():
+        return None, f"{name}.py not found in {HERE}"
+    try:
+        return importlib.import_module(name), None
+    except Exception as exc:  # noqa: BLE001 - the student's import error, in one line
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = next((f" ({Path(f.filename).name}, line {f.lineno})" for f in reversed(tb)
+                      if Path(f.filename).parent == HERE), "")
+        return None, f"{name}.py could not be imported: {type(exc).__name__}: {exc}{where}"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python selfcheck.py",
+        description="Run the public checks of the chapter on your modules in this folder.")
+    parser.add_argument("--section", action="append", choices=SECTIONS, metavar="NAME",
+                        help=f"only this section ({', '.join(SECTIONS)}); may be repeated")
+    args = parser.parse_args(argv)
+    try:
+        spec, data = load()
+    except SystemExit as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    sections = [s for s in SECTIONS if args.section is None or s in args.section]
+    sys.dont_write_bytecode = True  # leave no __pycache__ in your folder
+    sys.path.insert(0, str(HERE))
+    totals = {"passed": 0, "stub": 0, "wrong": 0}
+    broken = False
+    for section in sections:
+        cases = [c for c in spec["cases"] if c["section"] == section]
+        if not cases:
+            continue
+        print(f"\n{section}.py")
+        module, problem = import_section(section)
+        if module is None:
+            print(f"  ERROR {problem}")
+            broken = True
+            continue
+        stubs_seen = set()
+        for case in cases:
+            try:
+                run_case(module, case, data)
+            except Stub as exc:
+                totals["stub"] += 1
+                if case["function"] not in stubs_seen:
+                    stubs_seen.add(case["function"])
+                    hint = f": {exc}" if str(exc) else ""
+                    print(f"  STUB  {case['function']} is still a stub{hint}")
+                continue
+            except Wrong as exc:
+                totals["wrong"] += 1
+                print(f"  WRONG {exc}")
+                continue
+            totals["passed"] += 1
+            print(f"  ok    {case['label']}")
+    left_out = [s for s in spec.get("skipped", []) if s["section"] in sections]
+    print(f"\n{totals['passed']} passed, {totals['wrong']} wrong, {totals['stub']} cases of "
+          f"functions that are still stubs")
+    if left_out:
+        print("not run here (the grader runs them):")
+        for s in left_out:
+            print(f"  {s['section']}: {s['title']} ({s['reason']})")
+    print("These are the public checks only: the grader runs more cases and whole renders.")
+    return 1 if totals["wrong"] or broken else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
