@@ -53,7 +53,9 @@ def format_run(run, checks) -> str:
 
 
 def main(args) -> int:
-    from . import MODULES
+    import tempfile
+
+    from . import MODULES, intake
     from .checks import public_checks, run_checks
     from .cli import CommandError
     from .grade import require_isolation
@@ -71,6 +73,13 @@ def main(args) -> int:
     require_isolation(args.allow_weak_isolation,
                       lambda msg: print(f"lightlab check: warning: {msg}", file=sys.stderr))
     checks = public_checks(sections)
-    run = run_checks(folder, checks)
+    # Take the folder in exactly as `lightlab grade` does (only the six module files), so that
+    # a self-check never passes code that the grader would not even import.
+    with tempfile.TemporaryDirectory(prefix="lightlab-check-") as tmp:
+        try:
+            taken = intake.prepare_submission(folder, Path(tmp))
+        except intake.IntakeError as exc:
+            raise CommandError(str(exc)) from None
+        run = run_checks(taken, checks)
     print(format_run(run, checks))
     return 0

@@ -389,7 +389,8 @@ def test_fallback_without_numba(monkeypatch):
 
 def test_backend_is_numba_when_numba_is_installed():
     """The fast path must really be compiled here: numba is in the test extra."""
-    pytest.importorskip("numba")
+    import numba  # noqa: F401  (a broken numba must fail here, not skip)
+
     seconds = fastraster.warmup()
     assert fastraster.BACKEND == "numba"
     assert fastraster.warmup() == seconds  # the first call's time is kept

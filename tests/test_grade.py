@@ -419,3 +419,23 @@ def test_kill_9_mid_run_loses_and_duplicates_nothing(graded, tmp_path):
     assert f"{6 - done_before} graded, {done_before} already graded" in p.stdout
     assert (out / "grades.csv").read_text() == (clean_out / "grades.csv").read_text()
     assert not [q for q in out.rglob("*") if q.name.endswith(".tmp")]
+
+
+@pytest.mark.slow
+def test_check_takes_the_folder_in_like_grade(tmp_path):
+    """A helper module of the student's own is not graded, so `check` must not pass it either."""
+    sub = tmp_path / "subs" / "amy"
+    sub.mkdir(parents=True)
+    (sub / "vecutil.py").write_text(
+        "import numpy as np\n\ndef dot(a, b):\n"
+        "    return np.sum(np.asarray(a, float) * np.asarray(b, float), axis=-1)\n")
+    (sub / "diffuse.py").write_text(
+        "import numpy as np\nfrom vecutil import dot\n\ndef lambert(n, l):\n"
+        "    return np.maximum(dot(n, l), 0.0)\n")
+    checked = lightlab("check", sub, "--section", "diffuse", *WEAK_OK)
+    assert checked.returncode == 0, checked.stderr
+    assert "No module named 'vecutil'" in checked.stdout
+    graded = lightlab("grade", tmp_path / "subs", "--out", tmp_path / "out", *WEAK_OK)
+    assert graded.returncode == 0, graded.stderr
+    row = dict(zip(*read_csv(tmp_path / "out" / "grades.csv"), strict=True))
+    assert float(row["diffuse"]) == 0

@@ -910,3 +910,19 @@ def test_worker_conversion_passes_on_the_real_code():
 def test_worker_conversion_mutant_is_rejected():
     with pytest.raises(AssertionError):
         check_to_blobs(_to_blobs_naive)
+
+
+def test_a_list_is_one_value_and_a_tuple_several(tmp_path):
+    """A correct function may return ``v.tolist()``: one array. A tuple is several values."""
+    (tmp_path / "diffuse.py").write_text(
+        "import numpy as np\n"
+        "def as_list(v):\n    return (np.asarray(v) / 5.0).tolist()\n"
+        "def as_tuple(v):\n    return np.asarray(v), 2.0\n"
+    )
+    result = run(None, [Call("as_list", ((3.0, 4.0, 0.0),)), Call("as_tuple", ((1.0, 2.0),))],
+                 folder=tmp_path)
+    (one,) = values(result.calls[0])
+    np.testing.assert_array_equal(one, [0.6, 0.8, 0.0])
+    first, second = values(result.calls[1])
+    np.testing.assert_array_equal(first, [1.0, 2.0])
+    assert second.shape == () and float(second) == 2.0

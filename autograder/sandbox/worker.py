@@ -182,7 +182,9 @@ def _too_large(size, max_bytes, reason):
 def _to_blobs(result, np, max_bytes=None, reason=""):
     """The return value as .npy blobs, or a one-line reason why it is not numeric or is over
     ``max_bytes`` payload bytes (checked on the array sizes before anything is serialised)."""
-    items = _items(result) if issubclass(type(result), (tuple, list)) else (result,)
+    # A tuple is several return values (Python's convention: project -> xy, depth, w); a list
+    # is one array-like (a correct normalize may well return v.tolist()).
+    items = _items(result) if issubclass(type(result), tuple) else (result,)
     if len(items) > MAX_VALUES:
         return None, f"returned {len(items)} values; at most {MAX_VALUES} are accepted"
     blobs = []
