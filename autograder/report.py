@@ -13,6 +13,8 @@ import base64
 import html
 from pathlib import Path
 
+from .results import _fmt  # points are printed the same way in grades.csv and the report
+
 CSS = """
 body { font-family: system-ui, sans-serif; margin: 2em; color: #222; max-width: 70em; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
@@ -44,10 +46,6 @@ def _data_uri(path: Path) -> str | None:
     if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         return None
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
-
-
-def _fmt(x) -> str:
-    return format(round(float(x), 2), "g")
 
 
 def render_html(results: dict, student_dir: Path) -> str:
