@@ -1,8 +1,11 @@
-"""The ``lightlab`` command line: a thin, lazily importing layer over the commands.
+"""The ``lightlab`` command line: the only argument parser, a table of commands over keyword
+functions.
 
-Each command lives in its own module exposing ``configure(parser)`` (add arguments) and
-``main(args) -> int``. Nothing heavy is imported until a command runs, so ``lightlab --help``
-is instant and a broken optional dependency only affects the command that needs it.
+Each command is a row of :data:`COMMANDS`: its help line, the library function it calls
+(``"module:function"``, imported only when the command runs, so ``lightlab --help`` imports
+nothing heavy) and the function that declares its arguments. Library functions take keyword
+arguments named like the options and raise :class:`autograder.errors.LightlabError`; this module
+turns that into one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -10,24 +13,142 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
 
-#: command name -> (module path, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("autograder.demo", "run the main job on the bundled defaults"),
-    "stubs": ("autograder.stubs", "generate the student stubs in chapters/ from solutions/"),
-    "notebooks": ("autograder.notebooks", "build the chapter notebooks from their sources"),
-    "figures": ("autograder.figures", "draw the chapter's figures for sections 7.1-7.5"),
-    "render": ("autograder.reference_renders", "render the chapter's reference images"),
-    "grade": ("autograder.grade", "grade a folder of submissions"),
-    "check": ("autograder.selfcheck", "run the public checks on your own code"),
-    "report": ("autograder.report", "rebuild the HTML feedback reports of a graded folder"),
-    "release": ("autograder.release", "build the student bundle (zip), checked free of solutions"),
-    "gradescope": ("autograder.gradescope", "build a Gradescope autograder zip"),
+from autograder import MODULES
+from autograder.errors import LightlabError
+
+
+def _isolation(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-weak-isolation", action="store_true",
+                   help="grade even when bubblewrap is not usable (student code can then "
+                        "read, and may write, this machine's files)")
+
+
+def _demo(p):
+    p.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
+    p.add_argument("--jobs", type=int, default=2, help="parallel grading workers")
+
+
+def _stubs(p):
+    p.add_argument("--check", action="store_true",
+                   help="only compare; exit 1 and list the stubs that differ from a fresh "
+                        "generation")
+
+
+def _notebooks(p):
+    p.add_argument("--check", action="store_true",
+                   help="only compare; exit 1 and list the notebooks that differ from their "
+                        "sources")
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder to build into (default: chapters/)")
+
+
+def _figures(p):
+    p.add_argument("--out", type=Path, required=True, help="folder for the PNG files")
+    p.add_argument("--only", action="append", metavar="NAME",
+                   help="draw only this figure (repeatable); an unknown name lists them all")
+
+
+def _render(p):
+    p.add_argument("--out", type=Path, default=Path("renders"),
+                   help="output folder (default: ./renders)")
+    p.add_argument("--only", action="append", metavar="NAME",
+                   help="render only this figure (repeatable); see --list")
+    p.add_argument("--list", dest="list_figures", action="store_true",
+                   help="list the figures and exit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _grade(p):
+    p.add_argument("submissions", type=Path, metavar="SUBMISSIONS_DIR",
+                   help="folder with one sub-folder or .zip per student")
+    p.add_argument("--out", type=Path, required=True, metavar="OUT_DIR",
+                   help="where grades.csv and one folder per student are written")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="submissions graded at the same time (default 1)")
+    p.add_argument("--force", action="store_true",
+                   help="grade again students that already have a complete results.json")
+    _isolation(p)
+
+
+def _check(p):
+    p.add_argument("folder", type=Path, nargs="?", default=Path("."), metavar="FOLDER",
+                   help="folder with your modules (default: the current folder)")
+    p.add_argument("--section", action="append", metavar="NAME",
+                   help=f"only this section ({', '.join(MODULES)}); may be repeated")
+    _isolation(p)
+
+
+def _report(p):
+    p.add_argument("out_dir", type=Path, metavar="OUT_DIR",
+                   help="a folder written by `lightlab grade`")
+
+
+def _release(p):
+    p.add_argument("--out", required=True, type=Path, metavar="DIR",
+                   help="folder to create with the student bundle (new or empty)")
+    p.add_argument("--zip", dest="archive", type=Path, default=None, metavar="FILE",
+                   help="where to write the zip of the bundle (default: DIR.zip)")
+
+
+def _gradescope(p):
+    p.add_argument("--out", required=True, type=Path, metavar="FILE",
+                   help="the autograder zip to write (e.g. autograder.zip)")
+    p.add_argument("--allow-weak-isolation", action="store_true",
+                   help="let the autograder grade when bubblewrap does not work in "
+                        "Gradescope's container (student code can then read the installed "
+                        "solutions)")
+
+
+def _gradescope_run(p):
+    p.add_argument("--root", type=Path, default=Path("/autograder"),
+                   help="the Gradescope root (default /autograder)")
+    p.add_argument("--allow-weak-isolation", action="store_true",
+                   help="grade under weaker isolation than bubblewrap")
+
+
+def _nothing(p):
+    pass
+
+
+class Command(NamedTuple):
+    """One row of the command table."""
+
+    help: str
+    #: ``"module:function"``; the function takes the parsed options as keyword arguments and
+    #: returns the exit status (``None`` = 0).
+    target: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+
+
+COMMANDS: dict[str, Command] = {
+    "demo": Command("run the main job on the bundled defaults", "autograder.demo:main", _demo),
+    "stubs": Command("generate the student stubs in chapters/ from solutions/",
+                     "autograder.authoring.stubs:main", _stubs),
+    "notebooks": Command("build the chapter notebooks from their sources",
+                         "autograder.authoring.notebooks:main", _notebooks),
+    "figures": Command("draw the chapter's figures for sections 7.1-7.5",
+                       "autograder.authoring.figures:main", _figures),
+    "render": Command("render the chapter's reference images",
+                      "autograder.authoring.renders:main", _render),
+    "grade": Command("grade a folder of submissions", "autograder.grading.grade:main", _grade),
+    "check": Command("run the public checks on your own code",
+                     "autograder.grading.check:main", _check),
+    "report": Command("rebuild the HTML feedback reports of a graded folder",
+                      "autograder.grading.report:main", _report),
+    "release": Command("build the student bundle (zip), checked free of solutions",
+                       "autograder.authoring.release:main", _release),
+    "gradescope": Command("build a Gradescope autograder zip",
+                          "autograder.grading.gradescope:main", _gradescope),
+    "gradescope-run": Command("(inside a Gradescope image) grade ROOT/submission into "
+                              "ROOT/results/results.json",
+                              "autograder.grading.gradescope:run_main", _gradescope_run),
+    "gradescope-probe": Command("(inside a Gradescope image) print the isolation level here",
+                                "autograder.grading.gradescope:probe_main", _nothing),
 }
-
-
-class CommandError(Exception):
-    """A user-facing error: printed as one line, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,38 +159,33 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The whole command line; imports no command module."""
     parser = _Parser(
         prog="lightlab",
         description="lightlab: lighting exercises, reference renders and a sandboxed autograder.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_, description=help_)
-        p.set_defaults(_module=module)
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            p.set_defaults(_missing=True)
-            continue
-        mod.configure(p)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.help)
+        cmd.arguments(p)
     return parser
+
+
+def _target(spec: str) -> Callable[..., int | None]:
+    module, _, function = spec.partition(":")
+    return getattr(importlib.import_module(module), function)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "command", None):
+    if not args.command:
         parser.print_help()
         return 2
-    if getattr(args, "_missing", False):
-        print(f"lightlab {args.command}: not available in this build", file=sys.stderr)
-        return 2
-    mod = importlib.import_module(args._module)
+    options = {k: v for k, v in vars(args).items() if k != "command"}
     try:
-        return int(mod.main(args) or 0)
-    except CommandError as exc:
+        return int(_target(COMMANDS[args.command].target)(**options) or 0)
+    except LightlabError as exc:
         print(f"lightlab {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -10,29 +10,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from autograder import EXAMPLES_DIR
+from autograder.authoring.figures import write_figures
+from autograder.authoring.renders import write_renders
+from autograder.grading import grade
 
-def configure(parser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
-    parser.add_argument("--jobs", type=int, default=2, help="parallel grading workers")
 
-
-def main(args) -> int:
-    from . import EXAMPLES_DIR
-    from .cli import main as cli_main
-    from .figures import write_figures
-    from .reference_renders import write_renders
-
-    out: Path = args.out
+def main(*, out: Path = Path("demo-out"), jobs: int = 2) -> int:
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
     print("1/3 grading the sample class in examples/class ...")
     grades = out / "grades"
     # The sample class is lightlab's own code, so on a machine without bubblewrap the demo may
     # grade it under the weaker fallback (the grader says which isolation it used).
-    status = cli_main(
-        ["grade", str(EXAMPLES_DIR / "class"), "--out", str(grades), "--jobs", str(args.jobs),
-         "--allow-weak-isolation"]
-    )
+    status = grade.main(submissions=EXAMPLES_DIR / "class", out=grades, jobs=jobs,
+                        allow_weak_isolation=True)
     if status != 0:
         return status
 

@@ -53,10 +53,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from autograder import EXAMPLES_DIR
+    from autograder.authoring.stubs import flat_solution
     from autograder.checks import all_checks, prepare
-    from autograder.grade import grade_class
+    from autograder.grading.grade import grade_class
     from autograder.sandbox import Call, isolation_available, run_module
-    from autograder.stubs import flat_solution
 
     print(f"isolation: {isolation_available()}")
     with tempfile.TemporaryDirectory(prefix="lightlab-bench-") as tmp:

@@ -11,7 +11,7 @@ rasterizer plugged into the course renderer (``solutions.pipeline`` with ``raste
 
 - ``naive``: the obvious per-triangle NumPy loop (below), a loop in Python over the triangles;
 - ``reference``: the course's vectorised NumPy rasterizer (``solutions.pipeline.rasterize``);
-- ``numba``: the compiled kernel (``autograder.fastraster``);
+- ``numba``: the compiled kernel (``autograder.render.compiled``);
 
 and the fused fast path ``fastraster.render(scene, srgb8=True)`` (rasterizer, resolve,
 interpolation, shading and the sRGB8 encode all compiled; no full-frame G-buffer), whose
@@ -20,10 +20,9 @@ pixels differ and by how many codes at most). It prints the median milliseconds 
 and their split: raster (inside the rasterizer),
 resolve (the rest of ``gbuffer``: transform, clipping, projection, perspective-correct
 interpolation, G-buffer fill), shade (``shade_gbuffer``) and encode (``color.encode_srgb8``).
-Next to them, Mesa llvmpipe through moderngl/EGL (``autograder.glref``: draw, GLSL shading and
-sRGB encode, 8-bit readback) where EGL is available, and each row's ratio to llvmpipe.
-The numba kernel's compile time is reported apart (a cold compile and a cache load, each in a
-fresh process).
+Next to them, Mesa llvmpipe through moderngl/EGL (``autograder.render.opengl``: draw, GLSL shading
+and sRGB encode, 8-bit readback) where EGL is available, and each row's ratio to llvmpipe. The numba
+kernel's compile time is reported apart (a cold compile and a cache load, each in a fresh process).
 
 Part 2, speed against accuracy. Per-pixel, Gouraud and fused (per-pixel, compiled) shading with
 1, 4 and 16 samples per pixel on the subdivision-5 sphere: milliseconds and the CIE ΔE2000
@@ -56,8 +55,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from autograder import fastraster, glref  # noqa: E402
-from autograder import scene as S  # noqa: E402
+from autograder.render import compiled as fastraster  # noqa: E402
+from autograder.render import opengl as glref  # noqa: E402
+from autograder.render import scene as S  # noqa: E402
 from solutions import color, pipeline, specular  # noqa: E402
 
 #: The standard scene's material and light.

@@ -6,19 +6,9 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import write_reference_submission
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
-from autograder.stubs import flat_solution
-
-
-def write_reference_submission(dest: Path) -> Path:
-    """The reference modules laid out as a flat student submission (a "perfect student")."""
-    dest.mkdir(parents=True, exist_ok=True)
-    for name in MODULES:
-        src = SOLUTIONS_DIR / f"{name}.py"
-        if src.exists():
-            (dest / src.name).write_text(flat_solution(src.read_text(), src.name))
-    return dest
+from autograder import CHAPTERS_DIR, MODULES
 
 
 @pytest.fixture(scope="session")

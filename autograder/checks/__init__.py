@@ -5,7 +5,7 @@ numpy, so this is done lazily, not when ``autograder`` is imported) and returns 
 the chapter's order; ``public_checks()`` is the subset ``lightlab check`` runs on a student's
 own machine. :func:`run_checks` grades one submission folder with any list of checks.
 
-Each check is a :class:`Check` (section, name, points from :mod:`autograder.rubric`, public,
+Each check is a :class:`Check` (section, name, points from :mod:`autograder.grading.rubric`, public,
 the Calls to send, an evaluate function); see :mod:`autograder.checks.base`.
 """
 
@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import importlib
 
-from .. import MODULES
-from .base import REGISTRY, Check, Outcome, Plan
-from .runner import CheckResult, SubmissionRun, grading_limits, run_checks
+from autograder import MODULES
+from autograder.checks.base import REGISTRY, Check, Outcome, Plan
+from autograder.grading.engine import CheckResult, SubmissionRun, grading_limits, run_checks
 
 __all__ = ["Check", "CheckResult", "Outcome", "Plan", "SubmissionRun", "all_checks",
            "grading_limits", "public_checks", "run_checks", "prepare"]

@@ -1,7 +1,7 @@
 """The check model: small declarative objects, and the helpers that judge returned arrays.
 
 A :class:`Check` names its section (= the student's module), its points (from
-:mod:`autograder.rubric`), whether it is public (``lightlab check`` runs it) and a *build*
+:mod:`autograder.grading.rubric`), whether it is public (``lightlab check`` runs it) and a *build*
 function. Building (once, lazily, in the grader process) generates the inputs from the rubric's
 seed, computes the expected values with the reference in ``solutions/`` and returns a
 :class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import rubric
+from autograder.grading import rubric
 
 
 @dataclass(frozen=True)

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from autograder.checks import scenes
+from autograder.checks.base import cases_plan, check, close_case, rng_for
+from autograder.checks.diffuse import unit_vectors
+from autograder.checks.render_plan import render_plan
+from autograder.sandbox import Call
 from solutions import cel as ref
-
-from ..sandbox import Call
-from . import scenes
-from .base import cases_plan, check, close_case, rng_for
-from .diffuse import unit_vectors
-from .render import render_plan
 
 S = "cel"
 

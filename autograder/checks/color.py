@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from autograder.checks.base import (
+    Case,
+    Fail,
+    cases_plan,
+    check,
+    close_case,
+    expect_array,
+    rng_for,
+    value,
+)
+from autograder.sandbox import Call
 from solutions import color as ref
-
-from ..sandbox import Call
-from .base import Case, Fail, cases_plan, check, close_case, expect_array, rng_for, value
 
 S = "color"
 

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from autograder.checks import scenes
+from autograder.checks.base import cases_plan, check, close_case, rng_for
+from autograder.checks.render_plan import render_plan
+from autograder.sandbox import Call
 from solutions import diffuse as ref
-
-from ..sandbox import Call
-from . import scenes
-from .base import cases_plan, check, close_case, rng_for
-from .render import render_plan
 
 S = "diffuse"
 

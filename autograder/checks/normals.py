@@ -9,11 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from autograder.checks.base import (
+    Case,
+    Fail,
+    cases_plan,
+    check,
+    close_case,
+    expect_array,
+    rng_for,
+    value,
+)
+from autograder.grading import rubric
+from autograder.sandbox import Call
 from solutions import normals as ref
-
-from ..sandbox import Call
-from .. import rubric
-from .base import Case, Fail, cases_plan, check, close_case, expect_array, rng_for, value
 
 S = "normals"
 

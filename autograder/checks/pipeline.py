@@ -7,15 +7,26 @@ from __future__ import annotations
 
 import numpy as np
 
+from autograder.checks.base import (
+    Case,
+    Fail,
+    More,
+    Outcome,
+    Plan,
+    cases_plan,
+    check,
+    close_case,
+    expect_array,
+    fmt,
+    rng_for,
+    value,
+)
+from autograder.grading import compare, rubric
+from autograder.sandbox import Call
 from solutions import color as cref
 from solutions import diffuse as dref
 from solutions import pipeline as ref
 from solutions import specular as sref
-
-from .. import compare, rubric
-from ..sandbox import Call
-from .base import (Case, Fail, More, Outcome, Plan, cases_plan, check, close_case, expect_array,
-                   fmt, rng_for, value)
 
 S = "pipeline"
 

@@ -1,14 +1,13 @@
 """The small scenes the render-and-compare checks use (128 x 128 to 192 x 128 pixels).
 
-Built with the scene model of :mod:`autograder.scene`; cached, so a scene and its G-buffer are
-made once per grading process.
-"""
+Built with the scene model of :mod:`autograder.render.scene`; cached, so a scene and its G-buffer
+are made once per grading process. """
 
 from __future__ import annotations
 
 import functools
 
-from .. import scene as sc
+from autograder.render import scene as sc
 
 
 def _floor(material, y=-1.0, size=8.0):

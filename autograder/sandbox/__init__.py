@@ -75,9 +75,9 @@ therefore be readable by the attacker and is not used. Instead:
   themselves: the degenerate-input checks still check the values.
 """
 
-from .isolation import BUBBLEWRAP, RLIMITS, UNSHARE, isolation_available
-from .policy import WeakIsolationError, require_strong_isolation
-from .runner import Call, CallResult, Limits, RunResult, SandboxError, run_module
+from autograder.sandbox.isolation import BUBBLEWRAP, RLIMITS, UNSHARE, isolation_available
+from autograder.sandbox.policy import WeakIsolationError, require_strong_isolation
+from autograder.sandbox.runner import Call, CallResult, Limits, RunResult, SandboxError, run_module
 
 __all__ = [
     "BUBBLEWRAP",

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 
-from . import isolation as iso
-from .runner import SandboxError
+from autograder.sandbox import isolation as iso
+from autograder.sandbox.runner import SandboxError
 
 INSTALL_HINT = "install bubblewrap (Debian/Ubuntu: apt-get install bubblewrap)"
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import isolation as iso
-from .protocol import (
+from autograder.sandbox import isolation as iso
+from autograder.sandbox.protocol import (
     MAX_REPLY_BYTES,
     STATUS_ERROR,
     STATUS_HELLO,

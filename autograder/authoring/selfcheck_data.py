@@ -1,0 +1,172 @@
+"""The data of the students' stand-alone ``selfcheck.py``: the public unit checks as plain data.
+
+``lightlab check`` runs the public checks, but it builds them with the reference in
+``solutions/``, so it cannot be handed out. At release time this module evaluates the public
+checks once, here, and writes what a case needs into two files of the bundle:
+
+* ``selfcheck_cases.json``: per case its check, label, function, how its arguments are made
+  (array keys or plain JSON values), which returned value is compared, the dtype kind, the
+  tolerances (already resolved to numbers for float64 and for float32 results, exactly as
+  :func:`autograder.checks.base.expect_array` picks them) and whether the call must raise no
+  warning; plus the public checks that are left out and why;
+* ``selfcheck_data.npz``: the input and expected arrays, ``.npy`` members of a deterministic zip
+  (fixed timestamps, so a release is reproducible byte for byte), loadable with
+  ``np.load(..., allow_pickle=False)``.
+
+Only reference *outputs* for the public inputs are shipped, never reference code. A case is
+taken over when its judge is the plain comparison of :func:`~autograder.checks.base.close_case`
+(its expected value and keyword arguments are read from the judge's closure, so they are the
+grader's own); checks judged by other means (render-and-compare, chained image checks, property
+judges such as the outward orientation) are listed as left out, and the student script says so.
+
+The student script itself is :mod:`autograder.authoring.selfcheck_script` (standard library and
+NumPy only); :func:`pack_files` returns it under the name ``selfcheck.py``. """
+
+from __future__ import annotations
+
+import inspect
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from autograder.fileio import deterministic_zip
+from autograder.grading import rubric
+
+#: Bumped when the JSON layout changes; the student script refuses a format it does not know.
+FORMAT = 1
+CASES_NAME = "selfcheck_cases.json"
+DATA_NAME = "selfcheck_data.npz"
+SCRIPT_NAME = "selfcheck.py"
+SCRIPT_SOURCE = Path(__file__).with_name("selfcheck_script.py")
+#: The keyword arguments of close_case the student script knows how to apply.
+KNOWN_OPTIONS = {"kind", "rtol", "atol", "dtype64"}
+#: qualname of the judge close_case builds (the only judge whose logic the script repeats)
+CLOSE_JUDGE = "close_case.<locals>.judge"
+
+
+class PackError(ValueError):
+    """A public check could not be turned into data (a grader change the pack must follow)."""
+
+
+def _closure(fn) -> dict:
+    return inspect.getclosurevars(fn).nonlocals if getattr(fn, "__closure__", None) else {}
+
+
+def _tolerances(options: dict) -> dict:
+    """The four tolerances expect_array would use (float64 result, float32 result)."""
+
+    rtol, atol = options.get("rtol"), options.get("atol")
+    return {
+        "rtol64": rubric.RTOL64 if rtol is None else float(rtol),
+        "atol64": rubric.ATOL64 if atol is None else float(atol),
+        "rtol32": rubric.RTOL32 if rtol is None else max(float(rtol), rubric.RTOL32),
+        "atol32": rubric.ATOL32 if atol is None else max(float(atol), rubric.ATOL32),
+    }
+
+
+def _encode_argument(value, key: str, arrays: dict) -> dict:
+    """An argument as JSON, its array (if any) stored under ``key`` (the sandbox's own rules:
+    tuples and lists of numbers travel as arrays, floats keep every bit as hex)."""
+    if isinstance(value, np.generic):
+        value = np.asarray(value)
+    if isinstance(value, (tuple, list)):
+        value = np.asarray(value)
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "biuf":
+            raise PackError(f"{key}: expected a numeric array argument, got dtype {value.dtype}")
+        arrays[key] = value
+        return {"array": key}
+    if value is None or isinstance(value, (bool, int, str)):
+        return {"value": value}
+    if isinstance(value, float):
+        return {"float": value.hex()}
+    raise PackError(f"{key}: cannot store an argument of type {type(value).__name__}")
+
+
+def _case_entry(check, number: int, case, arrays: dict) -> dict | None:
+    """The JSON of one case (its arrays added to ``arrays``), or None where it is not a plain
+    close_case comparison."""
+    judge = case.judge
+    if getattr(judge, "__qualname__", "") != CLOSE_JUDGE:
+        return None
+    env = _closure(judge)
+    options = dict(env.get("kw", {}))
+    if set(options) - KNOWN_OPTIONS or "expected" not in env:
+        return None
+    call = case.call
+    prefix = f"{check.section}.{check.name}.{number}"
+    expected = np.asarray(env["expected"])
+    if expected.dtype.kind not in "biuf":
+        raise PackError(f"{prefix}: expected value of dtype {expected.dtype}")
+    arrays[f"{prefix}.expected"] = expected
+    return {
+        "id": prefix,
+        "section": check.section,
+        "check": check.name,
+        "title": check.title,
+        "label": case.label,
+        "function": call.function,
+        "args": [_encode_argument(v, f"{prefix}.arg{i}", arrays)
+                 for i, v in enumerate(call.args)],
+        "kwargs": {str(k): _encode_argument(v, f"{prefix}.kw.{k}", arrays)
+                   for k, v in call.kwargs.items()},
+        "expected": f"{prefix}.expected",
+        "index": int(env.get("index", 0)),
+        "kind": options.get("kind", "f"),
+        "dtype64": bool(options.get("dtype64", True)),
+        **_tolerances(options),
+        "no_warning": bool(env.get("no_warning", False)),
+    }
+
+
+def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
+    """(cases JSON, arrays) of ``checks`` (default: every public check)."""
+    if checks is None:
+        from autograder.checks import public_checks
+
+        checks = public_checks()
+    arrays: dict[str, np.ndarray] = {}
+    cases, skipped = [], []
+    for check in checks:
+        plan = check.plan()
+        plan_cases = _closure(plan.evaluate).get("cases")
+        if plan_cases is None:
+            skipped.append({"section": check.section, "check": check.name, "title": check.title,
+                            "reason": "compares whole renders, which only the grader "
+                                      "makes"})
+            continue
+        left_out = 0
+        for number, case in enumerate(plan_cases):
+            entry = _case_entry(check, number, case, arrays)
+            if entry is None:
+                left_out += 1
+            else:
+                cases.append(entry)
+        if left_out:
+            skipped.append({"section": check.section, "check": check.name,
+                            "title": check.title,
+                            "reason": f"{left_out} of {len(plan_cases)} cases are judged by "
+                                      f"properties only the grader tests"})
+    return {"format": FORMAT, "cases": cases, "skipped": skipped}, arrays
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """A deterministic ``.npz``: one ``NAME.npy`` member per array, written without pickles."""
+
+    members = []
+    for name, array in sorted(arrays.items()):
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, np.array(array, order="C"), allow_pickle=False)
+        members.append((f"{name}.npy", buf.getvalue()))
+    return deterministic_zip(members)
+
+
+def pack_files(checks=None) -> list[tuple[str, bytes]]:
+    """The self-check's bundle files: (name, bytes) of the script, the cases and the data."""
+    spec, arrays = build_pack(checks)
+    text = json.dumps(spec, indent=1, sort_keys=True, allow_nan=False) + "\n"
+    return [(SCRIPT_NAME, SCRIPT_SOURCE.read_bytes()),
+            (CASES_NAME, text.encode("utf-8")),
+            (DATA_NAME, npz_bytes(arrays))]

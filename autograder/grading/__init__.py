@@ -1,0 +1,1 @@
+"""Grading: take submissions in, run the checks through the sandbox, judge, score, report."""

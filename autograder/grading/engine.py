@@ -1,0 +1,172 @@
+"""Run checks against one submission folder through the sandbox, and collect the outcomes.
+
+Per module and *worker group* (``Check.worker`` with its per-call budget
+``Check.call_timeout_s``), every pending check's calls are sent in ONE ``run_module`` (one fresh
+worker), the results are split back per check and evaluated here, in the grader's process;
+chained checks (:class:`~autograder.checks.base.More`) get further rounds, each in a fresh
+worker. Most checks of a module share the ``"main"`` group; a check gets its own group where one
+check's input would be another's expected answer (a worker that remembers its inputs must not
+be able to replay them), or where its calls need a larger time budget. A missing module, an
+import error, a crash or a time-out costs the checks that needed it and nothing else.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from autograder import MODULES
+from autograder.checks.base import Check, More, Outcome
+from autograder.grading import rubric
+from autograder.sandbox import Limits
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One check's grade for one submission."""
+
+    id: str
+    section: str
+    name: str
+    title: str
+    public: bool
+    max_points: float
+    #: points earned (rounded to 1e-4 so that equal grades print equally)
+    score: float
+    message: str
+    #: name -> srgb8 uint8 images (reference, student, difference) for render checks
+    images: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SubmissionRun:
+    """Everything grading one submission produced."""
+
+    results: tuple[CheckResult, ...]
+    #: the isolation the sandbox used (e.g. "bubblewrap"); "none" if nothing ran
+    isolation: str
+    #: module -> the student's captured stdout/stderr (capped)
+    outputs: Mapping[str, str]
+    #: module -> import error line, for modules that failed to import or are missing
+    module_errors: Mapping[str, str]
+    seconds: float
+
+    def section_scores(self) -> dict[str, float]:
+        scores = {s: 0.0 for s in rubric.SECTION_MAX}
+        for r in self.results:
+            scores[r.section] = scores.get(r.section, 0.0) + r.score
+        return {s: round(v, 4) for s, v in scores.items()}
+
+
+class _FailedCall:
+    """Stand-in CallResult for a call that never ran (the module's time budget ran out)."""
+
+    ok = False
+    values = ()
+    timed_out = False
+    seconds = 0.0
+
+    def __init__(self, error: str):
+        self.error = error
+
+
+def grading_limits():
+    """The sandbox limits used while grading (rubric.CALL_CPU_S, CALL_TIMEOUT_S,
+    MODULE_TIMEOUT_S)."""
+
+    return Limits(call_cpu_s=rubric.CALL_CPU_S, call_timeout_s=rubric.CALL_TIMEOUT_S,
+                  total_timeout_s=rubric.MODULE_TIMEOUT_S)
+
+
+def _safe(evaluate, results) -> Outcome | More:
+    """Evaluate; a student value that trips the evaluator scores zero instead of crashing."""
+    try:
+        out = evaluate(results)
+    except Exception as exc:  # noqa: BLE001 - hostile values must never stop the class
+        return Outcome(0.0, f"the returned values could not be evaluated ({type(exc).__name__}: "
+                            f"{str(exc)[:200]})")
+    if not isinstance(out, (Outcome, More)):
+        return Outcome(0.0, "internal: the check returned no outcome")
+    return out
+
+
+def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
+               run_module: Callable | None = None) -> SubmissionRun:
+    """Grade ``submission_dir`` (a clean flat folder) with ``checks``; never raises for the
+    student's sake (a grader bug still raises)."""
+    if run_module is None:
+        from autograder.sandbox import run_module
+    if limits is None:
+        limits = grading_limits()
+    start = time.perf_counter()
+    submission_dir = Path(submission_dir)
+    outcomes: dict[str, Outcome] = {}
+    outputs: dict[str, str] = {}
+    errors: dict[str, str] = {}
+    isolation = "none"
+    by_module: dict[str, dict[tuple, list[Check]]] = {}
+    for c in checks:
+        groups = by_module.setdefault(c.section, {})
+        groups.setdefault((c.worker, c.call_timeout_s), []).append(c)
+    order = [m for m in MODULES if m in by_module] + [m for m in by_module if m not in MODULES]
+    work = []
+    for module in order:
+        if not (submission_dir / f"{module}.py").is_file():
+            errors[module] = f"{module}.py not found in the submission"
+            for group in by_module[module].values():
+                for c in group:
+                    outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check "
+                                                  f"could not run")
+            continue
+        for (_, budget), group in by_module[module].items():
+            glimits = limits
+            if budget is not None and budget > limits.call_timeout_s:
+                glimits = limits.with_call_timeout(budget)  # CPU limit scales too
+            work.append((module, group, glimits))
+    for module, mchecks, glimits in work:
+        if module in errors:  # an import error seen by an earlier group of the same module
+            for c in mchecks:
+                outcomes[c.id] = Outcome(0.0, f"{module}.py could not be imported: "
+                                              f"{errors[module]}")
+            continue
+        pending = [(c, c.calls, c.plan().evaluate) for c in mchecks]
+        while pending:
+            calls = [call for _, cs, _ in pending for call in cs]
+            rr = run_module(submission_dir, module, calls, limits=glimits)
+            isolation = rr.isolation or isolation
+            if rr.output:
+                outputs[module] = (outputs.get(module, "") + rr.output)[-rubric.OUTPUT_CHARS * 2:]
+            if rr.import_error:
+                line = rr.import_error.strip().splitlines()
+                errors[module] = line[-1] if line else "import failed"
+                for c, _, _ in pending:
+                    outcomes[c.id] = Outcome(0.0, f"{module}.py could not be imported: "
+                                                  f"{errors[module]}")
+                break
+            got = list(rr.calls)
+            if len(got) < len(calls):
+                missing = _FailedCall("not run: the module's time budget ran out")
+                got += [missing] * (len(calls) - len(got))
+            nxt = []
+            pos = 0
+            for c, cs, evaluate in pending:
+                part = got[pos:pos + len(cs)]
+                pos += len(cs)
+                out = _safe(evaluate, part)
+                if isinstance(out, More):
+                    nxt.append((c, tuple(out.calls), out.evaluate))
+                else:
+                    outcomes[c.id] = out
+            pending = nxt
+    results = []
+    for c in checks:
+        out = outcomes.get(c.id, Outcome(0.0, "not run"))
+        frac = float(np.clip(out.fraction, 0.0, 1.0)) if np.isfinite(out.fraction) else 0.0
+        results.append(CheckResult(c.id, c.section, c.name, c.title, c.public, c.points,
+                                   round(c.points * frac, 4), out.message, dict(out.images)))
+    return SubmissionRun(tuple(results), isolation, outputs, errors,
+                         time.perf_counter() - start)

@@ -1,0 +1,152 @@
+"""Grading results on disk: ``OUT/<student>/results.json`` (Gradescope's format) and
+``OUT/grades.csv``.
+
+Every file is written atomically (a temporary file in the same folder, then ``os.replace``), and
+a student's ``results.json`` is written last, after its images and report: a student is graded
+exactly when a valid ``results.json`` exists. ``grades.csv`` is never appended to; it is rebuilt
+from the per-student ``results.json`` files, so a run killed at any moment (even ``kill -9``)
+loses at most the students in flight and never duplicates a row.
+
+``results.json`` follows the Gradescope autograder specification
+(https://gradescope-autograders.readthedocs.io/en/latest/specs/): top-level ``score``,
+``output``, ``visibility``, ``stdout_visibility``, ``extra_data`` and a ``tests`` list whose
+entries carry ``name``, ``number``, ``score``, ``max_score``, ``status``, ``output``, ``tags`` and
+``visibility``. lightlab's own data (section scores, images, isolation, captured output) lives
+under ``extra_data["lightlab"]``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from autograder import SECTIONS
+from autograder.fileio import write_text_atomic
+from autograder.grading import rubric
+
+#: Version of the extra_data layout, so that ``lightlab report`` can refuse a foreign file.
+FORMAT = 1
+RESULTS = "results.json"
+GRADES = "grades.csv"
+CSV_HEADER = ("student", *(name for _, name in SECTIONS), "total")
+SECTION_NUMBER = dict((name, num) for num, name in SECTIONS)
+
+
+def _truncate(text: str, limit: int = rubric.OUTPUT_CHARS) -> str:
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"\n... ({len(text) - limit} more characters cut)"
+
+
+def fmt_points(x: float) -> str:
+    """Points as printed everywhere (grades.csv, outputs, reports): two decimals at most."""
+    return format(round(float(x), 2), "g")
+
+
+fmt = fmt_points
+
+
+def build_results(student: str, run, *, images: dict | None = None,
+                  error: str | None = None, fingerprint: str | None = None) -> dict:
+    """The results.json object for one student (``run``: a SubmissionRun).
+
+    ``images``: check id -> {kind: relative PNG path}; ``error``: a one-line reason when the
+    submission could not be taken in at all (then every check scored zero).
+    """
+    sections = run.section_scores()
+    total = round(sum(sections.values()), 4)
+    tests = []
+    per_section_index: dict[str, int] = {}
+    for r in run.results:
+        per_section_index[r.section] = per_section_index.get(r.section, 0) + 1
+        number = f"{SECTION_NUMBER.get(r.section, '?')}.{per_section_index[r.section]}"
+        tests.append({
+            "name": f"{number} {r.title}",
+            "number": number,
+            "score": r.score,
+            "max_score": r.max_points,
+            "status": "passed" if r.score >= r.max_points else "failed",
+            "output": r.message,
+            "tags": [r.section],
+            "visibility": rubric.PUBLIC_VISIBILITY if r.public else rubric.HIDDEN_VISIBILITY,
+        })
+    lines = [f"lightlab: {fmt(total)} / {fmt(sum(rubric.SECTION_MAX.values()))} points"]
+    lines += [f"  {SECTION_NUMBER[s]} {s}: {fmt(sections[s])} / {fmt(rubric.SECTION_MAX[s])}"
+              for s in rubric.SECTION_MAX]
+    if error:
+        lines.append(f"submission not graded: {error}")
+    for module, msg in sorted(run.module_errors.items()):
+        lines.append(f"{module}.py: {msg}")
+    lines.append(f"student code ran in isolation: {run.isolation}")
+    captured = {m: _truncate(t) for m, t in sorted(run.outputs.items())}
+    return {
+        "score": total,
+        "output": "\n".join(lines),
+        "visibility": rubric.RESULTS_VISIBILITY,
+        "stdout_visibility": rubric.STDOUT_VISIBILITY,
+        "tests": tests,
+        "extra_data": {"lightlab": {
+            "format": FORMAT,
+            "student": student,
+            "sections": sections,
+            "section_max": dict(rubric.SECTION_MAX),
+            "isolation": run.isolation,
+            "submission_sha256": fingerprint,
+            "error": error,
+            "module_errors": dict(sorted(run.module_errors.items())),
+            "captured_output": captured,
+            "checks": [{"id": r.id, "section": r.section, "title": r.title,
+                        "public": r.public, "images": (images or {}).get(r.id, {})}
+                       for r in run.results],
+        }},
+    }
+
+
+def load_results(path: Path) -> dict | None:
+    """The results object at ``path``, or None when it is missing, partial or foreign."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    try:
+        lab = data["extra_data"]["lightlab"]
+        if lab["format"] != FORMAT or not isinstance(data["tests"], list):
+            return None
+        {s: float(lab["sections"][s]) for s in rubric.SECTION_MAX}
+    except (KeyError, TypeError, ValueError):
+        return None
+    return data
+
+
+def is_complete(out_dir: Path, student: str, fingerprint: str | None = None) -> bool:
+    """A valid results.json exists, and (given ``fingerprint``) it graded these same files."""
+    data = load_results(Path(out_dir) / student / RESULTS)
+    if data is None:
+        return False
+    return fingerprint is None or data["extra_data"]["lightlab"].get("submission_sha256") == (
+        fingerprint)
+
+
+def grades_rows(out_dir: Path, students) -> list[list[str]]:
+    rows = []
+    for student in sorted(set(students)):
+        data = load_results(Path(out_dir) / student / RESULTS)
+        if data is None:
+            continue
+        sec = data["extra_data"]["lightlab"]["sections"]
+        vals = [float(sec[s]) for _, s in SECTIONS]
+        rows.append([student, *(fmt(v) for v in vals), fmt(sum(vals))])
+    return rows
+
+
+def write_grades_csv(out_dir: Path, students) -> Path:
+    """Rebuild ``OUT/grades.csv`` from the results.json of ``students`` (atomically)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_HEADER)
+    w.writerows(grades_rows(out_dir, students))
+    path = Path(out_dir) / GRADES
+    write_text_atomic(path, buf.getvalue())
+    return path

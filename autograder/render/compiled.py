@@ -1,0 +1,646 @@
+"""A compiled rasterizer with exactly the reference's contract and arithmetic.
+
+:func:`rasterize` is a drop-in replacement for ``solutions.pipeline.rasterize`` (the course's
+NumPy reference): the same arguments, the same returns, and the same ``face_id``, ``zbuf``
+(and ``bary``) bit for bit on the same input. The renderer takes it through its
+``rasterizer=`` keyword::
+
+    from autograder.render import compiled as fastraster
+    from solutions import pipeline
+    image = pipeline.render(scene, rasterizer=fastraster.rasterize)
+
+The reference is vectorised over batches of (triangle, pixel) pairs; this module is the loop a
+GPU runs instead, compiled with numba: for every triangle, in index order, walk the pixel
+centres of its bounding box, evaluate the three edge functions, and keep the fragment if it is
+nearer than what the z-buffer holds. Going through the triangles in index order and replacing
+only on a strictly smaller depth is what makes equal depths go to the lower face index.
+
+Bit-for-bit agreement comes from repeating the reference's arithmetic operation for operation
+(see its docstring): vertices snapped to 1/256 pixel, each edge's endpoints in one canonical
+order (smaller y, then smaller x), ``e = sdx * (py - ay) - sdy * (px - ax)`` with the sign of
+the inside folded into ``sdx, sdy``, ``bary_k = e_k / |area_k|`` and depth
+the plane through the three vertices anchored at vertex 0,
+``(z_0 + dzdy * (py - y_0)) + dzdx * (px - x_0)``. numba does not contract ``a * b - c`` into
+a fused multiply-add unless ``fastmath`` is on, so every operation rounds as NumPy's does.
+
+numba is optional. Without it :func:`rasterize` calls the reference itself (same results,
+slower); :data:`BACKEND` says which is in use. The first call compiles the kernel (or loads it
+from numba's on-disk cache, ``cache=True``: ``__pycache__`` beside this file, or numba's
+user-wide cache directory where that is not writable); :func:`warmup` does this on purpose
+and returns the seconds it took, so benchmarks can report compilation apart from rendering.
+
+:func:`render` goes further: the whole per-pixel renderer (resolve, perspective-correct
+interpolation, Lambert / Phong / Blinn-Phong shading, and optionally the sRGB8 encode) in
+compiled loops over the pixels, with the reference's arithmetic, handing every scene it does
+not cover to the reference renderer; :func:`encode_srgb8` is ``color.encode_srgb8`` exactly,
+by counting the 255 thresholds where the reference's output steps up.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from solutions import color, diffuse, pipeline
+
+__all__ = ["rasterize", "render", "encode_srgb8", "srgb8_thresholds", "warmup", "BACKEND",
+           "SUBPIXEL"]
+
+#: Sub-pixel precision of vertex positions: the reference's 8 bits (1/256 pixel).
+SUBPIXEL = 256.0
+#: Beyond this magnitude a float64 is already a multiple of 1/SUBPIXEL (the reference's limit).
+_SNAP_LIMIT = 2.0**44
+
+try:  # numba is an optional accelerator; everything works without it.
+    import numba as _numba
+except ImportError:  # pragma: no cover - depends on the environment
+    _numba = None
+
+#: "numba" when the compiled kernel is used, "numpy" when falling back to the reference.
+BACKEND = "numba" if _numba is not None else "numpy"
+
+
+def _jit(function):
+    """``numba.njit`` with an on-disk cache where numba finds a writable place for it.
+
+    Compilation is lazy (first call). Without numba the plain function is returned (never
+    called: :func:`rasterize` then delegates to the reference).
+    """
+    if _numba is None:  # pragma: no cover - depends on the environment
+        return function
+    try:
+        return _numba.njit(cache=True, nogil=True)(function)
+    except RuntimeError:  # pragma: no cover - no cache locator: compile in memory only
+        return _numba.njit(cache=False, nogil=True)(function)
+
+
+@_jit
+def _edge(px, py, qx, qy, kx, ky):
+    """Setup of the edge from ``p`` to ``q`` (the two vertices other than vertex ``k``).
+
+    Returns ``(winding, ax, ay, sdx, sdy, absarea, owns)``: ``winding`` is +-1, or 0 when the
+    edge's function vanishes at ``k`` (a degenerate triangle); ``a`` is the canonical first
+    endpoint (smaller y, then smaller x); ``sdx, sdy`` the edge vector times the sign ``s``
+    that makes the edge function positive inside; ``absarea`` its absolute value at ``k``;
+    ``owns`` whether the top-left rule gives the edge's own pixel centres to this triangle.
+    """
+    swap = (py > qy) or (py == qy and px > qx)
+    if swap:
+        ax, ay, bx, by = qx, qy, px, py
+    else:
+        ax, ay, bx, by = px, py, qx, qy
+    dx = bx - ax
+    dy = by - ay
+    area = dx * (ky - ay) - dy * (kx - ax)
+    if not (area > 0.0 or area < 0.0):  # zero (or NaN): nothing to draw
+        return 0.0, ax, ay, 0.0, 0.0, 0.0, False
+    s = 1.0 if area > 0.0 else -1.0
+    # Top-left rule: the inward normal s * (-dy, dx) points right (a left edge), or the edge
+    # is horizontal with the interior below it (a top edge; y points down).
+    gx = -s * dy
+    gy = s * dx
+    owns = gx > 0.0 or (gx == 0.0 and gy > 0.0)
+    return (-s if swap else s), ax, ay, s * dx, s * dy, abs(area), owns
+
+
+@_jit
+def _pixel_range(lo, hi, size):
+    """First and last index ``n`` in ``0..size-1`` with ``lo <= n + 0.5 <= hi``."""
+    first = max(int(np.ceil(min(max(lo - 0.5, -1.0), float(size)))), 0)
+    last = min(int(np.floor(min(max(hi - 0.5, -1.0), float(size)))), size - 1)
+    return first, last
+
+
+@_jit
+def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: no cover
+    """The compiled loop: fills ``face_id``, ``bary``, ``zbuf`` (initially -1, 0, inf).
+
+    ``xs, ys`` are the snapped vertex coordinates, ``zs`` the depths, ``faces (F, 3) int64``.
+    """
+    for f in range(faces.shape[0]):
+        v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
+        x0, y0, z0 = xs[v0], ys[v0], zs[v0]
+        x1, y1, z1 = xs[v1], ys[v1], zs[v1]
+        x2, y2, z2 = xs[v2], ys[v2], zs[v2]
+        if not (np.isfinite(x0) and np.isfinite(y0) and np.isfinite(z0)
+                and np.isfinite(x1) and np.isfinite(y1) and np.isfinite(z1)
+                and np.isfinite(x2) and np.isfinite(y2) and np.isfinite(z2)):
+            continue
+        # Edge k is opposite vertex k and runs between the other two.
+        w0, ax0, ay0, sdx0, sdy0, area0, own0 = _edge(x1, y1, x2, y2, x0, y0)
+        w1, ax1, ay1, sdx1, sdy1, area1, own1 = _edge(x2, y2, x0, y0, x1, y1)
+        w2, ax2, ay2, sdx2, sdy2, area2, own2 = _edge(x0, y0, x1, y1, x2, y2)
+        if w0 == 0.0 or w1 != w0 or w2 != w0:
+            continue
+        j0, j1 = _pixel_range(min(x0, min(x1, x2)), max(x0, max(x1, x2)), width)
+        i0, i1 = _pixel_range(min(y0, min(y1, y2)), max(y0, max(y1, y2)), height)
+        if j0 > j1 or i0 > i1:
+            continue
+        # Depth is the plane through the three vertices, anchored at vertex 0 (face order).
+        ex1, ey1, ez1 = x1 - x0, y1 - y0, z1 - z0
+        ex2, ey2, ez2 = x2 - x0, y2 - y0, z2 - z0
+        det = ex1 * ey2 - ex2 * ey1
+        dzdx = 0.0
+        dzdy = 0.0
+        if det != 0.0:
+            dzdx = (ez1 * ey2 - ez2 * ey1) / det
+            dzdy = (ex1 * ez2 - ex2 * ez1) / det
+        for i in range(i0, i1 + 1):
+            pyc = i + 0.5
+            across0 = sdx0 * (pyc - ay0)
+            across1 = sdx1 * (pyc - ay1)
+            across2 = sdx2 * (pyc - ay2)
+            zrow = z0 + dzdy * (pyc - y0)
+            for j in range(j0, j1 + 1):
+                pxc = j + 0.5
+                e0 = across0 - sdy0 * (pxc - ax0)
+                if not (e0 > 0.0 or (own0 and e0 >= 0.0)):
+                    continue
+                e1 = across1 - sdy1 * (pxc - ax1)
+                if not (e1 > 0.0 or (own1 and e1 >= 0.0)):
+                    continue
+                e2 = across2 - sdy2 * (pxc - ax2)
+                if not (e2 > 0.0 or (own2 and e2 >= 0.0)):
+                    continue
+                z = zrow + dzdx * (pxc - x0)
+                # Strictly nearer replaces (earlier = lower index wins ties); an infinite depth
+                # still claims an empty pixel, as the reference's resolve does. NaN never wins.
+                if z < zbuf[i, j] or (z == zbuf[i, j] and face_id[i, j] < 0):
+                    zbuf[i, j] = z
+                    face_id[i, j] = f
+                    bary[i, j, 0] = e0 / area0
+                    bary[i, j, 1] = e1 / area1
+                    bary[i, j, 2] = e2 / area2
+
+
+_COMPILE_SECONDS = None
+
+
+def _check_inputs(xy, depth, faces, width, height):
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+    arrays = []
+    for name, value, ndim in (("xy", xy, 2), ("depth", depth, 1)):
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError) as exc:
+            got = type(value).__name__
+            raise TypeError(f"{name}: expected a numeric array, got {got}") from exc
+        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
+            raise TypeError(f"{name}: expected a real numeric array, got dtype {a.dtype}")
+        if a.ndim != ndim:
+            raise ValueError(f"{name}: expected {ndim} dimensions, got shape {a.shape}")
+        arrays.append(a.astype(np.float64))
+    xy, depth = arrays
+    if xy.shape[-1] != 2:
+        raise ValueError(f"xy: expected shape (V, 2), got {xy.shape}")
+    if depth.shape[0] != xy.shape[0]:
+        raise ValueError(f"depth: expected shape ({xy.shape[0]},) like xy, got {depth.shape}")
+    faces = np.asarray(faces)
+    if faces.size == 0:
+        faces = faces.reshape(0, 3).astype(np.int64)
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise TypeError(f"faces: expected an integer array, got dtype {faces.dtype}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces: expected shape (F, 3), got {faces.shape}")
+    if faces.size and (faces.min() < 0 or faces.max() >= xy.shape[0]):
+        raise ValueError(f"faces: expected indices in 0..{xy.shape[0] - 1}, got "
+                         f"{faces.min()}..{faces.max()}")
+    return xy, depth, np.ascontiguousarray(faces, dtype=np.int64), int(width), int(height)
+
+
+def _snap(xy):
+    """The reference's snapping to 1/SUBPIXEL pixel (round half to even), huge values kept."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where(np.abs(xy) < _SNAP_LIMIT, np.rint(xy * SUBPIXEL) / SUBPIXEL, xy)
+
+
+def rasterize(xy, depth, faces, width, height):
+    """Scan-convert triangles into per-pixel face ids, barycentrics and depths (a z-buffer).
+
+    Same contract as ``solutions.pipeline.rasterize``: a pixel (row ``i``, column ``j``) is
+    covered when its centre ``(j + 0.5, i + 0.5)`` is inside the triangle (either winding),
+    a centre exactly on an edge only for the triangle whose top or left edge it is; the
+    nearest fragment wins, equal depths go to the lower face index.
+
+    Parameters
+    ----------
+    xy : array_like of shape (V, 2), float
+        Vertex pixel coordinates (x right, y down).
+    depth : array_like of shape (V,), float
+        Vertex depths, smaller is nearer (not range-checked).
+    faces : array_like of shape (F, 3), int
+        Vertex indices of each triangle.
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    face_id : ndarray of shape (height, width), int64
+        Index of the visible triangle, -1 for background.
+    bary : ndarray of shape (height, width, 3), float64
+        Screen-space barycentric weights of the pixel centre (zero on background).
+    zbuf : ndarray of shape (height, width), float64
+        Interpolated depth of the visible triangle, inf on background.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For arrays of the wrong shape or dtype, indices out of range or a non-positive size.
+    """
+    if _numba is None:
+        from solutions.pipeline import rasterize as reference
+
+        return reference(xy, depth, faces, width, height)
+    xy, depth, faces, width, height = _check_inputs(xy, depth, faces, width, height)
+    snapped = _snap(xy)
+    xs = np.ascontiguousarray(snapped[:, 0])
+    ys = np.ascontiguousarray(snapped[:, 1])
+    face_id = np.full((height, width), -1, dtype=np.int64)
+    bary = np.zeros((height, width, 3))
+    zbuf = np.full((height, width), np.inf)
+    _kernel(xs, ys, np.ascontiguousarray(depth), faces, width, height, face_id, bary, zbuf)
+    return face_id, bary, zbuf
+
+
+def warmup() -> float:
+    """Compile (or load from the disk cache) the kernels now (the rasterizer, the fused
+    renderer and the encoder); seconds it took.
+
+    Returns 0.0 with the NumPy fallback. Later calls return the first call's time.
+    """
+    global _COMPILE_SECONDS
+    if _numba is None:
+        return 0.0
+    if _COMPILE_SECONDS is None:
+        from autograder.render import scene as S
+
+        start = time.perf_counter()
+        rasterize(np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]), np.zeros(3),
+                  np.array([[0, 1, 2]]), 2, 2)
+        tiny = S.Scene(S.Camera(eye=(0, 0, 3), target=(0, 0, 0), width=4, height=4),
+                       (S.icosphere(0),), (S.DirectionalLight(direction=(0, 0, -1)),))
+        render(tiny)
+        render(tiny, srgb8=True)
+        encode_srgb8(np.zeros(3))
+        _COMPILE_SECONDS = time.perf_counter() - start
+    return _COMPILE_SECONDS
+
+
+# --------------------------------------------------------------------------- the fused renderer
+#
+# ``render`` below is the whole per-pixel renderer of ``solutions.pipeline.render`` for the
+# common scenes (Lambert / Phong / Blinn-Phong materials, directional / point / spot lights,
+# per-pixel shading), with everything after the geometry set-up in compiled loops: the
+# rasterizer above, then one pass over the pixels that does the G-buffer resolve,
+# perspective-correct interpolation and shading at once, writing the linear image directly
+# (no full-frame G-buffer is ever made), then an exact sRGB8 encoder. Every step repeats the
+# reference's float64 arithmetic operation for operation (``diffuse.normalize``'s scaling by
+# the largest component, ``np.sum``'s left-to-right order of three terms, ...), so the images
+# agree with the reference to the last bit in almost every pixel; tests/test_fastraster.py
+# measures how many sRGB8 codes differ on the benchmark scenes.
+
+#: Material models the fused kernel shades (anything else goes through the reference renderer).
+_FAST_MODELS = {"lambert": 0, "phong": 1, "blinn": 2}
+#: Light kinds the fused kernel knows.
+_FAST_LIGHTS = {"directional": 0, "point": 1, "spot": 2}
+
+
+@_jit
+def _normalize3(x, y, z):  # pragma: no cover - compiled
+    """``diffuse.normalize`` of one vector, with its operations in its order."""
+    biggest = max(abs(x), max(abs(y), abs(z)))
+    if biggest == 0.0:
+        return 0.0, 0.0, 0.0
+    sx, sy, sz = x / biggest, y / biggest, z / biggest
+    length = np.sqrt((sx * sx + sy * sy) + sz * sz)
+    return sx / length, sy / length, sz / length
+
+
+#: Buckets of the sRGB8 encoder's first guess: [0, 1) cut into this many equal parts (a power
+#: of two, so ``x * _ENCODE_BUCKETS`` is exact and its floor is the bucket). The thresholds are
+#: at least 3e-4 apart (near black, where the curve is steepest), more than a bucket's 6.1e-5,
+#: so from a bucket's first guess at most one step up remains.
+_ENCODE_BUCKETS = 16384
+
+
+@_jit
+def _encode_kernel(values, thresholds, first, out):  # pragma: no cover - compiled
+    """``out[k]`` = how many ``thresholds`` are <= ``values[k]``, its srgb8 code; False (and
+    stop) at a NaN.
+
+    ``first[b]`` is that count at the bucket's lower end ``b / len(first)``; the loop then
+    steps over the thresholds between the bucket's start and the value (at most one). The
+    same lines are repeated in :func:`_shade_kernel`: a helper function taking the arrays
+    costs a reference count update per call, ten times the search itself.
+    """
+    n_thresholds = thresholds.shape[0]
+    n_buckets = first.shape[0]
+    for k in range(values.shape[0]):
+        x = values[k]
+        if x != x:
+            return False
+        code = 0  # zero or negative: clipped to 0 by the reference
+        if x >= 1.0:
+            code = n_thresholds
+        elif x > 0.0:
+            code = first[int(x * n_buckets)]
+            while code < n_thresholds and thresholds[code] <= x:
+                code += 1
+        out[k] = code
+    return True
+
+
+@_jit
+def _shade_kernel(face_id, bary, zbuf, w, tri, face, clip_weights, has_clip, corners,
+                  world, normals, obj_flat, face_normal, face_object, albedo, ambient, ks,
+                  shininess, model, light_kind, light_vec, light_axis, light_rgb, cos_inner,
+                  cos_outer, eye, background, image, encode, thresholds, first,
+                  background8, image8):  # pragma: no cover - compiled
+    """Resolve + interpolate + shade every pixel of ``image (H, W, 3)`` (background outside),
+    or with ``encode`` of ``image8 (H, W, 3) uint8``, its srgb8 codes, directly."""
+    height, width = face_id.shape
+    n_lights = light_kind.shape[0]
+    n_thresholds = thresholds.shape[0]
+    n_buckets = first.shape[0]
+    for i in range(height):
+        for j in range(width):
+            t = face_id[i, j]
+            if t < 0 or not zbuf[i, j] <= 1.0:  # background, or beyond the far plane
+                if encode:
+                    image8[i, j, 0] = background8[0]
+                    image8[i, j, 1] = background8[1]
+                    image8[i, j, 2] = background8[2]
+                else:
+                    image[i, j, 0] = background[0]
+                    image[i, j, 1] = background[1]
+                    image[i, j, 2] = background[2]
+                continue
+            # perspective_correct: b_k / w_k, renormalised to sum 1
+            s0 = s1 = s2 = 0.0
+            w0, w1, w2 = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
+            if w0 != 0.0:
+                s0 = bary[i, j, 0] / w0
+            if w1 != 0.0:
+                s1 = bary[i, j, 1] / w1
+            if w2 != 0.0:
+                s2 = bary[i, j, 2] / w2
+            total = (s0 + s1) + s2
+            b0 = b1 = b2 = 0.0
+            if total != 0.0:
+                b0, b1, b2 = s0 / total, s1 / total, s2 / total
+            if has_clip:  # back from a clipped piece to its source face
+                c0 = (b0 * clip_weights[t, 0, 0] + b1 * clip_weights[t, 1, 0]) + (
+                    b2 * clip_weights[t, 2, 0])
+                c1 = (b0 * clip_weights[t, 0, 1] + b1 * clip_weights[t, 1, 1]) + (
+                    b2 * clip_weights[t, 2, 1])
+                c2 = (b0 * clip_weights[t, 0, 2] + b1 * clip_weights[t, 1, 2]) + (
+                    b2 * clip_weights[t, 2, 2])
+                b0, b1, b2 = c0, c1, c2
+            f = face[t]
+            k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
+            px = (b0 * world[k0, 0] + b1 * world[k1, 0]) + b2 * world[k2, 0]
+            py = (b0 * world[k0, 1] + b1 * world[k1, 1]) + b2 * world[k2, 1]
+            pz = (b0 * world[k0, 2] + b1 * world[k1, 2]) + b2 * world[k2, 2]
+            o = face_object[f]
+            if obj_flat[o]:
+                nx, ny, nz = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+            else:  # pipeline._unit of the interpolated vertex normal
+                nx = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
+                ny = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
+                nz = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
+                length = np.sqrt((nx * nx + ny * ny) + nz * nz)
+                if length > 0.0:
+                    nx, ny, nz = nx / length, ny / length, nz / length
+                else:
+                    nx = ny = nz = 0.0
+            m = model[o]
+            vx = vy = vz = 0.0
+            if m != 0:
+                vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
+            r = g = b = 0.0
+            if n_lights == 0:
+                r = ambient[o] * albedo[o, 0]
+                g = ambient[o] * albedo[o, 1]
+                b = ambient[o] * albedo[o, 2]
+            for q in range(n_lights):
+                kind = light_kind[q]
+                factor = 1.0
+                if kind == 0:
+                    lx, ly, lz = light_vec[q, 0], light_vec[q, 1], light_vec[q, 2]
+                else:
+                    lx, ly, lz = _normalize3(light_vec[q, 0] - px, light_vec[q, 1] - py,
+                                             light_vec[q, 2] - pz)
+                    if kind == 2:  # diffuse.spot_light_factor
+                        cos_angle = (-lx * light_axis[q, 0] + -ly * light_axis[q, 1]) + (
+                            -lz * light_axis[q, 2])
+                        if cos_inner[q] == cos_outer[q]:
+                            factor = 1.0 if cos_angle >= cos_inner[q] else 0.0
+                        else:
+                            u = (cos_angle - cos_outer[q]) / (cos_inner[q] - cos_outer[q])
+                            u = min(max(u, 0.0), 1.0)
+                            factor = u * u * (3.0 - 2.0 * u)
+                n_dot_l = (nx * lx + ny * ly) + nz * lz
+                diffuse = max(n_dot_l, 0.0)
+                spec = 0.0
+                if m != 0 and n_dot_l > 0.0:
+                    if m == 2:  # Blinn-Phong: n . half_vector(l, v)
+                        hx, hy, hz = lx + vx, ly + vy, lz + vz
+                        if hx == 0.0 and hy == 0.0 and hz == 0.0:
+                            cosine = 0.0
+                        else:
+                            hx, hy, hz = _normalize3(hx, hy, hz)
+                            cosine = (nx * hx + ny * hy) + nz * hz
+                    else:  # Phong: v . reflect(l, n)
+                        twice = 2.0 * n_dot_l
+                        rx, ry, rz = twice * nx - lx, twice * ny - ly, twice * nz - lz
+                        cosine = (vx * rx + vy * ry) + vz * rz
+                    spec = min(max(cosine, 0.0), 1.0) ** shininess[o]
+                amb = ambient[o] if q == 0 else 0.0
+                kso = ks[o] * spec
+                r += amb * albedo[o, 0] + (light_rgb[q, 0] * factor) * (
+                    albedo[o, 0] * diffuse + kso)
+                g += amb * albedo[o, 1] + (light_rgb[q, 1] * factor) * (
+                    albedo[o, 1] * diffuse + kso)
+                b += amb * albedo[o, 2] + (light_rgb[q, 2] * factor) * (
+                    albedo[o, 2] * diffuse + kso)
+            if encode:  # as _encode_kernel, per channel
+                for c in range(3):
+                    x = r if c == 0 else (g if c == 1 else b)
+                    code = 0
+                    if x >= 1.0:
+                        code = n_thresholds
+                    elif x > 0.0:
+                        code = first[int(x * n_buckets)]
+                        while code < n_thresholds and thresholds[code] <= x:
+                            code += 1
+                    image8[i, j, c] = code
+            else:
+                image[i, j, 0] = r
+                image[i, j, 1] = g
+                image[i, j, 2] = b
+
+
+_SRGB8_THRESHOLDS = None
+
+
+def srgb8_thresholds():
+    """``(thresholds, first)``: the 255 linear values where ``color.encode_srgb8`` steps up.
+
+    ``thresholds[k - 1]`` is the smallest float64 that encodes to ``k`` or more (found by
+    bisection on the bit patterns of non-negative floats, whose integer order is their
+    numeric order).
+
+    ``encode_srgb8`` is a non-decreasing step function of its input, so an input's code is
+    the number of thresholds at or below it; that is exactly what :func:`encode_srgb8` counts.
+    ``first (_ENCODE_BUCKETS,) int64`` is that count at each bucket's lower end.
+    """
+    global _SRGB8_THRESHOLDS
+    if _SRGB8_THRESHOLDS is None:
+        from solutions.color import encode_srgb8 as reference
+
+        codes = np.arange(1, 256)
+        lo = np.zeros(codes.size, dtype=np.int64)  # bits of 0.0: encodes to 0 < k
+        hi = np.full(codes.size, np.float64(1.0).view(np.int64))  # 1.0 encodes to 255 >= k
+        while np.any(hi - lo > 1):
+            mid = lo + (hi - lo) // 2
+            up = reference(mid.view(np.float64)).astype(np.int64) >= codes
+            hi = np.where(up, mid, hi)
+            lo = np.where(up, lo, mid)
+        thresholds = hi.view(np.float64).copy()
+        first = np.searchsorted(thresholds, np.arange(_ENCODE_BUCKETS) / _ENCODE_BUCKETS,
+                                side="right").astype(np.int64)
+        for a in (thresholds, first):
+            a.flags.writeable = False
+        _SRGB8_THRESHOLDS = thresholds, first
+    return _SRGB8_THRESHOLDS
+
+
+def encode_srgb8(linear):
+    """``color.encode_srgb8`` of a float64 array, by counting thresholds (compiled).
+
+    Identical output for every input (see :func:`srgb8_thresholds`); a ``ValueError`` for NaN.
+    Without numba the reference itself is used.
+    """
+
+    if _numba is None:  # pragma: no cover - depends on the environment
+        return color.encode_srgb8(linear)
+    linear = np.asarray(linear)
+    if not np.issubdtype(linear.dtype, np.floating):
+        return color.encode_srgb8(linear)
+    flat = np.ascontiguousarray(linear, dtype=np.float64).reshape(-1)
+    out = np.zeros(flat.shape, dtype=np.uint8)
+    if not _encode_kernel(flat, *srgb8_thresholds(), out):
+        raise ValueError("linear: expected numbers, got NaN (it has no srgb8 code)")
+    return out.reshape(linear.shape)
+
+
+def _fast_parameters(scene):
+    """Kernel arrays of the scene's materials and lights, or None where the fused kernel
+    cannot render the scene exactly like the reference (cel shading, an unknown model or
+    light, a value the reference would refuse): the reference then renders it."""
+
+
+    count = len(scene.objects)
+    albedo = np.zeros((max(count, 1), 3))
+    ambient, ks, shininess = (np.zeros(max(count, 1)) for _ in range(3))
+    model = np.zeros(max(count, 1), dtype=np.int64)
+    for index, obj in enumerate(scene.objects):
+        m = obj.material
+        if not isinstance(m.model, str) or m.model not in _FAST_MODELS:
+            return None
+        a = np.asarray(m.albedo, dtype=np.float64)
+        values = np.array([m.ambient, m.ks, m.shininess], dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(values)) or np.any(values < 0):
+            return None
+        albedo[index] = a
+        ambient[index], ks[index], shininess[index] = values
+        model[index] = _FAST_MODELS[m.model]
+    n = len(scene.lights)
+    kind = np.zeros(n, dtype=np.int64)
+    vec, axis, rgb = (np.zeros((n, 3)) for _ in range(3))
+    cos_inner, cos_outer = np.zeros(n), np.zeros(n)
+    for q, light in enumerate(scene.lights):
+        name = getattr(light, "kind", None)
+        if name not in _FAST_LIGHTS:
+            return None
+        kind[q] = _FAST_LIGHTS[name]
+        rgb[q] = np.asarray(light.color, dtype=np.float64) * float(light.intensity)
+        if name == "directional":
+            vec[q] = diffuse.directional_light_vector(light.direction, np.zeros(3))
+        else:
+            vec[q] = np.asarray(light.position, dtype=np.float64)
+        if name == "spot":
+            # validates the angles exactly as the reference would (ValueError otherwise)
+            diffuse.spot_light_factor(np.zeros(3), light.direction, light.inner_deg,
+                                      light.outer_deg)
+            axis[q] = diffuse.normalize(np.asarray(light.direction, dtype=np.float64))
+            cos_inner[q] = math.cos(math.radians(float(light.inner_deg)))
+            cos_outer[q] = math.cos(math.radians(float(light.outer_deg)))
+    return (albedo, ambient, ks, shininess, model, kind, vec, axis, rgb, cos_inner, cos_outer)
+
+
+def render(scene, *, samples=1, shading="pixel", srgb8=False):
+    """``solutions.pipeline.render(scene, ...)`` with the compiled kernels (optionally encoded).
+
+    Per-pixel shading of Lambert, Phong and Blinn-Phong materials under directional, point
+    and spot lights runs in the fused kernels; anything else (Gouraud shading, cel materials,
+    no numba) is handed to the reference renderer with this module's :func:`rasterize`, so
+    the function renders every scene the reference renders, and refuses the same ones.
+
+    Parameters
+    ----------
+    scene : Scene
+        As for ``solutions.pipeline.render``.
+    samples : {1, 4, 16}
+        Samples per pixel (box filter in linear light).
+    shading : {"pixel", "gouraud"}
+        As for the reference.
+    srgb8 : bool
+        Return the encoded ``uint8`` image (as ``color.encode_srgb8`` of the linear one).
+
+    Returns
+    -------
+    ndarray of shape (camera.height, camera.width, 3)
+        Linear RGB float64, or srgb8 uint8 with ``srgb8=True``.
+    """
+
+    k = pipeline._samples_factor(samples)
+    params = _fast_parameters(scene) if shading == "pixel" and _numba is not None else None
+    if params is None:
+        image = pipeline.render(scene, samples=samples, shading=shading, rasterizer=rasterize)
+        return color.encode_srgb8(image) if srgb8 else image
+    camera = scene.camera
+    width, height = int(camera.width) * k, int(camera.height) * k
+    geo = pipeline._scene_geometry(scene, pipeline.camera_matrix(camera))
+    ndc, w = pipeline.perspective_divide(geo["clip"])
+    xy, depth = pipeline.viewport(ndc, width, height)
+    face_id, bary, zbuf = rasterize(xy, depth, geo["tri"], width, height)
+    has_clip = geo["weights"] is not None
+    clip_weights = geo["weights"] if has_clip else np.zeros((1, 3, 3))
+    face_normal = geo["face_normal"] if geo["face_normal"] is not None else np.zeros((1, 3))
+    face_object = geo["object"]
+    background = np.asarray(scene.background, dtype=np.float64)
+    # With one sample per pixel the codes are written straight from the kernel; with more,
+    # the linear samples are box-filtered first.
+    direct = srgb8 and k == 1
+    image = np.zeros((1, 1, 3) if direct else (height, width, 3))
+    image8 = np.zeros((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
+    thresholds, first = srgb8_thresholds()
+    background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
+    _shade_kernel(face_id, bary, zbuf, np.ascontiguousarray(w, dtype=np.float64),
+                  np.ascontiguousarray(geo["tri"]), np.ascontiguousarray(geo["face"]),
+                  np.ascontiguousarray(clip_weights), has_clip,
+                  np.ascontiguousarray(geo["faces"]), np.ascontiguousarray(geo["world"]),
+                  np.ascontiguousarray(geo["normals"]), np.ascontiguousarray(geo["flat"]),
+                  np.ascontiguousarray(face_normal), np.ascontiguousarray(face_object),
+                  *params, np.asarray(camera.eye, dtype=np.float64), background, image,
+                  direct, thresholds, first, background8, image8)
+    if direct:
+        return image8
+    if k > 1:
+        image = pipeline._downsample(image, k)
+    return encode_srgb8(image) if srgb8 else image

@@ -1,0 +1,396 @@
+"""The chapter's figures: written as real PNGs, and showing what they claim to show.
+
+The facts are checked against independent oracles: colour-science for the sRGB curve, analytic
+formulas for Lambert over a plane, the cosine power and the sphere's normals. Every check is a
+function of a namespace of section functions; the reference passes them all, and each realistic
+wrong implementation in MUTANTS is rejected by the check named with it, which proves the checks
+can fail.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from types import SimpleNamespace
+
+import matplotlib
+
+matplotlib.use("agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from autograder import cli  # noqa: E402
+from autograder.authoring import figures
+
+PLOTS = figures.load_plots()
+
+#: A swatch is drawn as a flat block of at least this many pixels of exactly its colour (each one
+#: is about 230 x 150 px at the figures' 100 dpi); text and edges never make blocks this big.
+MIN_SWATCH_PIXELS = 5000
+#: A cel tone region on the 96-pixel sphere covers hundreds of screen pixels in the PNG.
+MIN_TONE_PIXELS = 200
+#: Sensible PNG sizes for these figures, in pixels.
+MIN_SIDE, MAX_SIDE = 300, 2000
+
+
+def _reference() -> SimpleNamespace:
+    from solutions import cel, color, diffuse, normals, specular
+
+    ns = {}
+    for module in (color, normals, diffuse, specular, cel):
+        ns.update({k: getattr(module, k) for k in dir(module) if not k.startswith("_")})
+    return SimpleNamespace(**ns)
+
+
+REF = _reference()
+
+
+def _png_pixels(source) -> np.ndarray:
+    with Image.open(source) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def _fig_pixels(fig) -> np.ndarray:
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=figures.DPI, format="png")
+    plt.close(fig)
+    buf.seek(0)
+    return _png_pixels(buf)
+
+
+def _count(pixels: np.ndarray, rgb) -> int:
+    return int(np.all(pixels == np.asarray(rgb, dtype=np.uint8), axis=-1).sum())
+
+
+# ------------------------------------------------------------------------------- oracles
+
+
+def _oracle_decode(c8):
+    import colour
+
+    return colour.cctf_decoding(np.asarray(c8, dtype=np.float64) / 255.0, function="sRGB")
+
+
+def _oracle_encode8(linear):
+    import colour
+
+    encoded = colour.cctf_encoding(
+        np.clip(np.asarray(linear, dtype=np.float64), 0, 1), function="sRGB"
+    )
+    return np.floor(255.0 * encoded + 0.5).astype(np.uint8)
+
+
+def _oracle_brighten(c8, k):
+    linear = _oracle_decode(c8) * k
+    peak = linear.max()
+    if peak > 1.0:
+        linear = linear / peak
+    return tuple(int(x) for x in _oracle_encode8(linear))
+
+
+def _oracle_centres(size, half_extent):
+    """Pixel centres, x right and y up, row 0 at the top: linspace instead of the plots helper."""
+    step = 2.0 * half_extent / size
+    xs = np.linspace(-half_extent + step / 2, half_extent - step / 2, size)
+    return np.meshgrid(xs, xs[::-1])
+
+
+# ------------------------------------------------------------------------------- checks
+
+
+def check_swatch_pixels(pixels: np.ndarray) -> None:
+    """The swatch figure holds flat blocks of c, 2c and c brightened in linear light."""
+    expected = {
+        "c": (124, 12, 64),
+        "2c (the chapter)": (248, 24, 128),
+        "brighten(c, 2)": _oracle_brighten((124, 12, 64), 2),
+        "tint colour": (200, 100, 50),
+        "tint colour doubled and clipped": (255, 200, 100),
+        "tint colour brightened": _oracle_brighten((200, 100, 50), 2),
+    }
+    for what, rgb in expected.items():
+        got = _count(pixels, rgb)
+        assert got >= MIN_SWATCH_PIXELS, f"{what} {rgb}: only {got} pixels of that colour"
+
+
+def check_swatches(ns) -> None:
+    check_swatch_pixels(_fig_pixels(PLOTS.swatches(ns.scale_rgb, ns.brighten)))
+
+
+def check_quad(ns) -> None:
+    fig = PLOTS.quad_normals(ns.triangle_normal)
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    plt.close(fig)
+    for k in (1, 2):
+        assert f"n{k} = (0.00, 0.00, 1.00)" in texts, f"no label for n{k} = (0, 0, 1) in {texts}"
+
+
+def check_lambert(ns) -> None:
+    fig = PLOTS.lambert_lights(ns.lambert, ns.point_light_vector)
+    maps = [ax.images[0].get_array() for ax in fig.axes[4:8]]
+    titles = [ax.get_title() for ax in fig.axes[:4]]
+    plt.close(fig)
+    x, y = _oracle_centres(41, 2.0)
+    for k, (light, got) in enumerate(zip(PLOTS.LIGHT_POSITIONS, maps, strict=True)):
+        lx, ly, lz = light
+        # n = (0, 0, 1): n . l is the height of the light over the distance to it.
+        want = np.maximum(lz / np.sqrt((lx - x) ** 2 + (ly - y) ** 2 + lz**2), 0.0)
+        np.testing.assert_allclose(
+            np.asarray(got), want, atol=1e-12, err_msg=f"intensity map of light {k + 1}"
+        )
+    for title, want in zip(titles, (0.0, 0.5, math.sqrt(3) / 2, 1.0), strict=True):
+        assert f"= {want:.3f}" in title, f"title {title!r} should show n·l = {want:.3f}"
+
+
+def _vertical_lines(ax):
+    return [
+        line.get_xdata()[0]
+        for line in ax.get_lines()
+        if len(line.get_xdata()) == 2 and line.get_xdata()[0] == line.get_xdata()[1]
+    ]
+
+
+def check_cosine(ns) -> None:
+    fig = PLOTS.cosine_power(ns.phong, ns.highlight_angle, shininesses=(1, 10))
+    for ax, s, degrees in zip(fig.axes[:2], (1, 10), (36.87, 12.06), strict=True):
+        edge = _vertical_lines(ax)
+        want = math.degrees(math.acos(0.8 ** (1.0 / s)))
+        assert len(edge) == 1 and abs(edge[0] - want) < 1e-6, f"band edge {edge}, want {want}"
+        assert abs(want - degrees) < 0.01  # the chapter's rounded numbers, for the reader
+        curve = ax.get_lines()[0]
+        a = np.radians(np.asarray(curve.get_xdata(), dtype=np.float64))
+        np.testing.assert_allclose(
+            curve.get_ydata(), np.cos(a) ** s, atol=1e-12, err_msg=f"cos(a) ** {s}"
+        )
+    plt.close(fig)
+
+
+def _highlight_area(img, mask) -> float:
+    # The albedo's blue is 0.15 and the ambient 0.08; blue above 0.5 needs a specular term
+    # of more than about a third.
+    return float((img[..., 2] > 0.5)[mask].mean())
+
+
+def check_highlight(ns) -> None:
+    shininesses = (2, 10, 50)
+    images, mask = PLOTS.highlight_images(ns.shade, shininesses)
+    for model in ("phong", "blinn"):
+        areas = [_highlight_area(images[model, s], mask) for s in shininesses]
+        assert areas[0] > areas[1] > areas[2] > 0, f"{model}: highlight areas {areas}"
+    for s in shininesses:
+        phong, blinn = (_highlight_area(images[m, s], mask) for m in ("phong", "blinn"))
+        assert blinn > phong, f"shininess {s}: Blinn-Phong {blinn} should exceed Phong {phong}"
+    fig = PLOTS.highlight_size(ns.shade, ns.encode_srgb8, shininesses)
+    shown = fig.axes[1].images[0].get_array()
+    plt.close(fig)
+    np.testing.assert_array_equal(shown, _oracle_encode8(images["phong", 10]))
+
+
+def _analytic_sphere(size=96):
+    x, y = _oracle_centres(size, 1.0)
+    inside = x * x + y * y < 1.0
+    z = np.sqrt(np.clip(1.0 - x * x - y * y, 0.0, None))
+    return np.stack([x, y, z], axis=-1), inside
+
+
+def check_cel(ns, width=0.4, n_tones=3) -> None:
+    b = PLOTS.cel_images(
+        ns.cel_shade, ns.tone_index, ns.outline_mask, ns.lambert, n_tones=n_tones, width=width
+    )
+    n, inside = _analytic_sphere()
+    np.testing.assert_array_equal(b["mask"], inside)
+    np.testing.assert_array_equal(
+        b["outline"],
+        inside & (n[..., 2] < width),
+        err_msg="outline: pixels with n·v = z below the width",
+    )
+    l = np.asarray(PLOTS.SPHERE_LIGHT) / np.linalg.norm(PLOTS.SPHERE_LIGHT)
+    intensity = np.maximum(n @ l, 0.0)
+    tone = np.minimum(np.floor(intensity * n_tones), n_tones - 1)
+    albedo = np.asarray(PLOTS.CEL_ALBEDO)
+    want = albedo * ((tone + 1) / n_tones)[..., None]
+    away_from_band_edges = np.abs(intensity * n_tones - np.round(intensity * n_tones)) > 1e-9
+    np.testing.assert_array_equal(
+        b["tone"][inside & away_from_band_edges],
+        tone[inside & away_from_band_edges],
+        err_msg="tone panel",
+    )
+    body = inside & ~b["outline"] & away_from_band_edges
+    np.testing.assert_allclose(
+        b["image"][body], want[body], atol=1e-12, err_msg="tone colours off the line"
+    )
+    np.testing.assert_array_equal(b["image"][b["outline"]], 1.0)
+    for k in range(n_tones):
+        assert np.sum(body & (tone == k)) > 0, f"tone {k} missing from the picture"
+
+
+def check_cel_png(pixels: np.ndarray, n_tones=3) -> None:
+    """The written cel figure holds each tone colour as a block of exactly its 8-bit value."""
+    albedo = np.asarray(PLOTS.CEL_ALBEDO)
+    for k in range(n_tones):
+        rgb = _oracle_encode8(albedo * (k + 1) / n_tones)
+        got = _count(pixels, rgb)
+        assert got >= MIN_TONE_PIXELS, f"tone {k} {tuple(rgb)}: {got} pixels"
+
+
+def check_tone_bands(ns) -> None:
+    fig = PLOTS.tone_bands(ns.tone_index, tone_counts=(2, 3, 4))
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    plt.close(fig)
+    for n in (2, 3, 4):
+        line = lines[f"{n} tones"]
+        x = np.asarray(line.get_xdata(), dtype=np.float64)
+        want = (np.minimum(np.floor(x * n), n - 1) + 1) / n
+        away = np.abs(x * n - np.round(x * n)) > 1e-9
+        np.testing.assert_allclose(
+            np.asarray(line.get_ydata())[away], want[away], atol=1e-12, err_msg=f"{n} tones"
+        )
+
+
+CHECKS = {
+    "swatches": check_swatches,
+    "quad": check_quad,
+    "lambert": check_lambert,
+    "cosine": check_cosine,
+    "highlight": check_highlight,
+    "cel": check_cel,
+    "tone_bands": check_tone_bands,
+}
+
+
+# ------------------------------------------------------------------------------- mutants
+
+
+def _naive_brighten(c8, k):
+    """Brightening in sRGB with per-channel clipping: exactly what 7.1 warns against."""
+    return REF.scale_rgb(c8, k)
+
+
+def _clockwise_normal(p0, p1, p2):
+    return REF.triangle_normal(p0, p2, p1)
+
+
+def _unnormalised_light(light_position, points):
+    return np.asarray(light_position, dtype=np.float64) - np.asarray(points, dtype=np.float64)
+
+
+def _phong_without_power(n, l, v, shininess):
+    return REF.phong(n, l, v, 1.0)
+
+
+def _highlight_angle_radians(shininess, threshold=0.8):
+    return np.radians(REF.highlight_angle(shininess, threshold))
+
+
+def _shade_models_swapped(n, l, v, *, model="blinn", **kwargs):
+    other = {"phong": "blinn", "blinn": "phong"}.get(model, model)
+    return REF.shade(n, l, v, model=other, **kwargs)
+
+
+def _shade_fixed_shininess(n, l, v, *, shininess=32.0, **kwargs):
+    return REF.shade(n, l, v, shininess=10.0, **kwargs)
+
+
+def _tone_index_rounded(intensity, n_tones):
+    x = np.clip(np.asarray(intensity, dtype=np.float64), 0.0, 1.0)
+    return np.minimum(np.round(x * n_tones), n_tones - 1).astype(np.int64)
+
+
+def _cel_shade_black_bottom(n, l, v, *, albedo, n_tones=3, width=0.2, line_color=(1, 1, 1)):
+    tone = REF.tone_index(REF.lambert(n, l), n_tones)
+    toned = np.asarray(albedo) * (tone / n_tones)[..., None]
+    return np.where(REF.outline_mask(n, v, width)[..., None], line_color, toned)
+
+
+def _outline_fixed_width(n, v, width=0.2):
+    return REF.outline_mask(n, v, 0.2)
+
+
+MUTANTS = {
+    "brighten in sRGB": ("swatches", {"brighten": _naive_brighten}),
+    "clockwise triangle normal": ("quad", {"triangle_normal": _clockwise_normal}),
+    "point light vector not normalised": ("lambert", {"point_light_vector": _unnormalised_light}),
+    "phong without the power": ("cosine", {"phong": _phong_without_power}),
+    "highlight angle in radians": ("cosine", {"highlight_angle": _highlight_angle_radians}),
+    "shade swaps phong and blinn": ("highlight", {"shade": _shade_models_swapped}),
+    "shade ignores shininess": ("highlight", {"shade": _shade_fixed_shininess}),
+    "tone index rounds": ("tone_bands", {"tone_index": _tone_index_rounded}),
+    "tone index rounds (cel)": ("cel", {"tone_index": _tone_index_rounded}),
+    "cel darkest tone black": ("cel", {"cel_shade": _cel_shade_black_bottom}),
+    "outline ignores width": ("cel", {"outline_mask": _outline_fixed_width}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CHECKS))
+def test_checks_pass_on_reference(name):
+    CHECKS[name](REF)
+
+
+@pytest.mark.parametrize("mutant", sorted(MUTANTS))
+def test_checks_reject_mutant(mutant):
+    check, replaced = MUTANTS[mutant]
+    ns = SimpleNamespace(**{**vars(REF), **replaced})
+    with pytest.raises(AssertionError):
+        CHECKS[check](ns)
+
+
+# ------------------------------------------------------------------------------- written PNGs
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    out = tmp_path_factory.mktemp("figures")
+    return out, figures.write_figures(out)
+
+
+def test_every_figure_is_written_as_a_png(written):
+    out, paths = written
+    assert [p.name for p in paths] == [f"{name}.png" for name in figures.FIGURES]
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in paths)
+    for path in paths:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", path.name
+        with Image.open(path) as im:
+            im.verify()
+        pixels = _png_pixels(path)
+        h, w, _ = pixels.shape
+        assert MIN_SIDE <= w <= MAX_SIDE and MIN_SIDE <= h <= MAX_SIDE, (path.name, w, h)
+        colours = np.unique(pixels.reshape(-1, 3), axis=0)
+        assert len(colours) > 20, f"{path.name} looks blank ({len(colours)} colours)"
+
+
+def test_written_swatches_have_the_chapter_colours(written):
+    out, _ = written
+    assert _oracle_brighten((124, 12, 64), 2) == (170, 21, 90)
+    check_swatch_pixels(_png_pixels(out / "7.1_swatches.png"))
+
+
+def test_written_cel_figure_has_the_tone_colours(written):
+    out, _ = written
+    check_cel_png(_png_pixels(out / "7.5_cel_sphere.png"))
+
+
+def test_written_figures_are_deterministic(written, tmp_path):
+    out, _ = written
+    names = ["7.1_swatches", "7.5_tone_bands"]
+    again = figures.write_figures(tmp_path, names)
+    for path in again:
+        assert path.read_bytes() == (out / path.name).read_bytes(), path.name
+
+
+def test_unknown_figure_name_is_refused(tmp_path):
+    with pytest.raises(KeyError, match="7.1_swatches"):
+        figures.write_figures(tmp_path, ["7.9_nope"])
+
+
+def test_command_line(tmp_path, capsys):
+    assert cli.main(["figures", "--out", str(tmp_path / "f"), "--only", "7.5_tone_bands"]) == 0
+    out = capsys.readouterr().out
+    assert "wrote 1 figures" in out and "7.5_tone_bands.png" in out
+    assert (tmp_path / "f" / "7.5_tone_bands.png").is_file()
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    assert cli.main(["figures", "--out", str(a_file)]) == 2
+    assert "expected a folder" in capsys.readouterr().err

@@ -1,0 +1,523 @@
+"""The chapter notebooks: built from their sources, free of solutions, and runnable.
+
+Fast tests cover the percent-format builder (``autograder/authoring/notebooks.py``), the ``--check`` mode,
+the absence of solution text, and the notebook helpers (``chapters/nbhelpers.py``). The slow
+tests execute every notebook with a real Jupyter kernel ("python3"), twice: in a folder where
+the six modules are the reference (every self-check must pass and every figure must appear), and
+in a copy of ``chapters/`` with the untouched stubs (every cell must still run, saying "still a
+stub" instead of failing). A third run with one wrong function proves that the self-check
+catches a wrong answer.
+
+Checks are plain functions of the implementation under test; each is run on the real one and on
+realistic wrong versions (mutants), which must be rejected.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+import re
+import shutil
+import uuid
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+from helpers import write_reference_submission
+
+from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR, cli
+from autograder.authoring import notebooks
+from autograder.authoring.notebooks import Cell, NotebookSourceError
+from autograder.authoring.stubs import BEGIN, END
+
+NOTEBOOK_NAMES = [p.stem for p in notebooks.sources()]
+#: The section module each notebook exercises (the name after the section number).
+SECTION_OF = {name: name.split("_", 1)[1] for name in NOTEBOOK_NAMES}
+#: A figure is drawn by one of these calls in a notebook cell; each must show one image.
+FIGURE_CALL = re.compile(
+    r"plots\.(swatches|quad_normals|lambert_lights|cosine_power|highlight_size|tone_bands|"
+    r"cel_sphere|raster_triangles)\("
+)
+#: Per-cell timeout of the kernel runs, seconds: the notebooks compute in well under one.
+CELL_TIMEOUT_S = 60
+
+
+def _load_nbhelpers():
+    spec = importlib.util.spec_from_file_location("_nbhelpers_under_test",
+                                                  CHAPTERS_DIR / "nbhelpers.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+NBH = _load_nbhelpers()
+
+
+# =============================================================================== the builder
+
+SAMPLE = """\
+# A header for the source's readers: dropped.
+
+# %% [markdown]
+# # Title
+#
+# Some *text*.
+
+# %%
+# %load_ext autoreload
+import numpy as np
+    # %matplotlib inline
+x = 1  # a comment that stays
+
+
+# %% a cell title is ignored
+# %%timeit
+np.zeros(3)
+"""
+
+
+def check_parse(parse) -> None:
+    cells = parse(SAMPLE, "sample.py")
+    assert [c.kind for c in cells] == ["markdown", "code", "code"], cells
+    assert cells[0].source == "# Title\n\nSome *text*.", repr(cells[0].source)
+    assert cells[1].source == (
+        "%load_ext autoreload\nimport numpy as np\n    %matplotlib inline\n"
+        "x = 1  # a comment that stays"
+    ), repr(cells[1].source)
+    assert cells[2].source == "%%timeit\nnp.zeros(3)", repr(cells[2].source)
+    assert [c.line for c in cells] == [3, 8, 15]
+    bad = {
+        "# %% [markdown]\n# fine\nnot a comment\n": "x.py:3:",
+        "import os\n# %%\nx = 1\n": "x.py:1:",
+        "# %%\n\n# %%\nx = 1\n": "x.py:1:",
+        "# only a header\n": "x.py:1:",
+    }
+    for text, where in bad.items():
+        try:
+            parse(text, "x.py")
+        except NotebookSourceError as exc:
+            assert str(exc).startswith(where), f"{exc} should start with {where}"
+        else:
+            raise AssertionError(f"no error for {text!r}")
+
+
+def _keeps_comment_marks(text, filename="<source>"):
+    cells = notebooks.parse_percent(text, filename)
+    return [Cell(c.kind, "\n".join("# " + x if c.kind == "markdown" else x
+                                   for x in c.source.split("\n")), c.line) for c in cells]
+
+
+def _keeps_magics_commented(text, filename="<source>"):
+    cells = notebooks.parse_percent(text, filename)
+    return [Cell(c.kind, re.sub(r"(?m)^(\s*)(%)", r"\1# \2", c.source), c.line) for c in cells]
+
+
+def _keeps_trailing_blanks(text, filename="<source>"):
+    return [Cell(c.kind, c.source + "\n", c.line) for c in notebooks.parse_percent(text, filename)]
+
+
+def check_build(build) -> None:
+    a = build(SAMPLE, "7.9_sample", "sample.py")
+    b = build(SAMPLE, "7.9_sample", "sample.py")
+    assert a == b, "two builds of one source differ"
+    ids = [c["id"] for c in a.cells]
+    assert len(set(ids)) == len(ids), f"duplicate cell ids {ids}"
+    assert all(re.fullmatch(r"[A-Za-z0-9_-]{1,64}", i) for i in ids), ids
+    assert a.metadata["kernelspec"]["name"] == "python3"
+    for cell in a.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None, "outputs stored"
+
+
+def _random_ids(text, stem, filename="<source>"):
+    nb = notebooks.build_notebook(text, stem, filename)
+    for cell in nb.cells:
+        cell["id"] = uuid.uuid4().hex[:8]
+    return nb
+
+
+def _with_outputs(text, stem, filename="<source>"):
+    from nbformat import v4
+
+    nb = notebooks.build_notebook(text, stem, filename)
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            cell.outputs = [v4.new_output("stream", name="stdout", text="hi\n")]
+    return nb
+
+
+PARSE_MUTANTS = {
+    "markdown keeps the comment marks": _keeps_comment_marks,
+    "magics stay commented out": _keeps_magics_commented,
+    "trailing blank lines kept": _keeps_trailing_blanks,
+}
+BUILD_MUTANTS = {"random cell ids": _random_ids, "outputs stored": _with_outputs}
+
+
+def test_parse_reference():
+    check_parse(notebooks.parse_percent)
+
+
+@pytest.mark.parametrize("mutant", sorted(PARSE_MUTANTS))
+def test_parse_rejects_mutant(mutant):
+    with pytest.raises(AssertionError):
+        check_parse(PARSE_MUTANTS[mutant])
+
+
+def test_build_reference():
+    check_build(notebooks.build_notebook)
+
+
+@pytest.mark.parametrize("mutant", sorted(BUILD_MUTANTS))
+def test_build_rejects_mutant(mutant):
+    with pytest.raises(AssertionError):
+        check_build(BUILD_MUTANTS[mutant])
+
+
+def test_rendered_json_is_sorted_and_ends_with_one_newline():
+    text = notebooks.render_notebook(SAMPLE, "7.9_sample")
+    assert text.endswith("}\n") and not text.endswith("\n\n")
+    data = json.loads(text)
+    assert json.dumps(data, sort_keys=True, indent=1, ensure_ascii=False) + "\n" == text
+    assert (data["nbformat"], data["nbformat_minor"]) == (4, 5)
+
+
+def test_check_passes_on_the_repository(capsys):
+    assert cli.main(["notebooks", "--check"]) == 0
+    assert "up to date" in capsys.readouterr().out
+
+
+def test_check_reports_drift_and_orphans(tmp_path, capsys):
+    out = tmp_path / "chapters"
+    built = notebooks.build_all(notebooks.SOURCE_DIR, out)
+    assert sorted(p.stem for p in built) == NOTEBOOK_NAMES
+    assert notebooks.build_all(notebooks.SOURCE_DIR, out, check=True) == []
+    victim = out / f"{NOTEBOOK_NAMES[0]}.ipynb"
+    victim.write_text(victim.read_text().replace("Your task", "Our task"))
+    orphan = out / "0.0_old.ipynb"
+    orphan.write_text("{}")
+    assert notebooks.build_all(notebooks.SOURCE_DIR, out, check=True) == [victim, orphan]
+    assert cli.main(["notebooks", "--check", "--out", str(out)]) == 1
+    assert victim.name in capsys.readouterr().out
+    notebooks.build_all(notebooks.SOURCE_DIR, out)  # a rebuild repairs the drifted one
+    assert notebooks.build_all(notebooks.SOURCE_DIR, out, check=True) == [orphan]
+
+
+def test_every_section_has_a_notebook():
+    assert sorted(SECTION_OF.values()) == sorted(MODULES)
+    for name in NOTEBOOK_NAMES:
+        assert (CHAPTERS_DIR / f"{name}.ipynb").is_file(), name
+
+
+def _cells(path: Path):
+    return json.loads(path.read_text(encoding="utf-8"))["cells"]
+
+
+@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
+def test_notebook_shape(name):
+    cells = _cells(CHAPTERS_DIR / f"{name}.ipynb")
+    code = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
+    assert re.search(rf"(?m)^import {SECTION_OF[name]}$", code[0]), "imports its own module"
+    assert "check.done()" in code[-1] and "SelfCheck(" in code[-1], "ends with the self-check"
+    for cell in cells:
+        if cell["cell_type"] == "code":
+            assert cell["outputs"] == [] and cell["execution_count"] is None
+
+
+def _solution_lines() -> set[str]:
+    """Distinctive lines of the reference's solution regions (not also found in the stubs)."""
+    lines: set[str] = set()
+    for src in sorted(SOLUTIONS_DIR.glob("*.py")):
+        stub = CHAPTERS_DIR / src.name
+        public = {x.strip() for x in stub.read_text().splitlines()} if stub.exists() else set()
+        inside = False
+        for raw in src.read_text().splitlines():
+            line = raw.strip()
+            if line.startswith(BEGIN):
+                inside = True
+            elif line.startswith(END):
+                inside = False
+            elif inside and len(line) >= 30 and not line.startswith("#") and line not in public:
+                lines.add(line)
+    return lines
+
+
+def test_no_solution_text_in_what_students_get():
+    solution = _solution_lines()
+    assert len(solution) > 50, "the reference should have solution regions to compare with"
+    shipped = {p.name: p.read_text() for p in sorted(CHAPTERS_DIR.glob("*.ipynb"))}
+    for helper in ("plots.py", "nbhelpers.py"):
+        shipped[helper] = (CHAPTERS_DIR / helper).read_text()
+    for src in notebooks.sources():
+        shipped[src.name] = src.read_text()
+    for name, text in shipped.items():
+        assert "BEGIN SOLUTION" not in text and "END SOLUTION" not in text, name
+        if name.endswith(".ipynb"):
+            text = "\n".join("".join(c["source"]) for c in json.loads(text)["cells"])
+        present = {x.strip() for x in text.splitlines()} & solution
+        assert not present, f"{name} contains reference solution lines: {sorted(present)[:3]}"
+
+
+# =============================================================================== nbhelpers
+
+
+def _printed(fn) -> str:
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        fn()
+    return buf.getvalue()
+
+
+def check_stub_message(h) -> None:
+    exc = NotImplementedError("lambert: clamp the dot product at zero")
+    assert h.stub_message(exc) == "`lambert` is still a stub: clamp the dot product at zero"
+    assert h.stub_message(NotImplementedError("todo"), "shade") == "`shade` is still a stub: todo"
+
+
+def check_stub_guard(h) -> None:
+    import matplotlib
+
+    matplotlib.use("agg")
+    import matplotlib.pyplot as plt
+
+    before = set(plt.get_fignums())
+
+    def stubbed():
+        with h.stub_guard():
+            plt.figure()
+            raise NotImplementedError("phong: cos(v, r) to the power")
+
+    out = _printed(stubbed)
+    assert "`phong` is still a stub: cos(v, r) to the power" in out, out
+    assert set(plt.get_fignums()) == before, "the half-drawn figure should be closed"
+    try:
+        with h.stub_guard():
+            raise ValueError("a real bug")
+    except ValueError:
+        pass
+    else:
+        raise AssertionError("stub_guard must not hide real errors")
+    assert _printed(lambda: h.try_call(lambda: 7)) == ""
+    assert h.try_call(lambda: 7) == 7
+
+
+def check_self_check(h) -> None:
+    def run(blocks):
+        check = h.SelfCheck("demo")
+        for description, exc in blocks:
+            with check(description):
+                if exc is not None:
+                    raise exc
+        check.done()
+
+    out = _printed(lambda: run([("a", None), ("b", None)]))
+    assert "demo: all 2 self-checks passed." in out, out
+    out = _printed(lambda: run([("a", None), ("b", NotImplementedError("f: hint"))]))
+    assert "demo: 1 of 2 self-checks passed, 1 still a stub." in out, out
+    assert "`f` is still a stub: hint" in out
+    for wrong in (AssertionError("got 3"), TypeError("bad shape")):
+        buf = io.StringIO()
+        try:
+            with contextlib.redirect_stdout(buf):
+                run([("a", None), ("b", wrong)])
+        except AssertionError as exc:
+            assert "1 self-check(s) failed: b" in str(exc), exc
+        else:
+            raise AssertionError(f"done() must raise after {wrong!r}")
+        assert str(wrong) in buf.getvalue(), buf.getvalue()
+
+
+def check_display_encoder(h) -> None:
+    import numpy as np
+
+    def stub(linear):
+        raise NotImplementedError("encode_srgb8: not yet")
+
+    def mine(linear):
+        return np.zeros(np.shape(linear), dtype=np.uint8)
+
+    assert h.display_encoder(mine) is mine
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        fallback = h.display_encoder(stub)
+    assert "`encode_srgb8` is still a stub" in buf.getvalue()
+    got = fallback(np.array([[0.0, 0.5, 1.0], [2.0, -1.0, 0.25]]))
+    assert got.dtype == np.uint8
+    assert got.tolist() == [[0, 128, 255], [255, 0, 64]], got.tolist()
+
+
+HELPER_CHECKS = {
+    "stub_message": check_stub_message,
+    "stub_guard": check_stub_guard,
+    "self_check": check_self_check,
+    "display_encoder": check_display_encoder,
+}
+
+
+@contextlib.contextmanager
+def _guard_swallowing_everything(name=None):
+    try:
+        yield
+    except Exception as exc:  # noqa: BLE001 - the mutant: a bare "except" hides real bugs
+        print(f"`{name}` is still a stub: {exc}")
+
+
+class _LenientSelfCheck(NBH.SelfCheck):
+    def done(self):  # the mutant: prints but never fails
+        print(f"{self.title}: {len(self.passed)} passed")
+
+
+def _encoder_returned_as_is(encode_srgb8):
+    return encode_srgb8
+
+
+def _message_without_name(exc, name=None):
+    return f"still a stub: {exc}"
+
+
+HELPER_MUTANTS = {
+    "stub_guard hides every error": ("stub_guard", {"stub_guard": _guard_swallowing_everything}),
+    "self-check never fails": ("self_check", {"SelfCheck": _LenientSelfCheck}),
+    "display encoder without fallback": ("display_encoder",
+                                         {"display_encoder": _encoder_returned_as_is}),
+    "stub message loses the name": ("stub_message", {"stub_message": _message_without_name}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(HELPER_CHECKS))
+def test_helpers_reference(name):
+    HELPER_CHECKS[name](NBH)
+
+
+@pytest.mark.parametrize("mutant", sorted(HELPER_MUTANTS))
+def test_helpers_reject_mutant(mutant):
+    check, replaced = HELPER_MUTANTS[mutant]
+    ns = SimpleNamespace(**{**vars(NBH), **replaced})
+    with pytest.raises(AssertionError):
+        HELPER_CHECKS[check](ns)
+
+
+# =============================================================================== kernel runs
+
+
+@pytest.fixture(scope="module")
+def kernel_env(tmp_path_factory):
+    """A clean environment for the kernels: the inline backend, a private IPython profile."""
+    mp = pytest.MonkeyPatch()
+    mp.delenv("MPLBACKEND", raising=False)
+    mp.setenv("IPYTHONDIR", str(tmp_path_factory.mktemp("ipython")))
+    mp.setenv("JUPYTER_PLATFORM_DIRS", "1")
+    yield
+    mp.undo()
+
+
+def _execute(folder: Path, name: str):
+    """Run ``folder/<name>.ipynb`` with cwd = folder; return (notebook, error or None)."""
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    nb = nbformat.read(folder / f"{name}.ipynb", as_version=4)
+    client = NotebookClient(nb, kernel_name="python3", timeout=CELL_TIMEOUT_S,
+                            resources={"metadata": {"path": str(folder)}})
+    try:
+        client.execute()
+    except CellExecutionError as exc:
+        return nb, exc
+    return nb, None
+
+
+def _text(nb) -> str:
+    parts = []
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            if out.output_type == "stream":
+                parts.append(out.text)
+            elif out.output_type == "error":
+                parts.append(f"{out.ename}: {out.evalue}\n" + "\n".join(out.traceback))
+            elif "text/plain" in out.get("data", {}):
+                parts.append(out.data["text/plain"] + "\n")
+    return "".join(parts)
+
+
+def _images(nb) -> int:
+    return sum("image/png" in out.get("data", {})
+               for cell in nb.cells for out in cell.get("outputs", []))
+
+
+def _figure_calls(nb) -> int:
+    return sum(len(FIGURE_CALL.findall(cell.source)) for cell in nb.cells
+               if cell.cell_type == "code")
+
+
+def _self_checks(nb) -> int:
+    return nb.cells[-1].source.count("with check(")
+
+
+def _student_folder(dest: Path, modules_from: Path | None) -> Path:
+    """chapters/ notebooks and helpers, with the six modules from ``modules_from`` (or stubs)."""
+    dest.mkdir(parents=True)
+    for path in CHAPTERS_DIR.iterdir():
+        if path.suffix in (".ipynb", ".py"):
+            shutil.copy(path, dest / path.name)
+    if modules_from is None:
+        return dest
+    for name in MODULES:
+        (dest / f"{name}.py").unlink(missing_ok=True)
+    write_reference_submission(dest)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def reference_runs(tmp_path_factory, kernel_env):
+    folder = _student_folder(tmp_path_factory.mktemp("nb") / "reference", SOLUTIONS_DIR)
+    return {name: _execute(folder, name) for name in NOTEBOOK_NAMES}
+
+
+@pytest.fixture(scope="module")
+def stub_runs(tmp_path_factory, kernel_env):
+    folder = _student_folder(tmp_path_factory.mktemp("nb") / "stubs", None)
+    return {name: _execute(folder, name) for name in NOTEBOOK_NAMES}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
+def test_notebook_runs_on_the_reference(reference_runs, name):
+    nb, error = reference_runs[name]
+    text = _text(nb)
+    assert error is None, f"{name} failed on the reference:\n{text[-3000:]}"
+    n = _self_checks(nb)
+    assert n >= 4, f"{name}: only {n} self-checks"
+    assert f"all {n} self-checks passed." in text, text[-2000:]
+    assert "still a stub" not in text and "Traceback" not in text, text
+    assert _images(nb) == _figure_calls(nb) >= 1, (
+        f"{name}: {_images(nb)} images for {_figure_calls(nb)} figure calls"
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
+def test_notebook_runs_on_the_stubs(stub_runs, name):
+    nb, error = stub_runs[name]
+    text = _text(nb)
+    assert error is None, f"{name} failed on the stubs:\n{text[-3000:]}"
+    n = _self_checks(nb)
+    assert f"0 of {n} self-checks passed, {n} still a stub." in text, text[-2000:]
+    assert re.search(r"`\w+` is still a stub: \S", text), text
+    assert "Traceback" not in text and "NotImplementedError" not in text, text
+    assert _images(nb) == 0, f"{name}: a plot of a stub should be skipped, not drawn empty"
+
+
+@pytest.mark.slow
+def test_self_check_catches_a_wrong_answer(tmp_path, kernel_env):
+    folder = _student_folder(tmp_path / "wrong", SOLUTIONS_DIR)
+    with (folder / "color.py").open("a") as f:
+        f.write("\n\ndef brighten(c8, k):  # wrong: brightens in sRGB\n"
+                "    return scale_rgb(c8, k)\n")
+    nb, error = _execute(folder, "7.1_color")
+    text = _text(nb)
+    assert error is not None, "the self-check should end the run with an error"
+    assert "FAILED  brighten((124, 12, 64), 2) is (170, 21, 90): got [248  24 128]" in text, text
+    assert "1 self-check(s) failed" in text or "2 self-check(s) failed" in text, text

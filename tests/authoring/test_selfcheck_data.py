@@ -1,0 +1,298 @@
+"""The students' stand-alone selfcheck.py: built into the release, run in the bundle folder."""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from helpers import write_reference_submission
+
+from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR, fileio
+from autograder.authoring import release
+from autograder.authoring import selfcheck_data as selfcheck_pack
+from autograder.authoring import selfcheck_script as student
+from autograder.grading import rubric
+
+#: a run of the script over the whole bundle takes well under a second; this only stops a hang
+RUN_TIMEOUT_S = 120
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    out = tmp_path_factory.mktemp("selfcheck") / "lightlab-ch7"
+    release.build_release(out, out.with_name("lightlab-ch7.zip"),
+                          solutions_dir=SOLUTIONS_DIR, chapters_dir=CHAPTERS_DIR)
+    return out
+
+
+@pytest.fixture(scope="module")
+def cases(bundle):
+    return json.loads((bundle / selfcheck_pack.CASES_NAME).read_text())
+
+
+def copy_bundle(bundle, dest):
+    shutil.copytree(bundle, dest)
+    return dest
+
+
+def run_selfcheck(folder, *args):
+    proc = subprocess.run([sys.executable, "selfcheck.py", *args], cwd=folder,
+                          capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+# --------------------------------------------------------------------------- the data
+
+
+def test_data_is_plain_arrays_and_json(bundle, cases):
+    with np.load(bundle / selfcheck_pack.DATA_NAME, allow_pickle=False) as npz:
+        names = set(npz.files)
+        assert all(npz[n].dtype.kind in "biuf" for n in names)
+    keys = {c["expected"] for c in cases["cases"]}
+    keys |= {a["array"] for c in cases["cases"]
+             for a in [*c["args"], *c["kwargs"].values()] if "array" in a}
+    assert keys == names  # every array is used, none is missing
+    assert {c["section"] for c in cases["cases"]} == set(MODULES)
+    allowed = {"id", "section", "check", "title", "label", "function", "args", "kwargs",
+               "expected", "index", "kind", "dtype64", "rtol64", "atol64", "rtol32", "atol32",
+               "no_warning"}
+    assert all(set(c) == allowed for c in cases["cases"])
+
+
+def test_stored_values_match_independent_numbers(bundle, cases):
+    """The chapter's own numbers and analytic values, not the reference."""
+    with np.load(bundle / selfcheck_pack.DATA_NAME, allow_pickle=False) as npz:
+        by_label = {c["label"]: npz[c["expected"]] for c in cases["cases"]}
+    np.testing.assert_array_equal(by_label["scale_rgb((124, 12, 64), 2)"], [248, 24, 128])
+    # lambert: n . l of (0, 0, 1) and (0, 0.6, 0.8)
+    np.testing.assert_allclose(by_label["lambert((0,0,1), (0,0.6,0.8))"], 0.8, rtol=1e-12)
+    # highlight angle: cos(a) ** s = 1/2 -> a = acos(0.5 ** (1 / s)), in degrees
+    np.testing.assert_allclose(by_label["highlight_angle(10, threshold=0.5)"],
+                               np.degrees(np.arccos(0.5 ** (1 / 10))), rtol=1e-9)
+
+
+def test_tolerances_are_the_graders(cases):
+    by_label = {c["label"]: c for c in cases["cases"]}
+    plain = by_label["normalize((3, 4, 0))"]
+    assert (plain["rtol64"], plain["atol64"]) == (rubric.RTOL64, rubric.ATOL64)
+    assert (plain["rtol32"], plain["atol32"]) == (rubric.RTOL32, rubric.ATOL32)
+    assert by_label["normalize of float32 input"]["dtype64"] is False
+    assert by_label["project: depth"]["atol64"] == rubric.PIXEL_ATOL
+
+
+def test_pack_is_deterministic():
+    first = dict(selfcheck_pack.pack_files())
+    second = dict(selfcheck_pack.pack_files())
+    assert first == second
+    with zipfile.ZipFile(io.BytesIO(first[selfcheck_pack.DATA_NAME])) as z:
+        assert {i.date_time for i in z.infolist()} == {fileio.ZIP_DATE}
+
+
+def test_release_scan_finds_no_solution_text_in_the_selfcheck(bundle):
+    fingerprints = release.solution_fingerprints(SOLUTIONS_DIR, CHAPTERS_DIR)
+    assert release.find_solution_text(release.folder_files(bundle), fingerprints) == []
+    script = (bundle / "selfcheck.py").read_text()
+    assert "lightlab" not in script.replace("lightlab-ch7", "") and "solutions" not in script
+
+
+# --------------------------------------------------------------------------- running it
+
+
+def test_shipped_stubs_are_reported_as_stubs(bundle):
+    rc, out, err = run_selfcheck(bundle)
+    assert rc == 0, out + err
+    assert "Traceback" not in out + err
+    assert "lambert is still a stub" in out
+    assert "0 passed, 0 wrong" in out
+
+
+def test_reference_passes_every_case(bundle, cases, tmp_path):
+    folder = write_reference_submission(copy_bundle(bundle, tmp_path / "ref"))
+    rc, out, err = run_selfcheck(folder)
+    assert rc == 0, out + err
+    n = len(cases["cases"])
+    assert n >= 30
+    assert f"{n} passed, 0 wrong, 0 cases" in out
+    assert not list(folder.glob("__pycache__"))  # nothing left in the student's folder
+
+
+def test_section_option_runs_one_section(bundle, tmp_path):
+    folder = write_reference_submission(copy_bundle(bundle, tmp_path / "ref"))
+    rc, out, _ = run_selfcheck(folder, "--section", "cel")
+    n = sum(c["section"] == "cel" for c in json.loads((folder / "selfcheck_cases.json")
+                                                        .read_text())["cases"])
+    assert rc == 0 and f"{n} passed" in out and "color.py" not in out
+    rc, _, err = run_selfcheck(folder, "--section", "shading")
+    assert rc == 2 and "invalid choice" in err
+
+
+def test_import_error_is_one_line(bundle, tmp_path):
+    folder = copy_bundle(bundle, tmp_path / "broken")
+    (folder / "cel.py").write_text("import numpy as np\n\ndef oops(:\n")
+    rc, out, err = run_selfcheck(folder)
+    assert rc == 1 and "cel.py could not be imported: SyntaxError" in out
+    assert "Traceback" not in out + err
+
+
+#: name -> (module, code appended to the reference module, a label that must be WRONG)
+SUBMISSION_MUTANTS = {
+    "gamma 2.2 instead of the sRGB curve": (
+        "color", "def linear_to_srgb(x):\n    return np.clip(x, 0, 1) ** (1 / 2.2)\n",
+        "brighten((124, 12, 64), 2)"),
+    "lambert not clamped": (
+        "diffuse", "def lambert(n, l):\n    return np.sum(np.asarray(n, dtype=float)"
+                   " * np.asarray(l, dtype=float), axis=-1)\n",
+        "lambert with the light behind the surface is 0, not negative"),
+    "reflect without the factor 2": (
+        "specular", "_good = reflect\n\ndef reflect(l, n):\n"
+                    "    return (_good(l, n) + np.asarray(l, dtype=float)) / 2\n",
+        "reflect on (4, 5, 3)"),
+    "float32 result for float64 input": (
+        "diffuse", "_good = normalize\n\ndef normalize(v):\n"
+                   "    return _good(v).astype(np.float32)\n",
+        "normalize on (2, 3, 4, 3)"),
+    "returns text": (
+        "cel", "def outline_mask(n, v, width=0.2):\n    return 'yes'\n",
+        "outline_mask on (4, 6, 3), width 0.3: value 0 (str, dtype <U3) is not a numeric"),
+    "raises a TypeError": (
+        "cel", "def tone_index(x, n_tones):\n    raise TypeError('oops')\n",
+        "tone_index(1.0, 2) is 1 (capped)"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SUBMISSION_MUTANTS))
+def test_mutant_submission_fails_naming_the_case(bundle, tmp_path, name):
+    module, extra, label = SUBMISSION_MUTANTS[name]
+    folder = write_reference_submission(copy_bundle(bundle, tmp_path / "mut"))
+    path = folder / f"{module}.py"
+    path.write_text(path.read_text() + "\n\n" + extra)
+    rc, out, err = run_selfcheck(folder, "--section", module)
+    assert rc == 1, out + err
+    wrong = [line for line in out.splitlines() if line.strip().startswith("WRONG")]
+    assert any(label in line for line in wrong), out
+    assert "Traceback" not in out + err
+    if name == "gamma 2.2 instead of the sRGB curve":
+        assert "expected [170, 21, 90], got" in out  # the chapter's numbers, shown to the student
+
+
+# --------------------------------------------------------------------------- compare()
+
+
+def _case(**kw):
+    base = {"label": "f(x)", "kind": "f", "dtype64": True, "rtol64": rubric.RTOL64,
+            "atol64": rubric.ATOL64, "rtol32": rubric.RTOL32, "atol32": rubric.ATOL32}
+    return {**base, **kw}
+
+
+def _passes(compare, got, expected, case):
+    try:
+        compare(got, expected, case)
+    except student.Wrong:
+        return False
+    return True
+
+
+def check_compare(compare):
+    """The grader's rules, with the rubric's tolerances as the oracle."""
+    exp = np.array([1.0, 2.0, 3.0])
+    off = 1 + 20 * rubric.RTOL64  # inside the float32 tolerance, outside the float64 one
+    assert off - 1 < rubric.RTOL32
+    assert _passes(compare, exp.copy(), exp, _case())
+    # float32 input: a float32 or a float64 answer, both judged with the float32 tolerances
+    assert _passes(compare, (exp * off).astype(np.float32), exp, _case(dtype64=False))
+    assert _passes(compare, exp * off, exp, _case(dtype64=False))
+    ints = np.array([1, 2, 3])
+    for got, want, case in [(exp * off, exp, _case()),  # float64 input: tight
+                            (exp.astype(np.float32), exp, _case()),  # needs float64 out
+                            (exp[:2], exp, _case()),  # shape
+                            (ints, exp, _case()),  # integers where floats are expected
+                            (np.array([1.0, np.nan, 3.0]), exp, _case()),
+                            (np.array([1, 2, 4]), ints, _case(kind="iu"))]:
+        assert not _passes(compare, got, want, case), (got, case)
+
+
+def _compare_always_tight(got, expected, case):
+    return student.compare(got, expected, {**case, "rtol32": case["rtol64"],
+                                           "atol32": case["atol64"]})
+
+
+def _compare_ignoring_dtype(got, expected, case):
+    return student.compare(np.asarray(got, dtype=np.float64)
+                           if np.asarray(got).dtype.kind == "f" else got,
+                           expected, {**case, "dtype64": False})
+
+
+COMPARE_MUTANTS = {"float32 tolerances never used": _compare_always_tight,
+                   "dtype not checked, loose everywhere": _compare_ignoring_dtype}
+
+
+def test_compare_follows_the_grader():
+    check_compare(student.compare)
+
+
+@pytest.mark.parametrize("name", sorted(COMPARE_MUTANTS))
+def test_compare_mutants_are_rejected(name):
+    with pytest.raises(AssertionError):
+        check_compare(COMPARE_MUTANTS[name])
+
+
+# --------------------------------------------------------------------------- build_pack()
+
+
+def check_pack(build):
+    """Every plain case of the public checks is packed, with the grader's own expected values
+    (the chapter's numbers for scale_rgb), and a case judged otherwise is listed as left out."""
+    from autograder.checks import public_checks
+
+    spec, arrays = build(public_checks(["color", "pipeline"]))
+    labels = {c["label"]: c for c in spec["cases"]}
+    chapter = labels["scale_rgb((124, 12, 64), 2)"]
+    np.testing.assert_array_equal(arrays[chapter["expected"]], [248, 24, 128])
+    assert chapter["kind"] == "iu"
+    assert [a.get("array") for a in chapter["args"]][0] is not None
+    assert chapter["args"][1] == {"value": 2}
+    assert "project: depth" in labels and labels["project: depth"]["index"] == 1
+    skipped = {s["check"] for s in spec["skipped"]}
+    assert skipped == {"project", "render_pipeline"}
+
+
+def _pack_forgets_left_out(checks):
+    """Drops what it cannot pack without saying so."""
+    spec, arrays = selfcheck_pack.build_pack(checks)
+    return {**spec, "skipped": []}, arrays
+
+
+def _pack_index_zero(checks):
+    spec, arrays = selfcheck_pack.build_pack(checks)
+    for c in spec["cases"]:
+        c["index"] = 0
+    return spec, arrays
+
+
+PACK_MUTANTS = {"left-out checks not reported": _pack_forgets_left_out, "returned value index lost":
+                _pack_index_zero}
+
+
+def test_pack_checks_pass():
+    check_pack(selfcheck_pack.build_pack)
+
+
+@pytest.mark.parametrize("name", sorted(PACK_MUTANTS))
+def test_pack_mutants_are_rejected(name):
+    with pytest.raises(AssertionError):
+        check_pack(PACK_MUTANTS[name])
+
+
+def test_unknown_data_format_is_refused(bundle, tmp_path):
+    folder = copy_bundle(bundle, tmp_path / "old")
+    spec = json.loads((folder / "selfcheck_cases.json").read_text())
+    (folder / "selfcheck_cases.json").write_text(json.dumps({**spec, "format": 99}))
+    rc, _, err = run_selfcheck(folder)
+    assert rc == 2 and "format 99" in err
+

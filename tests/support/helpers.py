@@ -1,0 +1,68 @@
+"""Helpers shared by the tests: assertions for the section tests and submission builders.
+
+``tests/support`` is on pytest's ``pythonpath`` (pyproject.toml), so test modules import these
+as ``from helpers import strict, close, expect_error``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from autograder import MODULES, SOLUTIONS_DIR
+from autograder.authoring.stubs import flat_solution
+
+#: Default tolerance of :func:`close`: the reference formulas are a few float64 operations.
+TOL = 1e-12
+
+
+def strict(fn, *args, **kwargs):
+    """Call ``fn`` with warnings and every NumPy floating-point flag turned into AssertionError."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with np.errstate(all="raise"):
+            try:
+                return fn(*args, **kwargs)
+            except (FloatingPointError, Warning) as exc:
+                raise AssertionError(f"{fn.__name__} warned: {type(exc).__name__}: {exc}") from exc
+
+
+def expect_error(exc_types, match, fn, *args, **kwargs):
+    """Assert that ``fn(*args, **kwargs)`` raises one of ``exc_types`` naming ``match``."""
+    try:
+        fn(*args, **kwargs)
+    except exc_types as exc:
+        assert match in str(exc), f"{fn.__name__}: message {str(exc)!r} does not name {match!r}"
+    else:
+        raise AssertionError(f"{fn.__name__}{args!r} raised nothing")
+
+
+def close(got, want, tol=TOL, what=""):
+    """Assert same shape, finite, and equal within ``tol`` (relative and absolute)."""
+    got = np.asarray(got, dtype=np.float64)
+    want = np.asarray(want, dtype=np.float64)
+    assert got.shape == want.shape, f"{what}: shape {got.shape}, expected {want.shape}"
+    assert np.all(np.isfinite(got)), f"{what}: non-finite result {got}"
+    assert np.allclose(got, want, rtol=tol, atol=tol), f"{what}: got {got}, expected {want}"
+
+
+def write_reference_submission(dest: Path) -> Path:
+    """The reference modules laid out as a flat student submission (a "perfect student")."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in MODULES:
+        src = SOLUTIONS_DIR / f"{name}.py"
+        if src.exists():
+            (dest / src.name).write_text(flat_solution(src.read_text(), src.name))
+    return dest
+
+
+def options(command: str, *argv) -> dict:
+    """The keyword arguments ``lightlab COMMAND ARGV...`` passes to the command's function,
+    parsed by the real command line (so tests call library functions as the CLI does)."""
+    from autograder import cli
+
+    parsed = vars(cli.build_parser().parse_args([command, *map(str, argv)]))
+    parsed.pop("command")
+    return parsed
