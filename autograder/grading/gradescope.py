@@ -79,7 +79,7 @@ fi
 "$ROOT/{venv}/bin/python" -m pip install --upgrade pip
 # editable: the reference solutions stay in $ROOT/source, outside the student's sandbox
 "$ROOT/{venv}/bin/python" -m pip install -e "$ROOT/source/{copy}[grader]"
-"$ROOT/{venv}/bin/lightlab" gradescope-probe
+"$ROOT/{venv}/bin/python" -m autograder.cli gradescope-probe
 """
 
 RUN_AUTOGRADER = """\
@@ -88,7 +88,7 @@ RUN_AUTOGRADER = """\
 # /autograder/results/results.json (the format of `lightlab grade`).
 set -euo pipefail
 ROOT="${{LIGHTLAB_AUTOGRADER_ROOT:-/autograder}}"
-exec "$ROOT/{venv}/bin/lightlab" gradescope-run --root "$ROOT"{flags}
+exec "$ROOT/{venv}/bin/python" -m autograder.cli gradescope-run --root "$ROOT"{flags}
 """
 
 

@@ -75,7 +75,7 @@ def test_scripts_install_and_run_as_gradescope_expects(bundle):
         run = z.read("run_autograder").decode()
     assert "apt-get install" in setup and "bubblewrap" in setup and "python3" in setup
     assert f'pip install -e "$ROOT/source/{gradescope.SOURCE_COPY}[grader]"' in setup
-    assert "lightlab\" gradescope-run --root" in run and "--allow-weak-isolation" in run
+    assert "-m autograder.cli gradescope-run --root" in run and "--allow-weak-isolation" in run
     assert "--allow-weak-isolation" not in gradescope.run_autograder_sh()
     for text in (setup, run):
         assert text.startswith("#!/usr/bin/env bash\n")
