@@ -37,7 +37,7 @@ Conventions
 - Colours are linear RGB floats; encoding to sRGB8 is the output stage's job
   (:func:`color.encode_srgb8`), not the renderer's.
 
-Where the contract (``course-api.md``) left a choice
+Where the course's contract left a choice
 -----------------------------------------------------
 - ``rasterize`` snaps pixel coordinates to 1/256 pixel before testing coverage, as graphics
   hardware does (8 bits of sub-pixel precision). With snapped vertices and pixel centres on the

@@ -31,6 +31,7 @@ so building the same sources twice gives the same bytes.
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import zipfile
 from collections.abc import Iterable
@@ -98,12 +99,20 @@ Use only the Python standard library and NumPy in them. You may hand in only som
 missing module scores zero for its section.
 """
 
-#: What a student installs: the package's own dependencies (pyproject.toml) plus Jupyter.
-REQUIREMENTS = """\
-numpy>=1.26
-matplotlib>=3.8
-notebook>=7
-"""
+#: The extra whose packages a student needs besides lightlab's own dependencies (Jupyter).
+STUDENT_EXTRA = "notebooks"
+
+
+def student_requirements() -> str:
+    """The bundle's ``requirements.txt``: lightlab's own dependencies and its ``notebooks``
+    extra, read from the installed package's metadata, so ``pyproject.toml`` stays their one
+    home."""
+    lines = []
+    for req in importlib.metadata.requires("lightlab") or ():
+        spec, _, marker = req.partition(";")
+        if not marker.strip() or marker.replace(" ", "") == f'extra=="{STUDENT_EXTRA}"':
+            lines.append(spec.strip())
+    return "".join(f"{line}\n" for line in dict.fromkeys(lines))
 
 
 class ReleaseError(ValueError):
@@ -244,7 +253,7 @@ def bundle_files(chapters_dir: Path) -> list[tuple[str, bytes]]:
         raise ReleaseError(f"missing in {chapters_dir}: {', '.join(missing)}")
     files = [(n, (chapters_dir / n).read_bytes()) for n in names]
     files += [("README.md", README.encode("utf-8")),
-              ("requirements.txt", REQUIREMENTS.encode("utf-8"))]
+              ("requirements.txt", student_requirements().encode("utf-8"))]
     files += pack_files()
     return sorted(files)
 

@@ -6,8 +6,7 @@ no code with the course's NumPy pipeline: the camera matrices, the face normals 
 Blinn-Phong / Phong / Lambert / cel shading are written again here (matrices in NumPy, shading
 in GLSL), so that agreeing pictures say something about both.
 
-What it reproduces of the course's conventions (``/work/shared/course-api.md`` and the team's
-``INTERFACES.md``):
+What it reproduces of the course's conventions (those of ``solutions/pipeline.py``):
 
 - the camera looks down its own -z with y up; the projection is OpenGL's (NDC z in [-1, 1]),
   pixel (row i, column j) is centred at ``(j + 0.5, i + 0.5)`` with row 0 at the top.

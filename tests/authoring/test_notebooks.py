@@ -1,12 +1,12 @@
 """The chapter notebooks: built from their sources, free of solutions, and runnable.
 
-Fast tests cover the percent-format builder (``autograder/authoring/notebooks.py``), the ``--check`` mode,
-the absence of solution text, and the notebook helpers (``chapters/nbhelpers.py``). The slow
-tests execute every notebook with a real Jupyter kernel ("python3"), twice: in a folder where
-the six modules are the reference (every self-check must pass and every figure must appear), and
-in a copy of ``chapters/`` with the untouched stubs (every cell must still run, saying "still a
-stub" instead of failing). A third run with one wrong function proves that the self-check
-catches a wrong answer.
+Fast tests cover the percent-format builder (``autograder/authoring/notebooks.py``), the ``--check``
+mode, the absence of solution text, and the notebook helpers (``chapters/nbhelpers.py``). The slow
+tests execute every notebook with a real Jupyter kernel ("python3"), twice: in a folder where the
+six modules are the reference (every self-check must pass and every figure must appear), and in a
+copy of ``chapters/`` with the untouched stubs (every cell must still run, saying "still a stub"
+instead of failing). A third run with one wrong function proves that the self-check catches a wrong
+answer.
 
 Checks are plain functions of the implementation under test; each is run on the real one and on
 realistic wrong versions (mutants), which must be rejected.

@@ -270,3 +270,16 @@ def test_checker_mutants_are_rejected(tmp_path, name):
     with pytest.raises(AssertionError):
         check_fingerprints(impl.fingerprints, tmp_path)
         check_finder(impl.find, impl.fingerprints)
+
+
+def test_requirements_are_pyprojects(built):
+    """requirements.txt is lightlab's own dependencies plus the notebooks extra, exactly as
+    pyproject.toml declares them (read here independently with tomllib)."""
+    import tomllib
+
+    from autograder import ROOT
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    expected = [*project["dependencies"], *project["optional-dependencies"]["notebooks"]]
+    out, _ = built
+    assert (out / "requirements.txt").read_text().splitlines() == expected
