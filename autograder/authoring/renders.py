@@ -108,8 +108,6 @@ def scene_path(panel: str) -> Path:
 def render_panel(panel: str):
     """Render one scene file of ``examples/scenes`` to an ``(H, W, 3)`` uint8 srgb8 image."""
 
-
-
     spec = load(scene_path(panel))
     linear = render(spec.scene, samples=spec.samples, shading=spec.shading)
     return np.asarray(encode_srgb8(linear), dtype=np.uint8)

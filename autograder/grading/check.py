@@ -51,7 +51,6 @@ def main(*, folder: Path = Path("."), section: list[str] | None = None,
          allow_weak_isolation: bool = False) -> int:
     """``lightlab check``: the public checks on the modules in ``folder``."""
 
-
     folder = Path(folder)
     if not folder.is_dir():
         raise LightlabError(f"{folder}: no such folder")

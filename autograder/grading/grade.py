@@ -133,7 +133,6 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
     """Take in, grade and write one student; return its results object (never raises for a
     student's sake)."""
 
-
     error = None
     digest = intake.fingerprint(path)
     with tempfile.TemporaryDirectory(prefix="lightlab-intake-") as tmp:
@@ -152,7 +151,6 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
     """Grade every submission in ``subs`` into ``out``; returns counts for the summary line."""
 
     from tqdm import tqdm
-
 
     warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
     out.mkdir(parents=True, exist_ok=True)

@@ -155,7 +155,6 @@ def run_autograder(root: Path, *, allow_weak_isolation: bool = False, checks=Non
         folder (nothing is written then).
     """
 
-
     root = Path(root)
     submission = root / "submission"
     if not submission.is_dir():

@@ -543,7 +543,6 @@ def _fast_parameters(scene):
     cannot render the scene exactly like the reference (cel shading, an unknown model or
     light, a value the reference would refuse): the reference then renders it."""
 
-
     count = len(scene.objects)
     albedo = np.zeros((max(count, 1), 3))
     ambient, ks, shininess = (np.zeros(max(count, 1)) for _ in range(3))

@@ -35,14 +35,12 @@ SAMPLE = textwrap.dedent(
         return x * 2
     ### END SOLUTION
 
-
     def double(x, *, k=2):
         """Twice x."""
         x = np.asarray(x)
         ### BEGIN SOLUTION multiply by k
         return _helper(x) if k == 2 else k * x
         ### END SOLUTION
-
 
     class Box:
         def area(self, w, h):
