@@ -24,6 +24,8 @@ Scoring rules
 
 from __future__ import annotations
 
+from autograder.sandbox.limits import wall_stop_s
+
 #: Seed of every generated input (``np.random.default_rng``): the same class graded twice gets
 #: the same inputs and therefore identical grades.
 SEED = 20240607
@@ -193,20 +195,18 @@ HEATMAP_MAX_DELTA_E = 10.0
 # --------------------------------------------------------------------------------------------
 
 #: Each call is judged by the CPU time (user + system) its sandbox worker's process tree spent
-#: on it, read by the grader from /proc: unlike wall-clock time it does not grow when other
-#: jobs (``--jobs 2`` on two cores, another class) load the machine, so the same class graded
-#: twice gets the same grades. The wall-clock stop (``*_CALL_TIMEOUT_S``) only ends calls that
-#: sleep or block; it is this many times the CPU budget (the sandbox's own default ratio, see
-#: ``autograder.sandbox.runner.WALL_PER_CPU``): a CPU-bound call still gets a quarter of a core.
-CALL_WALL_PER_CPU = 4.0
+#: on it, read by the grader: unlike wall-clock time it does not grow when other jobs load the
+#: machine, so the same class graded twice gets the same grades. The wall-clock stop
+#: (``*_CALL_TIMEOUT_S``) only ends calls that sleep or block; it is the sandbox's
+#: ``wall_stop_s`` of the CPU budget (``autograder.sandbox.limits.WALL_PER_CPU``, its one home).
 
 #: CPU seconds one call may use. The reference needs milliseconds on the largest buffer (the
 #: 192 x 128 Blinn-Phong render, 24,576 pixels, sent as (N, 3) arrays of its covered pixels);
 #: a correct plain-Python loop over those rows needs well under a second, so 5 s is generous
 #: without letting an endless loop cost a class minutes.
 CALL_CPU_S = 5.0
-#: Wall-clock stop of one call (20 s): see CALL_WALL_PER_CPU.
-CALL_TIMEOUT_S = CALL_WALL_PER_CPU * CALL_CPU_S
+#: Wall-clock stop of one call (20 s).
+CALL_TIMEOUT_S = wall_stop_s(CALL_CPU_S)
 
 #: CPU seconds one ``rasterize`` call may use (the 7.6 rasterizer checks and the end-to-end
 #: image, each in its own worker with this budget). A rasterizer is the one exercise where a
@@ -221,7 +221,7 @@ RASTER_CALL_CPU_S = 30.0
 #: Wall-clock stop of one ``rasterize`` call (120 s; the run's MODULE_TIMEOUT_S still caps it).
 #: The checks give their group this stop and the grader scales the CPU limit with it
 #: (``Limits.with_call_timeout``), which yields RASTER_CALL_CPU_S.
-RASTER_CALL_TIMEOUT_S = CALL_WALL_PER_CPU * RASTER_CALL_CPU_S
+RASTER_CALL_TIMEOUT_S = wall_stop_s(RASTER_CALL_CPU_S)
 
 #: Wall-clock seconds one module's whole run (one worker group) may take: import plus
 #: all its calls.

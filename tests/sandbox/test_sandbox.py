@@ -35,7 +35,7 @@ from autograder.sandbox import (
     protocol,
     run_module,
 )
-from autograder.sandbox.runner import wall_stop_s
+from autograder.sandbox.limits import wall_stop_s
 
 ATTACKS = Path(__file__).resolve().parent.parent / "attacks"
 BEST = isolation_available()

@@ -1,0 +1,218 @@
+"""One worker process tree: starting it in its isolation level, reading its CPU time and exit
+status, killing it."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import selectors
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from autograder.sandbox import isolation as iso
+from autograder.sandbox.limits import Limits, SandboxError
+from autograder.sandbox.proctree import (
+    CLK_TCK,
+    REAP_TIMEOUT_S,
+    RUN_TOKEN_VAR,
+    kill_token,
+    kill_uid,
+    nproc_limit,
+    tree_cpu_ticks,
+)
+from autograder.sandbox.protocol import ReplyReader
+
+#: A worker has this long to start (bwrap + interpreter + NumPy import) and say hello; a
+#: loaded two-core machine needs about a second, so 30 s only trips on a broken sandbox.
+STARTUP_TIMEOUT_S = 30.0
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+_SIGNAL_HINTS = {
+    "SIGXCPU": " (CPU time limit)",
+    "SIGXFSZ": " (file size limit)",
+    "SIGSEGV": " (segmentation fault)",
+    "SIGKILL": " (killed, possibly for memory)",
+}
+
+
+class Worker:
+    """One worker process tree and the grader's ends of its three pipes."""
+
+    def __init__(self, mode: str, run_dir: Path, sub_dir: Path, limits: Limits,
+                 uid: int | None, token: str) -> None:
+        self.mode = mode
+        self.uid = uid
+        self.inner_pid: int | None = None
+        self.reader = ReplyReader()
+        lay = iso.layout()
+        req_r, self.req_w = os.pipe2(os.O_CLOEXEC)
+        self.res_r, res_w = os.pipe2(os.O_CLOEXEC)
+        self.out_r, out_w = os.pipe2(os.O_CLOEXEC)
+        info_r = info_w = None
+        keep = [req_r, res_w]
+        env = {
+            "PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8",
+            "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+            "NUMEXPR_NUM_THREADS": "1", "MPLBACKEND": "Agg",
+        }
+        config = {"req": req_r, "res": res_w, "uid": uid,
+                  "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}
+        if mode == iso.BUBBLEWRAP:
+            info_r, info_w = os.pipe2(os.O_CLOEXEC)
+            keep.append(info_w)
+            env.update(HOME="/tmp", TMPDIR="/tmp")
+            config.update(path=iso.SANDBOX_SUBMISSION, site=iso.SANDBOX_SITE)
+            prefix = iso.bwrap_prefix(shutil.which("bwrap") or "bwrap", str(sub_dir),
+                                      info_fd=info_w, as_root=os.geteuid() == 0)
+            script = iso.SANDBOX_WORKER
+        else:
+            home = Path(tempfile.mkdtemp(prefix="home-", dir=run_dir))  # fresh per worker
+            if uid is not None:
+                os.chown(home, uid, uid)
+            env.update(HOME=str(home), TMPDIR=str(home), **{RUN_TOKEN_VAR: token})
+            config.update(path=str(sub_dir), site=lay.site)
+            prefix = [shutil.which("unshare") or "unshare", *iso.UNSHARE_ARGS, "--"] if (
+                mode == iso.UNSHARE) else []
+            script = str(iso.WORKER_SCRIPT)
+        command = [*prefix, lay.python, "-I", "-S", "-B", "-u", script, json.dumps(config)]
+
+        def set_limits() -> None:  # runs in the child between fork and exec
+            resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+            resource.setrlimit(resource.RLIMIT_CPU, (limits.cpu_s, limits.cpu_s + 1))
+            resource.setrlimit(resource.RLIMIT_AS, (limits.memory_bytes, limits.memory_bytes))
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limits.file_bytes, limits.file_bytes))
+
+        try:
+            self.proc = subprocess.Popen(
+                command, stdin=subprocess.DEVNULL, stdout=out_w, stderr=out_w,
+                pass_fds=keep, env=env, cwd=str(sub_dir), start_new_session=True,
+                preexec_fn=set_limits,
+            )
+        except OSError as exc:
+            for fd in (req_r, res_w, out_w, info_r, info_w, self.req_w, self.res_r, self.out_r):
+                if fd is not None:
+                    os.close(fd)
+            raise SandboxError(f"could not start the worker: {exc}") from None
+        finally:
+            for fd in (req_r, res_w, out_w, info_w):
+                if fd is not None:
+                    try:
+                        os.close(fd)
+                    except OSError:
+                        pass
+        for fd in (self.req_w, self.res_r, self.out_r):
+            os.set_blocking(fd, False)
+        if info_r is not None:
+            self.inner_pid = self._read_info(info_r)
+        elif mode == iso.UNSHARE:
+            self.inner_pid = self._first_child()
+
+    def _read_info(self, info_r: int) -> int | None:
+        """bwrap's --info-fd JSON: the outer pid of the sandbox's pid 1."""
+        data = b""
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        try:
+            while time.monotonic() < deadline:
+                try:
+                    return int(json.loads(data)["child-pid"])
+                except (ValueError, KeyError):
+                    pass
+                left = deadline - time.monotonic()
+                sel = selectors.DefaultSelector()
+                sel.register(info_r, selectors.EVENT_READ)
+                ready = sel.select(max(left, 0))
+                sel.close()
+                if not ready:
+                    break
+                chunk = os.read(info_r, 4096)
+                if not chunk:
+                    break
+                data += chunk
+        finally:
+            os.close(info_r)
+        try:
+            return int(json.loads(data)["child-pid"])
+        except (ValueError, KeyError):
+            return None
+
+    def _first_child(self) -> int | None:
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        path = f"/proc/{self.proc.pid}/task/{self.proc.pid}/children"
+        while time.monotonic() < deadline and self.proc.poll() is None:
+            try:
+                children = Path(path).read_text().split()
+            except OSError:
+                return None
+            if children:
+                return int(children[0])
+            time.sleep(0.002)
+        return None
+
+    def exit_text(self, wait_s: float) -> str:
+        try:
+            code = self.proc.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            return "closed its results pipe"
+        signum = -code if code < 0 else code - 128 if (
+            code > 128 and self.mode != iso.RLIMITS) else None
+        if signum:
+            name = _signal_name(signum)
+            return f"was killed by {name}{_SIGNAL_HINTS.get(name, '')}"
+        if self.mode == iso.UNSHARE and code in (0, 1):
+            # util-linux's `unshare --fork` tries to re-raise a signal that killed its child
+            # and, failing ("sigprocmask unblock failed"), exits 0 or 1: the signal is lost.
+            return ("died without replying (under unshare the cause is not passed on: the CPU "
+                    "time limit, a crash or an exit of the student's code)")
+        return f"exited with status {code}"
+
+    def kill(self, token: str) -> None:
+        """Kill the worker's whole process tree and wait until it is gone."""
+        if self.inner_pid is not None and self.proc.poll() is None:
+            # pid 1 of the sandbox's pid namespace: its death kills every process inside, and
+            # the outer process (bwrap / unshare) reaps it only once the namespace is empty.
+            try:
+                os.kill(self.inner_pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(timeout=REAP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        if self.mode == iso.RLIMITS:
+            if self.uid is not None:
+                kill_uid(self.uid)
+            else:
+                kill_token(token)
+        try:
+            self.proc.wait(timeout=REAP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+    def cpu_seconds(self) -> float:
+        """CPU seconds used so far by this worker's process tree (see :func:`tree_cpu_ticks`)."""
+        return tree_cpu_ticks(self.proc.pid) / CLK_TCK
+
+    def close(self) -> None:
+        for fd in (self.req_w, self.res_r, self.out_r):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+

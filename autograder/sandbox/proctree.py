@@ -1,0 +1,145 @@
+"""Process-tree accounting and kill helpers: the CPU time of a worker's processes read from
+/proc, RLIMIT_NPROC headroom, and killing what a run left behind."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+from autograder.sandbox import isolation as iso
+
+#: How long teardown waits for killed processes to be reaped before escalating.
+REAP_TIMEOUT_S = 5.0
+#: Environment variable carrying a per-run token, used in the "rlimits" mode to find leftovers.
+RUN_TOKEN_VAR = "LIGHTLAB_SANDBOX_RUN"
+#: Kernel clock ticks per second, the unit of the times in /proc/<pid>/stat.
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: At most this many processes are visited per CPU sample (RLIMIT_NPROC keeps a worker far
+#: below it); a guard against pid reuse racing the walk.
+MAX_TREE_PROCS = 4096
+
+
+def _stat_ticks(pid: int) -> int | None:
+    """utime + stime + cutime + cstime of ``pid`` in clock ticks, or None if it is gone.
+
+    The kernel writes /proc/<pid>/stat; only the command name in it (in parentheses, up to 16
+    bytes) is the process's own choice, so the fields are counted from the LAST ")".
+    """
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            text = handle.read()
+    except OSError:
+        return None
+    fields = text[text.rfind(b")") + 2:].split()
+    try:  # fields 14-17 of proc(5), counted from field 3 (state) here
+        return sum(int(v) for v in fields[11:15])
+    except ValueError:
+        return None
+
+
+def _children(pid: int) -> list[int]:
+    """Direct children of every thread of ``pid`` (a thread's children are listed per thread)."""
+    found: list[int] = []
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return found
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/children", "rb") as handle:
+                found += [int(v) for v in handle.read().split()]
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def tree_cpu_ticks(root: int) -> int:
+    """CPU clock ticks of the process tree under ``root`` (``root`` included).
+
+    Each live process counts its own user + system time (all its threads) plus its reaped
+    children's (``cutime``/``cstime``), so a child counts once whether it is still running or
+    was waited for. In a pid namespace its init (the worker under unshare, bwrap's own init
+    under bubblewrap) reaps orphans, so they are counted too; every mode's tree starts at the
+    process the grader started (bwrap, unshare or the worker itself).
+    """
+    total = 0
+    seen: set[int] = set()
+    todo = [root]
+    while todo and len(seen) < MAX_TREE_PROCS:
+        pid = todo.pop()
+        if pid in seen:
+            continue
+        seen.add(pid)
+        ticks = _stat_ticks(pid)
+        if ticks is None:
+            continue
+        total += ticks
+        todo += _children(pid)
+    return total
+
+
+def user_tasks(uid: int) -> int:
+    """How many tasks (processes and threads) have real uid ``uid``: what RLIMIT_NPROC counts."""
+    count = 0
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/status", "rb") as handle:
+                fields = dict(line.split(b":", 1) for line in handle.read().splitlines()
+                              if b":" in line)
+            if int(fields[b"Uid"].split()[0]) == uid:
+                count += int(fields[b"Threads"])
+        except (OSError, KeyError, ValueError, IndexError):
+            continue  # gone meanwhile, or a kernel thread without the fields
+    return count
+
+
+def nproc_limit(uid: int | None, max_procs: int) -> int:
+    """The worker's RLIMIT_NPROC: ``max_procs`` for a private uid, else the grader user's task
+    count now plus ``max_procs``.
+
+    Limitations of the second case: the kernel counts every task of that user, so the student's
+    headroom shrinks if the user's other processes grow meanwhile (and a fork bomb in one run
+    eats into what parallel runs started later may fork); inside a user namespace (rootless
+    bubblewrap) the kernel counts only the namespace's tasks, so the cap is looser by the user's
+    task count. The kernel ignores the limit entirely for root and for CAP_SYS_RESOURCE or
+    CAP_SYS_ADMIN holders, which is why root-started runs use a private uid.
+    """
+    if uid is not None:
+        return max_procs
+    return user_tasks(os.getuid()) + max_procs
+
+
+def kill_uid(uid: int) -> None:
+    """SIGKILL every process of ``uid`` at once: kill(-1) from a helper running as that uid."""
+    code = "import os\ntry:\n    os.kill(-1, 9)\nexcept OSError:\n    pass\n"
+    try:
+        subprocess.run([iso.layout().python, "-I", "-S", "-c", code], user=uid, group=uid,
+                       extra_groups=[], env={}, stdin=subprocess.DEVNULL,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       timeout=REAP_TIMEOUT_S, cwd="/")
+    except (OSError, subprocess.SubprocessError):
+        pass
+
+
+def kill_token(token: str) -> None:
+    """Best effort for the "rlimits" mode without a private uid: kill processes whose initial
+    environment still carries the run's token (a child that rewrote it escapes this)."""
+    needle = f"{RUN_TOKEN_VAR}={token}".encode()
+    for _ in range(3):
+        found = False
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit() or int(entry) == os.getpid():
+                continue
+            try:
+                with open(f"/proc/{entry}/environ", "rb") as handle:
+                    if needle in handle.read().split(b"\0"):
+                        os.kill(int(entry), signal.SIGKILL)
+                        found = True
+            except OSError:
+                continue
+        if not found:
+            return
+
