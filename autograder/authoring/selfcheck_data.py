@@ -14,25 +14,25 @@ checks once, here, and writes what a case needs into two files of the bundle:
   ``np.load(..., allow_pickle=False)``.
 
 Only reference *outputs* for the public inputs are shipped, never reference code. A case is
-taken over when its judge is the plain comparison of :func:`~autograder.checks.base.close_case`
-(its expected value and keyword arguments are read from the judge's closure, so they are the
-grader's own); checks judged by other means (render-and-compare, chained image checks, property
-judges such as the outward orientation) are listed as left out, and the student script says so.
+taken over when it is a comparing :class:`~autograder.checks.base.Case` (no property judge):
+its call, expected value and options are read from the case's fields, and its tolerances from
+:func:`~autograder.checks.base.tolerance`, so they are the grader's own; checks judged by other
+means (render-and-compare, chained image checks, property judges such as the outward
+orientation) are listed as left out, and the student script says so.
 
 The student script itself is :mod:`autograder.authoring.selfcheck_script` (standard library and
 NumPy only); :func:`pack_files` returns it under the name ``selfcheck.py``. """
 
 from __future__ import annotations
 
-import inspect
 import io
 import json
 from pathlib import Path
 
 import numpy as np
 
+from autograder.checks.base import tolerance
 from autograder.fileio import deterministic_zip
-from autograder.grading import rubric
 
 #: Bumped when the JSON layout changes; the student script refuses a format it does not know.
 FORMAT = 1
@@ -40,30 +40,18 @@ CASES_NAME = "selfcheck_cases.json"
 DATA_NAME = "selfcheck_data.npz"
 SCRIPT_NAME = "selfcheck.py"
 SCRIPT_SOURCE = Path(__file__).with_name("selfcheck_script.py")
-#: The keyword arguments of close_case the student script knows how to apply.
-KNOWN_OPTIONS = {"kind", "rtol", "atol", "dtype64"}
-#: qualname of the judge close_case builds (the only judge whose logic the script repeats)
-CLOSE_JUDGE = "close_case.<locals>.judge"
 
 
 class PackError(ValueError):
     """A public check could not be turned into data (a grader change the pack must follow)."""
 
 
-def _closure(fn) -> dict:
-    return inspect.getclosurevars(fn).nonlocals if getattr(fn, "__closure__", None) else {}
+def _tolerances(case) -> dict:
+    """The four tolerances the grader's comparison uses (float64 result, float32 result)."""
 
-
-def _tolerances(options: dict) -> dict:
-    """The four tolerances expect_array would use (float64 result, float32 result)."""
-
-    rtol, atol = options.get("rtol"), options.get("atol")
-    return {
-        "rtol64": rubric.RTOL64 if rtol is None else float(rtol),
-        "atol64": rubric.ATOL64 if atol is None else float(atol),
-        "rtol32": rubric.RTOL32 if rtol is None else max(float(rtol), rubric.RTOL32),
-        "atol32": rubric.ATOL32 if atol is None else max(float(atol), rubric.ATOL32),
-    }
+    rtol64, atol64 = tolerance(case.rtol, case.atol, single=False)
+    rtol32, atol32 = tolerance(case.rtol, case.atol, single=True)
+    return {"rtol64": rtol64, "atol64": atol64, "rtol32": rtol32, "atol32": atol32}
 
 
 def _encode_argument(value, key: str, arrays: dict) -> dict:
@@ -87,17 +75,12 @@ def _encode_argument(value, key: str, arrays: dict) -> dict:
 
 def _case_entry(check, number: int, case, arrays: dict) -> dict | None:
     """The JSON of one case (its arrays added to ``arrays``), or None where it is not a plain
-    close_case comparison."""
-    judge = case.judge
-    if getattr(judge, "__qualname__", "") != CLOSE_JUDGE:
-        return None
-    env = _closure(judge)
-    options = dict(env.get("kw", {}))
-    if set(options) - KNOWN_OPTIONS or "expected" not in env:
+    comparison."""
+    if not case.compares or case.expected is None:
         return None
     call = case.call
     prefix = f"{check.section}.{check.name}.{number}"
-    expected = np.asarray(env["expected"])
+    expected = np.asarray(case.expected)
     if expected.dtype.kind not in "biuf":
         raise PackError(f"{prefix}: expected value of dtype {expected.dtype}")
     arrays[f"{prefix}.expected"] = expected
@@ -113,11 +96,11 @@ def _case_entry(check, number: int, case, arrays: dict) -> dict | None:
         "kwargs": {str(k): _encode_argument(v, f"{prefix}.kw.{k}", arrays)
                    for k, v in call.kwargs.items()},
         "expected": f"{prefix}.expected",
-        "index": int(env.get("index", 0)),
-        "kind": options.get("kind", "f"),
-        "dtype64": bool(options.get("dtype64", True)),
-        **_tolerances(options),
-        "no_warning": bool(env.get("no_warning", False)),
+        "index": int(case.index),
+        "kind": case.kind,
+        "dtype64": bool(case.dtype64),
+        **_tolerances(case),
+        "no_warning": bool(case.no_warning),
     }
 
 
@@ -130,9 +113,8 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
     arrays: dict[str, np.ndarray] = {}
     cases, skipped = [], []
     for check in checks:
-        plan = check.plan()
-        plan_cases = _closure(plan.evaluate).get("cases")
-        if plan_cases is None:
+        plan_cases = check.plan().cases
+        if not plan_cases:
             skipped.append({"section": check.section, "check": check.name, "title": check.title,
                             "reason": "compares whole renders, which only the grader "
                                       "makes"})

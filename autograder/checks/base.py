@@ -51,6 +51,9 @@ class Plan:
 
     calls: tuple
     evaluate: Callable[[Sequence], "Outcome | More"]
+    #: the cases behind ``calls``, one per call, where the plan is made of cases (cases_plan);
+    #: empty for render and chained plans
+    cases: tuple = ()
 
 
 class Check:
@@ -173,6 +176,18 @@ def value(result, index: int = 0, what: str = "the result") -> np.ndarray:
     return np.asarray(vals[index])
 
 
+def tolerance(rtol: float | None, atol: float | None, *, single: bool) -> tuple[float, float]:
+    """The (rtol, atol) a float comparison uses: the case's own (None: the rubric's default),
+    never tighter than float32 allows where the result is single precision (``single``: the
+    input was float32 or the result came back float32). The one home of this rule: the checks
+    and the students' self-check pack both call it."""
+    if single:
+        return (rubric.RTOL32 if rtol is None else max(float(rtol), rubric.RTOL32),
+                rubric.ATOL32 if atol is None else max(float(atol), rubric.ATOL32))
+    return (rubric.RTOL64 if rtol is None else float(rtol),
+            rubric.ATOL64 if atol is None else float(atol))
+
+
 def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
                  atol: float | None = None, what: str = "result", dtype64: bool = True) -> None:
     """Raise :class:`Fail` unless ``got`` matches ``expected`` in shape, dtype kind and value.
@@ -194,12 +209,7 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
     if kind == "f":
         if dtype64 and got.dtype != np.float64:
             raise Fail(f"{what}: expected float64 for float64 input, got {got.dtype}")
-        if not dtype64 or got.dtype.itemsize < 8:
-            rt = rubric.RTOL32 if rtol is None else max(rtol, rubric.RTOL32)
-            at = rubric.ATOL32 if atol is None else max(atol, rubric.ATOL32)
-        else:
-            rt = rubric.RTOL64 if rtol is None else rtol
-            at = rubric.ATOL64 if atol is None else atol
+        rt, at = tolerance(rtol, atol, single=not dtype64 or got.dtype.itemsize < 8)
         g = got.astype(np.float64)
         e = exp.astype(np.float64)
         bad_finite = ~np.isfinite(g) & np.isfinite(e)
@@ -223,13 +233,42 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
 
 @dataclass(frozen=True)
 class Case:
-    """One call and how to judge its result (``judge(result)`` raises Fail or returns)."""
+    """One call and how to judge its result, as data.
+
+    ``call`` holds the inputs (function, args, kwargs). A *comparing* case (``judge`` None)
+    passes when returned value ``index`` matches ``expected`` under :func:`expect_array` with the
+    options ``kind``, ``rtol``, ``atol``, ``dtype64``, and, with ``no_warning`` (degenerate
+    input where the contract says "no warning"), the call raised no warning. A *property* case
+    has a ``judge(result)`` that raises :class:`Fail`; its ``expected`` is informative only.
+    The self-check pack reads these fields (it ships comparing cases only).
+    """
 
     label: str
     call: object
-    judge: Callable[[object], None]
-    #: the contract says this (degenerate) input gives no warning; the judge enforces it
+    expected: object = None
+    index: int = 0
+    kind: str = "f"
+    rtol: float | None = None
+    atol: float | None = None
+    dtype64: bool = True
+    #: the contract says this (degenerate) input gives no warning; the case enforces it
     no_warning: bool = False
+    judge: Callable[[object], None] | None = None
+
+    @property
+    def compares(self) -> bool:
+        """True when the case is the plain comparison with ``expected`` (no property judge)."""
+        return self.judge is None
+
+    def run(self, result) -> None:
+        """Raise :class:`Fail` unless ``result`` (a CallResult) passes this case."""
+        if self.judge is not None:
+            self.judge(result)
+            return
+        expect_array(value(result, self.index, self.label), self.expected, kind=self.kind,
+                     rtol=self.rtol, atol=self.atol, what=self.label, dtype64=self.dtype64)
+        if self.no_warning:
+            expect_no_warning(result, self.label)
 
 
 def warning_count(result) -> int:
@@ -252,17 +291,12 @@ def expect_no_warning(result, what: str) -> None:
 
 
 def close_case(label: str, call, expected, *, index: int = 0, no_warning: bool = False,
-               **kw) -> Case:
-    """A case that passes when returned value ``index`` matches ``expected`` (see expect_array)
-    and, with ``no_warning`` (degenerate input where the contract says "no warning"), the call
-    raised no warning."""
-
-    def judge(res):
-        expect_array(value(res, index, label), expected, what=label, **kw)
-        if no_warning:
-            expect_no_warning(res, label)
-
-    return Case(label, call, judge, no_warning)
+               kind: str = "f", rtol: float | None = None, atol: float | None = None,
+               dtype64: bool = True) -> Case:
+    """A comparing :class:`Case`: returned value ``index`` must match ``expected`` (see
+    expect_array) and, with ``no_warning``, the call must raise no warning."""
+    return Case(label, call, expected, index=index, kind=kind, rtol=rtol, atol=atol,
+                dtype64=dtype64, no_warning=no_warning)
 
 
 def cases_plan(cases: Sequence[Case]) -> Plan:
@@ -273,7 +307,7 @@ def cases_plan(cases: Sequence[Case]) -> Plan:
         failures = []
         for case, res in zip(cases, results, strict=True):
             try:
-                case.judge(res)
+                case.run(res)
             except Fail as exc:
                 failures.append(str(exc))
         passed = len(cases) - len(failures)
@@ -284,4 +318,4 @@ def cases_plan(cases: Sequence[Case]) -> Plan:
         return Outcome(passed / len(cases), f"{passed} of {len(cases)} cases correct. "
                                             f"{shown}{more}")
 
-    return Plan(tuple(c.call for c in cases), evaluate)
+    return Plan(tuple(c.call for c in cases), evaluate, cases)

@@ -82,21 +82,22 @@ def _encode_srgb8():
     special = np.array([-1.0, 0.0, 1e-6, 0.0031308, 0.2, 0.5, 1.0, 7.0])
     nd = rng.uniform(-0.2, 1.3, size=(4, 6, 3))
 
-    def judge_uint8(label, expected):
+    def uint8_case(name, call, label, expected):
         def judge(res):
             got = value(res, 0, label)
             if got.dtype != np.uint8:
                 raise Fail(f"{label}: expected dtype uint8 (srgb8), got {got.dtype}")
             expect_array(got, expected, kind="u", what=label)
-        return judge
+        return Case(name, call, expected, kind="u", judge=judge)
 
     return cases_plan([
-        Case("encode_srgb8(decode_srgb8(0..255)) == 0..255", Call("encode_srgb8", (all_codes,)),
-             judge_uint8("encode_srgb8 of the 256 decoded codes", np.arange(256, dtype=np.uint8))),
-        Case("encode_srgb8 of extremes", Call("encode_srgb8", (special,)),
-             judge_uint8(f"encode_srgb8({special.tolist()})", ref.encode_srgb8(special))),
-        Case("encode_srgb8 on (4, 6, 3)", Call("encode_srgb8", (nd,)),
-             judge_uint8("encode_srgb8 on an array of shape (4, 6, 3)", ref.encode_srgb8(nd))),
+        uint8_case("encode_srgb8(decode_srgb8(0..255)) == 0..255",
+                   Call("encode_srgb8", (all_codes,)),
+                   "encode_srgb8 of the 256 decoded codes", np.arange(256, dtype=np.uint8)),
+        uint8_case("encode_srgb8 of extremes", Call("encode_srgb8", (special,)),
+                   f"encode_srgb8({special.tolist()})", ref.encode_srgb8(special)),
+        uint8_case("encode_srgb8 on (4, 6, 3)", Call("encode_srgb8", (nd,)),
+                   "encode_srgb8 on an array of shape (4, 6, 3)", ref.encode_srgb8(nd)),
     ])
 
 

@@ -44,7 +44,7 @@ def _unit_angle_case(label, call, expected):
                        f"(expected {np.round(expected.reshape(-1, 3)[i], 9).tolist()}, got "
                        f"{np.round(g.reshape(-1, 3)[i], 9).tolist()})")
 
-    return Case(label, call, judge)
+    return Case(label, call, expected, judge=judge)
 
 
 @check(S, "triangle_normal_basic", "triangle_normal: winding, broadcasting, dtype", public=True)
@@ -227,7 +227,8 @@ def _orientation_cases(meshes, rng):
     out = []
     for label, (v, f) in meshes:
         fin = _scramble(rng, f)
-        out.append(Case(label, Call("orient_outward", (v, fin)), judge_orientation(label, v, fin)))
+        out.append(Case(label, Call("orient_outward", (v, fin)),
+                        judge=judge_orientation(label, v, fin)))
     return out
 
 

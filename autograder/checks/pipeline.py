@@ -82,7 +82,7 @@ def _project_judge(label, expected_xy, width, height):
                             " the image spans 0..width)")
                 raise Fail(f"{exc}{hint}") from None
             raise
-    return Case(label, None, judge)
+    return Case(label, None, expected_xy, judge=judge)
 
 
 @check(S, "project", "project: pixel coordinates (y down, centres at +0.5), depth in [0, 1], w",
@@ -98,7 +98,7 @@ def _project():
     call = Call("project", (verts, mvp, width, height))
     xy_case = _project_judge("project: pixel coordinates xy", xy, width, height)
     cases = [
-        Case(xy_case.label, call, xy_case.judge),
+        Case(xy_case.label, call, xy_case.expected, judge=xy_case.judge),
         close_case("project: the target lands on the image centre (48, 32)",
                    Call("project", (target[None], mvp, width, height)), np.array([[48.0, 32.0]]),
                    rtol=0.0, atol=rubric.PIXEL_ATOL),
@@ -250,7 +250,7 @@ def _clip_near():
     cases = []
     for what, tris in _clip_inputs(rng).items():
         label = f"clip_near of triangles {what}"
-        cases.append(Case(label, Call("clip_near", (tris,)), _clip_judge(label, tris, rng)))
+        cases.append(Case(label, Call("clip_near", (tris,)), judge=_clip_judge(label, tris, rng)))
     return cases_plan(cases)
 
 
@@ -355,7 +355,7 @@ def _raster_cases(label, xy, depth, faces, size):
             raise Fail(f"{label}: zbuf should be inf on the background")
         expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return Case(label, call, judge)
+    return Case(label, call, fid, judge=judge)
 
 
 @check(S, "rasterize_depth", "rasterize: the nearest fragment wins, ties to the lower index, "
@@ -431,7 +431,7 @@ def _rasterize_mesh():
                      what=f"{label}: barycentric weights")
         expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return cases_plan([Case(label, call, judge)])
+    return cases_plan([Case(label, call, fid, judge=judge)])
 
 
 @check(S, "perspective_correct", "perspective_correct: (b / w) renormalised, zero background")
