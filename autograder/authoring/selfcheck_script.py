@@ -195,9 +195,13 @@ def import_section(name):
     try:
         return importlib.import_module(name), None
     except Exception as exc:  # noqa: BLE001 - the student's import error, in one line
-        tb = traceback.extract_tb(exc.__traceback__)
-        where = next((f" ({Path(f.filename).name}, line {f.lineno})" for f in reversed(tb)
-                      if Path(f.filename).parent == HERE), "")
+        if isinstance(exc, SyntaxError):  # its message already names the file and line
+            where = ""
+        else:
+            tb = traceback.extract_tb(exc.__traceback__)
+            where = next((f" ({Path(f.filename).name}, line {f.lineno})" for f in reversed(tb)
+                          if Path(f.filename).parent == HERE
+                          and Path(f.filename).name != Path(__file__).name), "")
         return None, f"{name}.py could not be imported: {type(exc).__name__}: {exc}{where}"
 
 
@@ -216,8 +220,7 @@ def main(argv=None) -> int:
     sections = [s for s in SECTIONS if args.section is None or s in args.section]
     sys.dont_write_bytecode = True  # leave no __pycache__ in your folder
     sys.path.insert(0, str(HERE))
-    totals = {"passed": 0, "stub": 0, "wrong": 0}
-    broken = False
+    totals = {"passed": 0, "wrong": 0, "stub": 0, "error": 0}
     for section in sections:
         cases = [c for c in spec["cases"] if c["section"] == section]
         if not cases:
@@ -225,8 +228,8 @@ def main(argv=None) -> int:
         print(f"\n{section}.py")
         module, problem = import_section(section)
         if module is None:
-            print(f"  ERROR {problem}")
-            broken = True
+            print(f"  error  {problem}")
+            totals["error"] += sum(1 for _ in cases)
             continue
         stubs_seen = set()
         for case in cases:
@@ -237,23 +240,25 @@ def main(argv=None) -> int:
                 if case["function"] not in stubs_seen:
                     stubs_seen.add(case["function"])
                     hint = f": {exc}" if str(exc) else ""
-                    print(f"  STUB  {case['function']} is still a stub{hint}")
+                    print(f"  stub   {case['function']} is still a stub{hint}")
                 continue
             except Wrong as exc:
                 totals["wrong"] += 1
-                print(f"  WRONG {exc}")
+                print(f"  wrong  {exc}")
                 continue
             totals["passed"] += 1
-            print(f"  ok    {case['label']}")
+            print(f"  passed {case['label']}")
     left_out = [s for s in spec.get("skipped", []) if s["section"] in sections]
-    print(f"\n{totals['passed']} passed, {totals['wrong']} wrong, {totals['stub']} cases of "
-          f"functions that are still stubs")
+    print(f"\n{totals['passed']} passed, {totals['wrong']} wrong, {totals['stub']} stub, "
+          f"{totals['error']} error (cases)")
     if left_out:
         print("not run here (the grader runs them):")
         for s in left_out:
             print(f"  {s['section']}: {s['title']} ({s['reason']})")
     print("These are the public checks only: the grader runs more cases and whole renders.")
-    return 1 if totals["wrong"] or broken else 0
+    # 0 only when every case passed (the course's self-check commands all follow this rule)
+    done = totals["passed"] and not (totals["wrong"] or totals["stub"] or totals["error"])
+    return 0 if done else 1
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ your own machine for your own code: the checks run the same, with weaker walls a
 
 from __future__ import annotations
 
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -23,28 +24,59 @@ from autograder.grading import intake
 from autograder.grading.grade import require_isolation
 
 
-def format_run(run, checks) -> str:
-    """The terminal text for a run of the public checks."""
+#: The one vocabulary of ``lightlab check`` and the student's ``selfcheck.py``.
+PASSED, STUB, WRONG, ERROR = "passed", "stub", "wrong", "error"
+_STUB_MARK = "NotImplementedError: "
 
+
+def status(result, run) -> str:
+    """``passed``, ``stub`` (a function it needs still raises NotImplementedError), ``error``
+    (the module did not import, crashed or hung) or ``wrong`` (it ran and gave wrong values)."""
+    if result.score >= result.max_points:
+        return PASSED
+    if _STUB_MARK in result.message and result.score == 0:
+        return STUB
+    if result.section in run.module_errors:
+        return ERROR
+    return WRONG
+
+
+def _stub_line(message: str) -> str:
+    """``lambert is still a stub: the cosine law, clamped at zero`` from a check's message."""
+    # the cases of one check repeat the stub's hint: "... : NotImplementedError: HINT; case: ..."
+    match = re.search(r"NotImplementedError: (.*?)(?:; [^;]*?: NotImplementedError| \(and \d+ "
+                      r"more\)|$)", message)
+    hint = match.group(1).strip() if match else ""
+    name, _, rest = hint.partition(":")
+    return f"{name} is still a stub" + (f": {rest.strip()}" if rest.strip() else "")
+
+
+def format_run(run, checks) -> tuple[str, int]:
+    """The terminal text for a run of the public checks, and the exit status: 0 when every
+    check passed, 1 otherwise (the rule ``selfcheck.py`` follows too)."""
     number = dict((n, num) for num, n in SECTIONS)
     lines = []
     current = None
+    counts = {PASSED: 0, WRONG: 0, STUB: 0, ERROR: 0}
     for r in run.results:
         if r.section != current:
             current = r.section
             lines.append(f"\n{number.get(r.section, '')} {r.section}")
-        mark = "PASS" if r.score >= r.max_points else ("PART" if r.score > 0 else "FAIL")
-        lines.append(f"  {mark} {r.score:5.2f} / {r.max_points:4.1f}  {r.title}")
-        if mark != "PASS":
-            lines.append(f"       {r.message}")
+        mark = status(r, run)
+        counts[mark] += 1
+        lines.append(f"  {mark:6s} {r.score:5.2f} / {r.max_points:4.1f}  {r.title}")
+        if mark == STUB:
+            lines.append(f"         {_stub_line(r.message)}")
+        elif mark != PASSED:
+            lines.append(f"         {r.message}")
     got = sum(r.score for r in run.results)
     mx = sum(r.max_points for r in run.results)
-    lines.append(f"\npublic checks: {got:.2f} / {mx:.1f} points "
+    lines.append(f"\npublic checks: {counts[PASSED]} passed, {counts[WRONG]} wrong, "
+                 f"{counts[STUB]} stub, {counts[ERROR]} error; {got:.2f} / {mx:.1f} points "
                  f"(the grader also runs hidden checks)")
-    for _, msg in sorted(run.module_errors.items()):
-        lines.append(f"note: {msg}")
     lines.append(f"your code ran in isolation: {run.isolation}")
-    return "\n".join(lines).lstrip("\n")
+    code = 0 if counts[PASSED] == len(run.results) else 1
+    return "\n".join(lines).lstrip("\n"), code
 
 
 def main(*, folder: Path = Path("."), section: list[str] | None = None,
@@ -68,9 +100,10 @@ def main(*, folder: Path = Path("."), section: list[str] | None = None,
     # a self-check never passes code that the grader would not even import.
     with tempfile.TemporaryDirectory(prefix="lightlab-check-") as tmp:
         try:
-            taken = intake.prepare_submission(folder, Path(tmp))
+            taken = intake.prepare_submission(folder, Path(tmp), name="submission")
         except intake.IntakeError as exc:
             raise LightlabError(str(exc)) from None
         run = run_checks(taken, checks)
-    print(format_run(run, checks))
-    return 0
+    text, code = format_run(run, checks)
+    print(text)
+    return code

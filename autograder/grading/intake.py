@@ -112,7 +112,7 @@ def discover(submissions_dir: Path) -> tuple[list[tuple[str, Path]], list[Reject
     return accepted, sorted(rejected)
 
 
-def prepare_submission(path: Path, workdir: Path) -> Path:
+def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) -> Path:
     """Copy the module files of one submission into ``workdir / <student id>``; return it.
 
     Parameters
@@ -121,6 +121,9 @@ def prepare_submission(path: Path, workdir: Path) -> Path:
         A submission folder or ``.zip``; modules at the top level or one folder deep.
     workdir : Path
         Where the clean folder is created (it must not exist yet inside ``workdir``).
+    name : str, optional
+        The folder name to use instead of the student id (``lightlab check`` takes in a
+        student's own working folder, whose name is not an id).
 
     Returns
     -------
@@ -134,17 +137,19 @@ def prepare_submission(path: Path, workdir: Path) -> Path:
         entries, encrypted or unreadable archives, no module file, or an unsafe id.
     """
     path = Path(path)
-    files = _module_files(path)
-    dest = Path(workdir) / student_id(path)
+    files = _module_files(path, named=name is not None)
+    dest = Path(workdir) / (name if name is not None else student_id(path))
     dest.mkdir(parents=True, exist_ok=False)
     for name, data in sorted(files.items()):
         (dest / name).write_bytes(data)
     return dest
 
 
-def _module_files(path: Path) -> dict[str, bytes]:
-    """The module files a submission hands in (name -> bytes); IntakeError when refused."""
-    student_id(path)
+def _module_files(path: Path, *, named: bool = False) -> dict[str, bytes]:
+    """The module files a submission hands in (name -> bytes); IntakeError when refused.
+    ``named``: the caller names the copy itself, so the path's name need not be an id."""
+    if not named:
+        student_id(path)
     if path.is_symlink():
         raise IntakeError(f"{path.name!r}: a submission may not be a symlink")
     if path.is_dir():

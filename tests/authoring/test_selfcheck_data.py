@@ -106,7 +106,7 @@ def test_release_scan_finds_no_solution_text_in_the_selfcheck(bundle):
 
 def test_shipped_stubs_are_reported_as_stubs(bundle):
     rc, out, err = run_selfcheck(bundle)
-    assert rc == 0, out + err
+    assert rc == 1, out + err  # not done yet: the same exit rule as `lightlab check`
     assert "Traceback" not in out + err
     assert "lambert is still a stub" in out
     assert "0 passed, 0 wrong" in out
@@ -118,7 +118,7 @@ def test_reference_passes_every_case(bundle, cases, tmp_path):
     assert rc == 0, out + err
     n = len(cases["cases"])
     assert n >= 30
-    assert f"{n} passed, 0 wrong, 0 cases" in out
+    assert f"{n} passed, 0 wrong, 0 stub, 0 error" in out
     assert not list(folder.glob("__pycache__"))  # nothing left in the student's folder
 
 
@@ -137,6 +137,7 @@ def test_import_error_is_one_line(bundle, tmp_path):
     (folder / "cel.py").write_text("import numpy as np\n\ndef oops(:\n")
     rc, out, err = run_selfcheck(folder)
     assert rc == 1 and "cel.py could not be imported: SyntaxError" in out
+    assert "selfcheck.py" not in out.split("could not be imported")[1].splitlines()[0]
     assert "Traceback" not in out + err
 
 
@@ -174,7 +175,7 @@ def test_mutant_submission_fails_naming_the_case(bundle, tmp_path, name):
     path.write_text(path.read_text() + "\n\n" + extra)
     rc, out, err = run_selfcheck(folder, "--section", module)
     assert rc == 1, out + err
-    wrong = [line for line in out.splitlines() if line.strip().startswith("WRONG")]
+    wrong = [line for line in out.splitlines() if line.strip().startswith("wrong")]
     assert any(label in line for line in wrong), out
     assert "Traceback" not in out + err
     if name == "gamma 2.2 instead of the sRGB curve":

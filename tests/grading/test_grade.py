@@ -201,14 +201,14 @@ def test_report_command_rebuilds_reports(graded, tmp_path):
 def test_selfcheck_runs_the_public_checks():
     p = lightlab("check", EXAMPLES_DIR / "class" / "perfect", *WEAK_OK)
     assert p.returncode == 0, p.stderr
-    n_public = sum(1 for line in p.stdout.splitlines() if line.strip().startswith("PASS"))
+    n_public = sum(1 for line in p.stdout.splitlines() if line.strip().startswith("passed "))
     from autograder.checks import public_checks
 
     assert n_public == len(public_checks())
-    assert "FAIL" not in p.stdout
+    assert " wrong " not in p.stdout
     partial = lightlab("check", EXAMPLES_DIR / "class" / "sign_slips", "--section", "cel",
                        *WEAK_OK)
-    assert partial.returncode == 0 and "FAIL" in partial.stdout
+    assert partial.returncode == 1 and "  wrong " in partial.stdout
 
 
 # ---- isolation policy and rejected entries (in-process, the probe patched) ----
