@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -164,11 +165,19 @@ def build_parser() -> argparse.ArgumentParser:
         prog="lightlab",
         description="lightlab: lighting exercises, reference renders and a sandboxed autograder.",
     )
+    parser.add_argument("--version", action="version", version=f"lightlab {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, cmd in COMMANDS.items():
         p = sub.add_parser(name, help=cmd.help, description=cmd.help)
         cmd.arguments(p)
     return parser
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("lightlab")
+    except importlib.metadata.PackageNotFoundError:  # a checkout that was never installed
+        return "unknown (not installed)"
 
 
 def _target(spec: str) -> Callable[..., int | None]:

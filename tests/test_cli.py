@@ -35,3 +35,18 @@ def test_every_command_has_help():
     for name in COMMANDS:
         p = _run(name, "--help")
         assert p.returncode == 0 and f"usage: lightlab {name}" in p.stdout, (name, p.stderr)
+
+
+def test_version_is_the_installed_packages():
+    import importlib.metadata
+
+    p = _run("--version")
+    assert p.returncode == 0
+    assert p.stdout.strip() == f"lightlab {importlib.metadata.version('lightlab')}"
+
+
+def test_release_refuses_a_zip_name_that_is_not_zip(tmp_path):
+    p = _run("release", "--out", str(tmp_path / "rel"), "--zip", str(tmp_path / "x.tar"))
+    assert p.returncode == 2 and "x.tar" in p.stderr and ".zip" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "rel").exists()

@@ -299,6 +299,8 @@ def main(*, out: Path, archive: Path | None = None) -> int:
 
     out = Path(out)
     archive = Path(archive) if archive is not None else out.with_name(out.name + ".zip")
+    if archive.suffix.lower() != ".zip":
+        raise LightlabError(f"--zip: expected a file name ending in .zip, got {archive.name!r}")
     try:
         names = build_release(out, archive, solutions_dir=SOLUTIONS_DIR,
                               chapters_dir=CHAPTERS_DIR)
