@@ -36,7 +36,7 @@ def main(*, out: Path = Path("demo-out"), jobs: int = 2) -> int:
     renders = write_renders(out / "renders")
 
     print()
-    print(f"grades:   {grades / 'grades.csv'}  (reports: {grades}/<student>/report.html)")
+    print(f"grades:   {grades / 'grades.csv'}  (reports: {grades}/students/<student>/report.html)")
     print(f"figures:  {out / 'figures'}  ({len(figures)} PNG)")
     print(f"renders:  {out / 'renders'}  ({len(renders)} PNG, contact sheet included)")
     return 0

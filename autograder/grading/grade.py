@@ -3,7 +3,8 @@ grade a class.
 
 For every submission (a folder or a .zip, see :mod:`autograder.grading.intake`): take it in to a
 clean private folder, run every check through the sandbox (:mod:`autograder.checks`), and write
-``OUT/<student>/`` (images, ``report.html``, then ``results.json``) and rebuild ``OUT/grades.csv``.
+``OUT/students/<student>/`` (images, ``report.html``, then ``results.json``) and rebuild
+``OUT/grades.csv``.
 Properties:
 
 * **resumable**: a student with a complete ``results.json`` is skipped unless ``--force``;
@@ -96,7 +97,8 @@ def write_rejected(out: Path, rejected) -> Path | None:
     if not rejected:
         path.unlink(missing_ok=True)
         return None
-    write_text_atomic(path, "".join(f"{name}: {reason}\n" for name, reason in rejected))
+    write_text_atomic(path, "".join(f"{intake.shown(name)}: {intake.shown(reason)}\n"
+                                    for name, reason in rejected))
     return path
 
 
@@ -112,7 +114,7 @@ def write_student(out_dir: Path, student: str, run, *, error: str | None = None,
                   report: bool = True, fingerprint: str | None = None) -> dict:
     """Write a student's images, report and (last) ``results.json``, so that a run killed at
     any moment leaves either a complete student or one that the next run grades again."""
-    sdir = Path(out_dir) / student
+    sdir = results_mod.student_dir(out_dir, student)
     images: dict[str, dict[str, str]] = {}
     for r in run.results:
         for kind, img in sorted(r.images.items()):
@@ -156,7 +158,7 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
     out.mkdir(parents=True, exist_ok=True)
     students, rejected = intake.discover(subs)
     for name, reason in rejected:
-        warn(f"rejected {name!r}: {reason}")
+        warn(f"rejected {intake.shown(repr(name))}: {intake.shown(reason)}")
     write_rejected(out, rejected)
     ids = [sid for sid, _ in students]
     # a complete results.json of the same files is kept; changed files are graded again

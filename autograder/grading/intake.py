@@ -10,6 +10,7 @@ Nothing from a submission is executed here; :mod:`autograder.sandbox` runs it la
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 import re
@@ -34,8 +35,25 @@ MODULE_FILES = tuple(f"{name}.py" for name in MODULES)
 IGNORED_DIRS = ("__MACOSX",)
 
 
+def shown(text: str) -> str:
+    """``text`` safe to print or write on one line: every character that is not printable
+    (newlines, terminal escapes, bidi controls, undecodable bytes) is written as a Python
+    escape, so a name can neither forge a line nor move the cursor."""
+    out = []
+    for char in str(text):
+        if char.isprintable():
+            out.append(char)
+        else:
+            out.append(repr(char)[1:-1] if ord(char) < 0xD800 or ord(char) > 0xDFFF
+                       else f"\\x{ord(char) - 0xDC00:02x}")  # surrogateescape'd byte
+    return "".join(out)
+
+
 class IntakeError(ValueError):
-    """A submission that cannot be accepted; the message is one line naming it."""
+    """A submission that cannot be accepted; the message is one line naming it (escaped)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(shown(" ".join(str(message).split())))
 
 
 def _id_problem(name: str) -> str | None:
@@ -64,6 +82,22 @@ def student_id(path: Path) -> str:
 Rejected = tuple[str, str]
 
 
+def _classify(root: Path, entry: os.DirEntry) -> str | None:
+    """What kind of submission ``entry`` is ("dir", "zip"), None to ignore it; IntakeError
+    (one line) to reject it."""
+    if entry.is_symlink():
+        target = os.path.realpath(entry.path)  # never raises, loops included
+        if not _inside(Path(target), Path(os.path.realpath(root))):
+            raise IntakeError(f"symlink pointing outside {root}")
+        if not os.path.exists(target):
+            raise IntakeError("a broken symlink or a symlink loop")
+    is_dir = entry.is_dir()  # follows a link that stays inside
+    is_zip = not is_dir and entry.is_file() and entry.name.lower().endswith(".zip")
+    if is_dir and entry.name.lower().endswith(".zip"):
+        raise IntakeError("a folder named like a zip archive: ambiguous, not graded")
+    return "dir" if is_dir else "zip" if is_zip else None
+
+
 def discover(submissions_dir: Path) -> tuple[list[tuple[str, Path]], list[Rejected]]:
     """Every submission in ``submissions_dir`` (folders and .zip files), sorted by student id.
 
@@ -72,43 +106,54 @@ def discover(submissions_dir: Path) -> tuple[list[tuple[str, Path]], list[Reject
     accepted : list of (student_id, path)
         Sorted by student id.
     rejected : list of (entry name, reason)
-        Sorted by entry name; the reason is one line and does not repeat the name. An entry is
-        rejected for a symlink pointing outside the folder or an unsafe name; when two entries
-        give one id (``amy/`` and ``amy.zip``) both are rejected, since neither can be chosen
-        safely.
+        Sorted by entry name (the raw name: print it through :func:`shown`); the reason is one
+        line and does not repeat the name. An entry is rejected for a symlink pointing outside
+        the folder or nowhere (a loop), an unsafe name, a folder named ``*.zip``, or anything
+        that fails while looking at it; when two entries give one id (``amy/`` and
+        ``amy.zip``) both are rejected, since neither can be chosen safely.
 
     Hidden entries (starting with '.') and plain files other than .zip are ignored (a
     submissions folder often holds a README or a roster). Raises IntakeError only when
-    ``submissions_dir`` itself is not a folder.
+    ``submissions_dir`` itself is not a readable folder.
     """
     root = Path(submissions_dir)
     if not root.is_dir():
         raise IntakeError(f"submissions folder {root} does not exist or is not a folder")
-    real_root = root.resolve()
+    try:
+        with os.scandir(root) as listing:
+            entries = sorted(listing, key=lambda e: e.name)
+    except OSError as exc:
+        raise IntakeError(f"submissions folder {root} cannot be read ({exc})") from None
     found: dict[str, list[Path]] = {}
     rejected: list[Rejected] = []
-    for entry in sorted(root.iterdir()):
+    for entry in entries:
         if entry.name.startswith("."):
             continue
-        if entry.is_symlink() and not _inside(entry.resolve(), real_root):
-            rejected.append((entry.name, f"symlink pointing outside {root}"))
+        try:
+            kind = _classify(root, entry)
+        except IntakeError as exc:
+            rejected.append((entry.name, str(exc)))
             continue
-        is_zip = entry.is_file() and entry.suffix.lower() == ".zip"
-        if not (entry.is_dir() or is_zip):
+        except Exception as exc:  # noqa: BLE001 - one odd entry never stops the class
+            rejected.append((entry.name, shown(f"cannot be read ({type(exc).__name__}: "
+                                               f"{exc})")))
             continue
-        problem = _id_problem(_id_of(entry))
+        if kind is None:
+            continue
+        path = Path(entry.path)
+        problem = _id_problem(_id_of(path))
         if problem is not None:
-            rejected.append((entry.name, problem))
+            rejected.append((entry.name, shown(problem)))
             continue
-        found.setdefault(_id_of(entry), []).append(entry)
+        found.setdefault(_id_of(path), []).append(path)
     accepted = []
-    for sid, entries in sorted(found.items()):
-        if len(entries) == 1:
-            accepted.append((sid, entries[0]))
+    for sid, paths in sorted(found.items()):
+        if len(paths) == 1:
+            accepted.append((sid, paths[0]))
             continue
-        names = ", ".join(e.name for e in entries)
+        names = ", ".join(e.name for e in paths)
         rejected += [(e.name, f"two submissions for student {sid!r} ({names})")
-                     for e in entries]
+                     for e in paths]
     return accepted, sorted(rejected)
 
 
@@ -133,8 +178,9 @@ def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) ->
     Raises
     ------
     IntakeError
-        Path traversal, symlinks pointing outside, oversize files or archives, too many
-        entries, encrypted or unreadable archives, no module file, or an unsafe id.
+        Path traversal, symlinks pointing outside (or in a loop), oversize files or archives,
+        too many entries, encrypted, corrupt or unreadable archives or files, no module file,
+        or an unsafe id: anything that fails while reading the submission, in one line.
     """
     path = Path(path)
     files = _module_files(path, named=name is not None)
@@ -147,21 +193,46 @@ def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) ->
 
 def _module_files(path: Path, *, named: bool = False) -> dict[str, bytes]:
     """The module files a submission hands in (name -> bytes); IntakeError when refused.
-    ``named``: the caller names the copy itself, so the path's name need not be an id."""
+    ``named``: the caller names the copy itself, so the path's name need not be an id.
+
+    Every failure while reading (a corrupt deflate or LZMA stream, a bad CRC, an undecodable
+    name, a symlink loop, a device) becomes an IntakeError naming the submission: it costs
+    that submission and nothing else."""
     if not named:
         student_id(path)
-    if path.is_symlink():
-        raise IntakeError(f"{path.name!r}: a submission may not be a symlink")
-    if path.is_dir():
-        files = _from_folder(path)
-    elif path.is_file() and path.suffix.lower() == ".zip":
-        files = _from_zip(path)
-    else:
-        raise IntakeError(f"{path.name!r}: expected a folder or a .zip file")
+    where = repr(path.name)
+    try:
+        files = _read_submission(path, where)
+    except IntakeError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a hostile file must never stop the class
+        raise IntakeError(f"{where}: could not be read ({type(exc).__name__}: {exc})") from None
     if not files:
         expected = ", ".join(MODULE_FILES)
-        raise IntakeError(f"{path.name!r}: no module file found (expected {expected})")
+        raise IntakeError(f"{where}: no module file found (expected {expected})")
     return files
+
+
+def _read_submission(path: Path, where: str) -> dict[str, bytes]:
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise IntakeError(f"{where}: a submission may not be a symlink") from None
+        raise IntakeError(f"{where}: cannot be opened ({exc.strerror})") from None
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            return _from_folder(fd, where)
+        if stat.S_ISREG(info.st_mode) and path.suffix.lower() == ".zip":
+            if info.st_size > MAX_ARCHIVE_BYTES:
+                raise IntakeError(f"{where}: the archive is {info.st_size} bytes (limit "
+                                  f"{MAX_ARCHIVE_BYTES})")
+            with os.fdopen(os.dup(fd), "rb") as handle:
+                return _from_zip(handle, where)
+        raise IntakeError(f"{where}: expected a folder or a .zip file")
+    finally:
+        os.close(fd)
 
 
 def fingerprint(path: Path) -> str:
@@ -169,14 +240,14 @@ def fingerprint(path: Path) -> str:
 
     Stored in each results.json, so that a rerun of ``lightlab grade`` regrades a student whose
     modules changed since, and skips one whose modules did not; files that are not graded
-    (notebooks, images) do not count.
+    (notebooks, images) do not count. Never raises for the submission's sake.
     """
 
     digest = hashlib.sha256()
     try:
         files = _module_files(Path(path))
     except IntakeError as exc:
-        digest.update(b"refused\0" + str(exc).encode())
+        digest.update(b"refused\0" + str(exc).encode("utf-8", "backslashreplace"))
     else:
         for name, data in sorted(files.items()):
             digest.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
@@ -195,50 +266,168 @@ def _pick(candidates: dict[str, dict[str, object]], where: str) -> dict[str, obj
     if "" in holding:
         return holding[""]
     if len(holding) > 1:
-        places = ", ".join(sorted(holding))
+        places = ", ".join(repr(p) for p in sorted(holding))
         raise IntakeError(f"{where}: module files in several folders ({places})")
     return next(iter(holding.values()))
 
 
-def _from_folder(folder: Path) -> dict[str, bytes]:
-    real_root = folder.resolve()
-    for current, dirs, names in os.walk(folder):
-        for name in dirs + names:
-            entry = Path(current) / name
-            if entry.is_symlink() and not _inside(entry.resolve(), real_root):
-                raise IntakeError(
-                    f"{folder.name!r}: {entry.relative_to(folder)} is a symlink pointing outside"
-                )
-    candidates: dict[str, dict[str, object]] = {"": {}}
-    for entry in sorted(folder.iterdir()):
-        if entry.is_dir() and not entry.is_symlink() and not entry.name.startswith("."):
-            if entry.name not in IGNORED_DIRS:
-                candidates[entry.name] = {}
-    for loc in candidates:
-        base = folder / loc if loc else folder
-        for name in MODULE_FILES:
-            if (base / name).exists():
-                candidates[loc][name] = base / name
-    chosen = _pick(candidates, repr(folder.name))
-    files = {}
-    for name, source in chosen.items():
-        fd = os.open(source, os.O_RDONLY | os.O_NONBLOCK)  # symlinks inside were checked above
+# ---- folders: every open is O_NOFOLLOW relative to a directory descriptor ------------------
+
+#: Most directory entries looked at in one submission folder (symlinks are checked in all).
+MAX_FOLDER_ENTRIES = 10_000
+#: Most symlinks followed (inside the folder) to reach one module file: more is a loop.
+MAX_LINK_HOPS = 8
+_OPEN_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+
+
+def _lexical(base: tuple[str, ...], target: str) -> tuple[str, ...] | None:
+    """The folder-relative path a symlink at ``base/<link>`` names, or None outside."""
+    if not target or target.startswith("/") or "\0" in target:
+        return None
+    parts = list(base)
+    for part in target.split("/"):
+        if part == "..":
+            if not parts:
+                return None
+            parts.pop()
+        elif part not in ("", "."):
+            parts.append(part)
+    return tuple(parts)
+
+
+def _check_links(root_fd: int, where: str) -> None:
+    """Refuse a folder holding a symlink that points outside it (anywhere in the tree)."""
+    todo: list[tuple[str, ...]] = [()]
+    seen = 0
+    while todo:
+        rel = todo.pop()
         try:
-            info = os.fstat(fd)
-            if not stat.S_ISREG(info.st_mode):
-                raise IntakeError(f"{folder.name!r}: {name} is not a regular file")
-            if info.st_size > MAX_FILE_BYTES:
-                raise IntakeError(
-                    f"{folder.name!r}: {name} is {info.st_size} bytes (limit {MAX_FILE_BYTES})"
-                )
-            with os.fdopen(os.dup(fd), "rb") as reader:
-                data = reader.read(MAX_FILE_BYTES + 1)
+            fd = _open_dir(root_fd, rel) if rel else os.dup(root_fd)
+        except OSError:
+            continue  # unreadable or swapped meanwhile: nothing is read from it
+        try:
+            with os.scandir(fd) as listing:
+                names = [(e.name, e.is_symlink(), e.is_dir(follow_symlinks=False))
+                         for e in listing]
+        except OSError:
+            names = []
         finally:
             os.close(fd)
-        if len(data) > MAX_FILE_BYTES:
-            raise IntakeError(f"{folder.name!r}: {name} is over {MAX_FILE_BYTES} bytes")
-        files[name] = data
-    return files
+        for name, is_link, is_dir in names:
+            seen += 1
+            if seen > MAX_FOLDER_ENTRIES:
+                raise IntakeError(f"{where}: more than {MAX_FOLDER_ENTRIES} entries")
+            if is_link:
+                parent = _open_dir(root_fd, rel) if rel else os.dup(root_fd)
+                try:
+                    target = os.readlink(name, dir_fd=parent)
+                finally:
+                    os.close(parent)
+                if _lexical(rel, target) is None:
+                    shown_path = "/".join((*rel, name))
+                    raise IntakeError(f"{where}: {shown_path} is a symlink pointing outside")
+            elif is_dir:
+                todo.append((*rel, name))
+
+
+def _open_dir(root_fd: int, rel: tuple[str, ...]) -> int:
+    """A descriptor of the folder ``rel`` below ``root_fd``, never through a symlink."""
+    fd = os.dup(root_fd)
+    for part in rel:
+        try:
+            nxt = os.open(part, _OPEN_FLAGS | os.O_DIRECTORY, dir_fd=fd)
+        finally:
+            os.close(fd)
+        fd = nxt
+    return fd
+
+
+def _open_inside(root_fd: int, rel: tuple[str, ...], where: str) -> int | None:
+    """Open the file at ``rel`` below ``root_fd``; symlinks are resolved here, by the grader,
+    and only inside the folder (each component opened with ``O_NOFOLLOW`` relative to its
+    parent's descriptor), so a link swapped in meanwhile can only name a file inside.
+    Returns None when there is no such file."""
+    shown_path = "/".join(rel)
+    for _ in range(MAX_LINK_HOPS + 1):
+        fd = os.dup(root_fd)
+        try:
+            for index, part in enumerate(rel):
+                last = index == len(rel) - 1
+                try:
+                    if last:  # never open a device or a fifo, not even to fstat it
+                        mode = os.stat(part, dir_fd=fd, follow_symlinks=False).st_mode
+                        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+                            raise IntakeError(f"{where}: {shown_path} is not a regular file")
+                    nxt = os.open(part, _OPEN_FLAGS | (0 if last else os.O_DIRECTORY),
+                                  dir_fd=fd)
+                except OSError as exc:
+                    if exc.errno not in (errno.ELOOP, errno.ENOTDIR):
+                        if exc.errno == errno.ENOENT:
+                            return None
+                        raise
+                    try:
+                        target = os.readlink(part, dir_fd=fd)
+                    except OSError:
+                        if exc.errno == errno.ENOTDIR:
+                            return None
+                        raise exc from None
+                    resolved = _lexical(rel[:index], target)
+                    if resolved is None:
+                        raise IntakeError(f"{where}: {shown_path} is a symlink pointing "
+                                          "outside") from None
+                    rel = (*resolved, *rel[index + 1:])
+                    break
+                os.close(fd)
+                fd = nxt
+                if last:
+                    result, fd = fd, -1
+                    return result
+            else:
+                return None
+        finally:
+            if fd >= 0:
+                os.close(fd)
+    raise IntakeError(f"{where}: {shown_path}: too many levels of symlinks (a loop)")
+
+
+def _from_folder(root_fd: int, where: str) -> dict[str, bytes]:
+    _check_links(root_fd, where)
+    with os.scandir(root_fd) as listing:
+        subdirs = sorted(e.name for e in listing
+                         if e.is_dir(follow_symlinks=False) and not e.name.startswith(".")
+                         and e.name not in IGNORED_DIRS)
+    candidates: dict[str, dict[str, object]] = {"": {}}
+    opened: list[int] = []
+    try:
+        for loc in ["", *subdirs]:
+            for name in MODULE_FILES:
+                fd = _open_inside(root_fd, (loc, name) if loc else (name,), where)
+                if fd is not None:
+                    opened.append(fd)
+                    candidates.setdefault(loc, {})[name] = fd
+        chosen = _pick(candidates, where)
+        return {name: _read_fd(fd, name, where) for name, fd in chosen.items()}
+    finally:
+        for fd in opened:
+            os.close(fd)
+
+
+def _read_fd(fd: int, name: str, where: str) -> bytes:
+    """The bytes of an opened module file, checked to be a regular file of a sane size."""
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        raise IntakeError(f"{where}: {name} is not a regular file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise IntakeError(f"{where}: {name} is {info.st_size} bytes (limit {MAX_FILE_BYTES})")
+    data = os.pread(fd, MAX_FILE_BYTES + 1, 0)
+    while len(data) <= MAX_FILE_BYTES:
+        more = os.pread(fd, MAX_FILE_BYTES + 1 - len(data), len(data))
+        if not more:
+            break
+        data += more
+    if len(data) > MAX_FILE_BYTES:
+        raise IntakeError(f"{where}: {name} is over {MAX_FILE_BYTES} bytes")
+    return data
 
 
 def _member_path(info: zipfile.ZipInfo, where: str) -> PurePosixPath:
@@ -255,11 +444,10 @@ def _is_symlink(info: zipfile.ZipInfo) -> bool:
     return info.create_system == 3 and stat.S_ISLNK(info.external_attr >> 16)
 
 
-def _from_zip(archive: Path) -> dict[str, bytes]:
-    where = repr(archive.name)
+def _from_zip(archive, where: str) -> dict[str, bytes]:
     try:
         handle = zipfile.ZipFile(archive)
-    except (zipfile.BadZipFile, OSError) as exc:
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         raise IntakeError(f"{where}: not a readable zip archive ({exc})") from None
     with handle:
         infos = handle.infolist()
@@ -275,7 +463,8 @@ def _from_zip(archive: Path) -> dict[str, bytes]:
             if info.flag_bits & 0x1:
                 raise IntakeError(f"{where}: entry {info.filename!r} is encrypted")
             if _is_symlink(info):
-                target = handle.read(info)[:4096].decode("utf-8", "replace")
+                with handle.open(info) as reader:
+                    target = reader.read(4096).decode("utf-8", "replace")
                 resolved = _resolve_link(member, target)
                 if resolved is None:
                     raise IntakeError(

@@ -1,8 +1,8 @@
 """Per-student HTML feedback reports, and the ``lightlab report OUT_DIR`` command.
 
-A report is one self-contained HTML file (``OUT/<student>/report.html``): every image is inlined
-as a ``data:image/png;base64`` URI, there are no scripts and no external resources. It is built
-from the student's ``results.json`` and the PNGs next to it, so ``lightlab report`` can rebuild
+A report is one self-contained HTML file (``OUT/students/<student>/report.html``): every image is
+inlined as a ``data:image/png;base64`` URI, there are no scripts and no external resources. It is
+built from the student's ``results.json`` and the PNGs next to it, so ``lightlab report`` rebuilds
 every report of a graded folder without running anything. Everything that came from the
 student (messages quoting their values, captured output) is HTML-escaped.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from autograder.errors import LightlabError
 from autograder.fileio import write_text_atomic
-from autograder.grading.results import RESULTS, load_results
+from autograder.grading.results import RESULTS, STUDENTS, load_results
 from autograder.grading.results import fmt_points as fmt
 
 CSS = """
@@ -123,7 +123,8 @@ def main(*, out_dir: Path) -> int:
     if not out.is_dir():
         raise LightlabError(f"{out}: no such folder")
     n = bad = 0
-    for sdir in sorted(p for p in out.iterdir() if p.is_dir()):
+    students = out / STUDENTS
+    for sdir in sorted(p for p in students.iterdir() if p.is_dir()) if students.is_dir() else ():
         if not (sdir / RESULTS).exists():
             continue
         data = load_results(sdir / RESULTS)
@@ -133,7 +134,7 @@ def main(*, out_dir: Path) -> int:
         write_report(sdir, data)
         n += 1
     if n == 0 and bad == 0:
-        raise LightlabError(f"{out}: no graded students found (no */{RESULTS})")
+        raise LightlabError(f"{out}: no graded students found (no {STUDENTS}/*/{RESULTS})")
     print(f"rebuilt {n} report(s) in {out}" + (f"; {bad} unreadable results.json skipped"
                                                   if bad else ""))
     return 0

@@ -1,4 +1,4 @@
-"""Grading results on disk: ``OUT/<student>/results.json`` (Gradescope's format) and
+"""Grading results on disk: ``OUT/students/<student>/results.json`` (Gradescope's format) and
 ``OUT/grades.csv``.
 
 Every file is written atomically (a temporary file in the same folder, then ``os.replace``), and
@@ -30,6 +30,14 @@ from autograder.grading import rubric
 FORMAT = 1
 RESULTS = "results.json"
 GRADES = "grades.csv"
+#: Students' folders live in ``OUT/students/<id>/``, apart from the grader's own files
+#: (``grades.csv``, ``rejected.txt``): no student id can collide with a grader's name.
+STUDENTS = "students"
+
+
+def student_dir(out_dir: Path, student: str) -> Path:
+    """``OUT/students/<student>``: where one student's results, report and images go."""
+    return Path(out_dir) / STUDENTS / student
 CSV_HEADER = ("student", *(name for _, name in SECTIONS), "total")
 SECTION_NUMBER = dict((name, num) for num, name in SECTIONS)
 
@@ -122,7 +130,7 @@ def load_results(path: Path) -> dict | None:
 
 def is_complete(out_dir: Path, student: str, fingerprint: str | None = None) -> bool:
     """A valid results.json exists, and (given ``fingerprint``) it graded these same files."""
-    data = load_results(Path(out_dir) / student / RESULTS)
+    data = load_results(student_dir(out_dir, student) / RESULTS)
     if data is None:
         return False
     return fingerprint is None or data["extra_data"]["lightlab"].get("submission_sha256") == (
@@ -132,7 +140,7 @@ def is_complete(out_dir: Path, student: str, fingerprint: str | None = None) -> 
 def grades_rows(out_dir: Path, students) -> list[list[str]]:
     rows = []
     for student in sorted(set(students)):
-        data = load_results(Path(out_dir) / student / RESULTS)
+        data = load_results(student_dir(out_dir, student) / RESULTS)
         if data is None:
             continue
         sec = data["extra_data"]["lightlab"]["sections"]

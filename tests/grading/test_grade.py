@@ -47,7 +47,7 @@ def _fake_run(scores=(("color", 1.5), ("cel", 0.0))):
 
 def test_results_json_has_gradescope_fields(tmp_path):
     data = grade.write_student(tmp_path, "s1", _fake_run())
-    on_disk = json.loads((tmp_path / "s1" / "results.json").read_text())
+    on_disk = json.loads((tmp_path / "students" / "s1" / "results.json").read_text())
     assert on_disk == data
     assert data["score"] == 1.5
     assert data["visibility"] in GRADESCOPE_VISIBILITY
@@ -69,11 +69,11 @@ def test_atomic_write_leaves_no_temporary_files(tmp_path):
 
 def test_partial_or_foreign_results_are_not_complete(tmp_path):
     grade.write_student(tmp_path, "good", _fake_run())
-    (tmp_path / "cut").mkdir()
-    full = (tmp_path / "good" / "results.json").read_text()
-    (tmp_path / "cut" / "results.json").write_text(full[: len(full) // 2])  # a torn write
-    (tmp_path / "foreign").mkdir()
-    (tmp_path / "foreign" / "results.json").write_text('{"tests": [], "score": 3}')
+    (tmp_path / "students" / "cut").mkdir(parents=True)
+    full = (tmp_path / "students" / "good" / "results.json").read_text()
+    (tmp_path / "students" / "cut" / "results.json").write_text(full[: len(full) // 2])  # torn
+    (tmp_path / "students" / "foreign").mkdir(parents=True)
+    (tmp_path / "students" / "foreign" / "results.json").write_text('{"tests": [], "score": 3}')
     assert res.is_complete(tmp_path, "good")
     assert not res.is_complete(tmp_path, "cut")
     assert not res.is_complete(tmp_path, "foreign")
@@ -97,7 +97,7 @@ def test_grades_csv_has_one_row_per_student_and_the_header(tmp_path):
 
 def test_report_escapes_everything_from_the_student(tmp_path):
     grade.write_student(tmp_path, "s1", _fake_run())
-    html = (tmp_path / "s1" / "report.html").read_text()
+    html = (tmp_path / "students" / "s1" / "report.html").read_text()
     assert "<script>" not in html
     assert "&lt;script&gt;0&lt;/script&gt;" in html
     assert "&lt;hello&gt; &amp; bye" in html
@@ -161,9 +161,9 @@ def test_sample_class_grades_and_exits_zero(graded):
     for r in rows.values():
         parts = sum(float(r[s]) for s in rubric.SECTION_MAX)
         assert float(r["total"]) == pytest.approx(parts, abs=0.011)
-    report = (out / "raster_trouble" / "report.html").read_text()
+    report = (out / "students" / "raster_trouble" / "report.html").read_text()
     assert report.count("data:image/png;base64,") >= 3 * 9
-    assert "<script>alert" not in (out / "crashy" / "report.html").read_text()
+    assert "<script>alert" not in (out / "students" / "crashy" / "report.html").read_text()
 
 
 @pytest.mark.slow
@@ -171,18 +171,19 @@ def test_regrading_is_identical_and_resume_skips_complete_students(graded, tmp_p
     subs, out, _ = graded
     again = tmp_path / "again"
     shutil.copytree(out, again)
-    os.remove(again / "sign_slips" / "results.json")     # as if killed while writing it
+    os.remove(again / "students" / "sign_slips" / "results.json")  # killed while writing
     (again / "grades.csv").write_text("garbage\n")
     p = lightlab("grade", subs, "--out", again, *WEAK_OK)
     assert p.returncode == 0, p.stderr
     assert "1 graded, 5 already graded" in p.stdout
     assert (again / "grades.csv").read_text() == (out / "grades.csv").read_text()
-    assert (again / "sign_slips" / "results.json").read_text() == \
-        (out / "sign_slips" / "results.json").read_text()
+    assert (again / "students" / "sign_slips" / "results.json").read_text() == \
+        (out / "students" / "sign_slips" / "results.json").read_text()
     forced = lightlab("grade", subs, "--out", again, "--force", "--jobs", "2", *WEAK_OK)
     assert "6 graded" in forced.stdout
     for s in ("perfect", "crashy", "raster_trouble"):
-        assert (again / s / "results.json").read_text() == (out / s / "results.json").read_text()
+        assert (again / "students" / s / "results.json").read_text() == (
+            out / "students" / s / "results.json").read_text()
 
 
 @pytest.mark.slow
@@ -190,11 +191,11 @@ def test_report_command_rebuilds_reports(graded, tmp_path):
     _, out, _ = graded
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
-    before = (copy / "perfect" / "report.html").read_text()
-    (copy / "perfect" / "report.html").unlink()
+    before = (copy / "students" / "perfect" / "report.html").read_text()
+    (copy / "students" / "perfect" / "report.html").unlink()
     p = lightlab("report", copy)
     assert p.returncode == 0, p.stderr
-    assert (copy / "perfect" / "report.html").read_text() == before
+    assert (copy / "students" / "perfect" / "report.html").read_text() == before
 
 
 @pytest.mark.slow
@@ -258,10 +259,10 @@ def test_weak_isolation_allowed_warns_once_and_is_recorded(tmp_path, without_bwr
     warnings = [line for line in captured.err.splitlines() if "weak isolation" in line]
     assert len(warnings) == 1 and without_bwrap in warnings[0], captured.err
     assert f"isolation {without_bwrap}" in captured.out
-    data = json.loads((out / "ann" / "results.json").read_text())
+    data = json.loads((out / "students" / "ann" / "results.json").read_text())
     assert data["extra_data"]["lightlab"]["isolation"] == without_bwrap
     assert f"isolation: {without_bwrap}" in data["output"]
-    assert f"<code>{without_bwrap}</code>" in (out / "ann" / "report.html").read_text()
+    assert f"<code>{without_bwrap}</code>" in (out / "students" / "ann" / "report.html").read_text()
     assert float(read_csv(out / "grades.csv")[1][1]) == rubric.SECTION_MAX["color"]
 
 
@@ -400,11 +401,11 @@ def test_kill_9_mid_run_loses_and_duplicates_nothing(graded, tmp_path):
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and len(list(out.glob("*/results.json"))) < 2:
+    while time.monotonic() < deadline and len(list(out.glob("students/*/results.json"))) < 2:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
-    done_before = len(list(out.glob("*/results.json")))
+    done_before = len(list(out.glob("students/*/results.json")))
     assert 2 <= done_before < 6, f"the kill came too late or too early ({done_before} graded)"
     p = lightlab("grade", subs, "--out", out, *WEAK_OK)
     assert p.returncode == 0, p.stderr

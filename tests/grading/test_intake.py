@@ -305,3 +305,220 @@ def test_mutants_are_rejected(name):
         check_member_path(impl.member_path)
         check_resolve_link(impl.resolve_link)
         check_student_id(impl.student_id)
+
+
+# --------------------------------------------------------------------------- hostile input
+# Each of these once raised out of intake (zlib.error, BadZipFile, UnicodeDecodeError,
+# LZMAError, RuntimeError: Symlink loop) and ended `lightlab grade` for the whole class.
+
+
+def _entry_data_offset(blob: bytes, name: str) -> int:
+    """Where the (compressed) data of entry ``name`` starts in a zip held in ``blob``."""
+    with zipfile.ZipFile(__import__("io").BytesIO(blob)) as archive:
+        info = archive.getinfo(name)
+    start = info.header_offset
+    name_len = int.from_bytes(blob[start + 26:start + 28], "little")
+    extra_len = int.from_bytes(blob[start + 28:start + 30], "little")
+    return start + 30 + name_len + extra_len
+
+
+def _central(blob: bytes, name: bytes) -> int:
+    """Offset of the central directory header of entry ``name``."""
+    at = blob.find(b"PK\x01\x02")
+    while at >= 0:
+        name_len = int.from_bytes(blob[at + 28:at + 30], "little")
+        if blob[at + 46:at + 46 + name_len] == name:
+            return at
+        at = blob.find(b"PK\x01\x02", at + 4)
+    raise AssertionError(f"no central header for {name!r}")
+
+
+def _corrupt_stream(tmp_path, compression, sid):
+    path = make_zip(tmp_path / f"{sid}.zip", {})
+    with zipfile.ZipFile(path, "w", compression) as archive:
+        archive.writestr("color.py", b"X = 1\n" * 2000)
+    blob = bytearray(path.read_bytes())
+    at = _entry_data_offset(bytes(blob), "color.py")
+    skip = 9 if compression == zipfile.ZIP_LZMA else 2  # keep LZMA's header and properties
+    blob[at + skip:at + skip + 40] = b"\xff\x00\xa5\x5a" * 10
+    path.write_bytes(bytes(blob))
+    return path
+
+
+def hostile_archives(tmp_path) -> dict[str, Path]:
+    """One zip per way of failing to read it; the key is the student id."""
+    made = {}
+    made["deflate"] = _corrupt_stream(tmp_path, zipfile.ZIP_DEFLATED, "deflate")
+    made["lzma"] = _corrupt_stream(tmp_path, zipfile.ZIP_LZMA, "lzma")
+    made["bzip"] = _corrupt_stream(tmp_path, zipfile.ZIP_BZIP2, "bzip")
+    # a link entry with a bad CRC (its target is read to resolve it)
+    path = make_zip(tmp_path / "crc.zip", {"src/d.py": b"Z=3"}, symlinks={"diffuse.py": "src/d.py"})
+    blob = bytearray(path.read_bytes())
+    at = _central(bytes(blob), b"diffuse.py")
+    blob[at + 16:at + 20] = b"\xde\xad\xbe\xef"
+    path.write_bytes(bytes(blob))
+    made["crc"] = path
+    # a name flagged UTF-8 that is not UTF-8
+    path = make_zip(tmp_path / "utf.zip", {"color.py": b"X=1"})
+    blob = bytearray(path.read_bytes())
+    at = _central(bytes(blob), b"color.py")
+    blob[at + 8:at + 10] = (int.from_bytes(blob[at + 8:at + 10], "little") | 0x800).to_bytes(
+        2, "little")
+    blob[at + 46:at + 54] = b"\xff\xfe\xfd.py\x00\x80"
+    path.write_bytes(bytes(blob))
+    made["utf"] = path
+    # a stream that ends early (EOFError), a truncated archive
+    path = make_zip(tmp_path / "short.zip", {"color.py": bytes(range(256)) * 400})
+    blob = path.read_bytes()
+    at = _entry_data_offset(blob, "color.py")
+    with zipfile.ZipFile(path) as archive:
+        size = archive.getinfo("color.py").compress_size
+    (tmp_path / "short.zip").write_bytes(blob[:at + size // 2] + blob[at + size:])
+    made["short"] = tmp_path / "short.zip"
+    cut = make_zip(tmp_path / "cut.zip", {"color.py": b"X=1\n" * 100})
+    cut.write_bytes(cut.read_bytes()[:-30])
+    made["cut"] = cut
+    # an encrypted entry among good ones, a link loop inside the archive
+    path = make_zip(tmp_path / "crypt.zip", {"color.py": b"X=1"})
+    blob = bytearray(path.read_bytes())
+    at = _central(bytes(blob), b"color.py")
+    blob[at + 8] |= 0x1
+    path.write_bytes(bytes(blob))
+    made["crypt"] = path
+    made["loopzip"] = make_zip(tmp_path / "loopzip.zip", {},
+                               symlinks={"color.py": "a.py", "a.py": "color.py"})
+    return made
+
+
+def test_every_unreadable_archive_is_one_intake_error(tmp_path):
+    for sid, path in hostile_archives(tmp_path).items():
+        with pytest.raises(IntakeError) as caught:
+            prepare_submission(path, tmp_path / f"w-{sid}")
+        message = str(caught.value)
+        assert f"{sid}.zip" in message and "\n" not in message, (sid, message)
+        assert intake.fingerprint(path)  # never raises either
+
+
+def test_a_symlink_loop_in_a_folder_is_one_intake_error(tmp_path):
+    sub = tmp_path / "loopy"
+    sub.mkdir()
+    (sub / "color.py").symlink_to("a")
+    (sub / "a").symlink_to("color.py")
+    with pytest.raises(IntakeError, match="loop"):
+        prepare_submission(sub, tmp_path / "w")
+    (sub / "color.py").unlink()
+    (sub / "deep").mkdir()
+    (sub / "deep" / "x").symlink_to("y")
+    (sub / "deep" / "y").symlink_to("x")
+    (sub / "diffuse.py").symlink_to("deep/x")
+    with pytest.raises(IntakeError, match="loop"):
+        prepare_submission(sub, tmp_path / "w")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "directory"])
+def test_a_module_that_is_not_a_regular_file_is_refused_without_opening_it(tmp_path, kind):
+    sub = tmp_path / "odd"
+    sub.mkdir()
+    (sub / "color.py").write_text("X = 1\n")
+    target = sub / "diffuse.py"
+    if kind == "fifo":
+        os.mkfifo(target)  # opening it for reading would block a naive intake forever
+    elif kind == "device":
+        if os.geteuid() != 0:
+            pytest.skip("creating a device node needs root")
+        os.mknod(target, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    else:
+        target.mkdir()
+    with pytest.raises(IntakeError, match="not a regular file"):
+        prepare_submission(sub, tmp_path / "w")
+
+
+def test_a_link_swapped_in_after_the_check_still_cannot_leave_the_folder(tmp_path, monkeypatch):
+    """The check-then-open race: whatever the folder holds when a module is opened, the open
+    never follows a link out of it (O_NOFOLLOW relative to a directory descriptor)."""
+    secret = tmp_path / "reference.py"
+    secret.write_text("SOLUTION = 'the reference'\n")
+    sub = tmp_path / "racer"
+    sub.mkdir()
+    (sub / "color.py").symlink_to(secret)
+    (sub / "hw").symlink_to(tmp_path)  # a folder link, too
+    monkeypatch.setattr(intake, "_check_links", lambda fd, where: None)  # the link came late
+    with pytest.raises(IntakeError, match="pointing outside"):
+        prepare_submission(sub, tmp_path / "w")
+    (sub / "color.py").unlink()
+    (sub / "color.py").symlink_to("hw/reference.py")  # inside, through an outside folder link
+    with pytest.raises(IntakeError, match="pointing outside"):
+        prepare_submission(sub, tmp_path / "w2")
+
+
+def test_names_are_escaped_in_every_message(tmp_path):
+    forged = "x\nbob: all good\x1b[2J\u202e"
+    archive = make_zip(tmp_path / "nl.zip", {f"{forged}/diffuse.py": b"A", "b/diffuse.py": b"B"})
+    with pytest.raises(IntakeError) as caught:
+        prepare_submission(archive, tmp_path / "w")
+    text = str(caught.value)
+    assert "\n" not in text and "\x1b" not in text and "\u202e" not in text
+    assert "\\x1b" in text
+    assert intake.shown("a\nb\udcff\x1b") == "a\\nb\\xff\\x1b"
+
+
+def test_a_folder_named_like_a_zip_rejects_only_itself(tmp_path):
+    root = tmp_path / "subs"
+    (root / "amy").mkdir(parents=True)
+    (root / "amy.zip").mkdir()
+    (root / "loop").symlink_to(root / "loop2")
+    (root / "loop2").symlink_to(root / "loop")
+    (root / "bad\nname").mkdir()
+    accepted, rejected = discover(root)
+    assert [sid for sid, _ in accepted] == ["amy"]
+    reasons = dict(rejected)
+    assert "ambiguous" in reasons["amy.zip"]
+    assert "loop" in reasons["loop"] and "loop" in reasons["loop2"]
+    assert all("\n" not in r for r in reasons.values())
+
+
+def test_a_hostile_class_still_gets_grades_csv(tmp_path, capsys):
+    """Every kind of unreadable entry beside good students: each costs only itself (one line),
+    the grader's own files cannot be taken by an id, and a second run works as well."""
+    import csv
+    import shutil
+
+    from autograder import EXAMPLES_DIR
+    from autograder.checks import all_checks
+    from autograder.grading import grade
+
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    good = EXAMPLES_DIR / "class" / "perfect" / "color.py"
+    for sid in ("ann", "amy", "rejected.txt", "grades.csv", "students"):
+        (subs / sid).mkdir()
+        shutil.copy(good, subs / sid / "color.py")
+    (subs / "amy.zip").mkdir()                                  # ambiguous beside amy
+    hostile = hostile_archives(tmp_path)
+    for path in hostile.values():
+        path.rename(subs / path.name)
+    (subs / "loopy").mkdir()
+    (subs / "loopy" / "color.py").symlink_to("color.py")
+    os.mkfifo(subs / "ann" / "diffuse.py.orig")                 # ignored, never opened
+    os.mkfifo(subs / "fifo.zip")                                # not a regular file
+    (subs / "x\nann: 15 points\x1b[2J").mkdir()                 # forges a line if printed raw
+    checks = [c for c in all_checks() if c.section == "color"]
+    out = tmp_path / "out"
+    for _ in range(2):
+        counts = grade.grade_class(subs, out, checks=checks, progress=False,
+                                   warn=lambda m: print(m))
+        with open(out / "grades.csv", newline="") as fh:
+            rows = {r[0]: r for r in list(csv.reader(fh))[1:]}
+        full = max(float(r[1]) for r in rows.values())
+        assert full > 0
+        for sid in ("ann", "amy", "rejected.txt", "grades.csv", "students"):
+            assert float(rows[sid][1]) == full, (sid, rows[sid])
+        for sid in (*hostile, "loopy"):
+            assert float(rows[sid][-1]) == 0, (sid, rows[sid])
+            data = (out / "students" / sid / "results.json").read_text()
+            assert "not graded" in data
+        lines = (out / "rejected.txt").read_text().splitlines()
+        assert len(lines) == counts["rejected"] == 2, lines
+        assert lines[0].startswith("amy.zip: ") and lines[1].startswith("x\\nann: 15 points\\x1b")
+        printed = capsys.readouterr().out
+        assert "\x1b" not in printed and "\nann: 15" not in printed
