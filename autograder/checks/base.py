@@ -254,6 +254,10 @@ class Case:
     #: the contract says this (degenerate) input gives no warning; the case enforces it
     no_warning: bool = False
     judge: Callable[[object], None] | None = None
+    #: the principal case of its function in the check: an ordinary, non-degenerate input.
+    #: The other cases of the same function (zeros, l = -v, grazing light, the extremes) earn
+    #: their share only when every principal case of that function passes (rubric, "Scoring")
+    principal: bool = False
 
     @property
     def compares(self) -> bool:
@@ -292,11 +296,29 @@ def expect_no_warning(result, what: str) -> None:
 
 def close_case(label: str, call, expected, *, index: int = 0, no_warning: bool = False,
                kind: str = "f", rtol: float | None = None, atol: float | None = None,
-               dtype64: bool = True) -> Case:
+               dtype64: bool = True, principal: bool = False) -> Case:
     """A comparing :class:`Case`: returned value ``index`` must match ``expected`` (see
     expect_array) and, with ``no_warning``, the call must raise no warning."""
     return Case(label, call, expected, index=index, kind=kind, rtol=rtol, atol=atol,
-                dtype64=dtype64, no_warning=no_warning)
+                dtype64=dtype64, no_warning=no_warning, principal=principal)
+
+
+def case_function(case: Case) -> str:
+    """The student function a case calls (cases of one function share its principal case)."""
+    return getattr(case.call, "function", "") or ""
+
+
+def credited(cases: Sequence[Case], passed: Sequence[bool]) -> list[bool]:
+    """Which passing cases earn their share: a case of function f counts only when every
+    principal case of f passes, so an answer that is right only on the degenerate inputs
+    (zeros, ones, its input handed back) earns nothing."""
+    ok_fn: dict[str, bool] = {}
+    for case, p in zip(cases, passed, strict=True):
+        if case.principal:
+            f = case_function(case)
+            ok_fn[f] = ok_fn.get(f, True) and bool(p)
+    return [bool(p) and ok_fn.get(case_function(c), True)
+            for c, p in zip(cases, passed, strict=True)]
 
 
 def cases_plan(cases: Sequence[Case]) -> Plan:
@@ -304,18 +326,23 @@ def cases_plan(cases: Sequence[Case]) -> Plan:
     cases = tuple(cases)
 
     def evaluate(results):
-        failures = []
+        failures, passed = [], []
         for case, res in zip(cases, results, strict=True):
             try:
                 case.run(res)
+                passed.append(True)
             except Fail as exc:
                 failures.append(str(exc))
-        passed = len(cases) - len(failures)
+                passed.append(False)
         if not failures:
             return Outcome(1.0, f"all {len(cases)} cases correct")
+        earned = credited(cases, passed)
+        gated = sum(passed) - sum(earned)
         shown = "; ".join(failures[:3])
         more = f" (and {len(failures) - 3} more)" if len(failures) > 3 else ""
-        return Outcome(passed / len(cases), f"{passed} of {len(cases)} cases correct. "
-                                            f"{shown}{more}")
+        note = (f" The main case fails, so the {gated} edge case(s) that pass earn nothing."
+                if gated else "")
+        return Outcome(sum(earned) / len(cases), f"{sum(passed)} of {len(cases)} cases "
+                                                 f"correct.{note} {shown}{more}")
 
     return Plan(tuple(c.call for c in cases), evaluate, cases)

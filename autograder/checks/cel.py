@@ -25,7 +25,7 @@ def _outline_mask():
                    Call("outline_mask", (up, vs, 0.2)), np.array([True, True, False, False]),
                    kind="b"),
         close_case("outline_mask on (4, 6, 3), width 0.3", Call("outline_mask", (n, v, 0.3)),
-                   ref.outline_mask(n, v, 0.3), kind="b"),
+                   ref.outline_mask(n, v, 0.3), kind="b", principal=True),
         close_case("outline_mask with the default width", Call("outline_mask", (n, v)),
                    ref.outline_mask(n, v), kind="b"),
     ])
@@ -43,7 +43,7 @@ def _tone_index():
         close_case("tone_index(1.0, 2) is 1 (capped)", Call("tone_index", (1.0, 2)),
                    np.array(1), kind="iu"),
         close_case("tone_index on (3, 4, 5), 4 tones", Call("tone_index", (nd, 4)),
-                   ref.tone_index(nd, 4), kind="iu"),
+                   ref.tone_index(nd, 4), kind="iu", principal=True),
         close_case("tone_index with 1 tone is always 0", Call("tone_index", (nd, 1)),
                    np.zeros(nd.shape, int), kind="iu"),
     ])
@@ -57,7 +57,8 @@ def _cel_shade():
     kw = dict(albedo=albedo, n_tones=4, width=0.3, line_color=np.array([0.1, 0.2, 0.3]))
     return cases_plan([
         close_case("cel_shade on (5, 6, 3) buffers, 4 tones, width 0.3",
-                   Call("cel_shade", (n, l, v), kw), ref.cel_shade(n, l, v, **kw)),
+                   Call("cel_shade", (n, l, v), kw), ref.cel_shade(n, l, v, **kw),
+                   principal=True),
         close_case("cel_shade with the defaults",
                    Call("cel_shade", (n, l, v), {"albedo": albedo}),
                    ref.cel_shade(n, l, v, albedo=albedo)),

@@ -26,7 +26,7 @@ def _scale_rgb_chapter():
     # the chapter's own numbers (independent of the reference)
     return cases_plan([
         close_case("scale_rgb((124, 12, 64), 2)", Call("scale_rgb", ((124, 12, 64), 2)),
-                   np.array([248, 24, 128]), kind="iu"),
+                   np.array([248, 24, 128]), kind="iu", principal=True),
         close_case("scale_rgb((200, 100, 50), 2)", Call("scale_rgb", ((200, 100, 50), 2)),
                    np.array([255, 200, 100]), kind="iu"),
     ])
@@ -42,7 +42,7 @@ def _scale_rgb_rounding():
         close_case("scale_rgb((1, 5, 9), 0.5) rounds halves up",
                    Call("scale_rgb", (halves, 0.5)), np.array([1, 3, 5]), kind="iu"),
         close_case(f"scale_rgb(c8 of shape (4, 5, 3), {k})", Call("scale_rgb", (c8, k)),
-                   ref.scale_rgb(c8, k), kind="iu"),
+                   ref.scale_rgb(c8, k), kind="iu", principal=True),
         close_case("scale_rgb(c8, 0) is black", Call("scale_rgb", (c8[0], 0)),
                    np.zeros((5, 3), int), kind="iu"),
     ])
@@ -52,7 +52,8 @@ def _float_cases(fn, name, special, rng, *, shape=(3, 4, 3)):
     nd = rng.uniform(0.0, 1.0, size=shape)
     return [
         close_case(f"{name}({special.tolist()})", Call(name, (special,)), fn(special)),
-        close_case(f"{name} on an array of shape {shape}", Call(name, (nd,)), fn(nd)),
+        close_case(f"{name} on an array of shape {shape}", Call(name, (nd,)), fn(nd),
+                   principal=True),
         # float32 input: float32 or float64 answers are both right; the expected value is the
         # float64 reference on the same (float32-rounded) numbers
         close_case(f"{name} of a float32 array", Call(name, (nd.astype(np.float32),)),
@@ -82,13 +83,13 @@ def _encode_srgb8():
     special = np.array([-1.0, 0.0, 1e-6, 0.0031308, 0.2, 0.5, 1.0, 7.0])
     nd = rng.uniform(-0.2, 1.3, size=(4, 6, 3))
 
-    def uint8_case(name, call, label, expected):
+    def uint8_case(name, call, label, expected, principal=False):
         def judge(res):
             got = value(res, 0, label)
             if got.dtype != np.uint8:
                 raise Fail(f"{label}: expected dtype uint8 (srgb8), got {got.dtype}")
             expect_array(got, expected, kind="u", what=label)
-        return Case(name, call, expected, kind="u", judge=judge)
+        return Case(name, call, expected, kind="u", judge=judge, principal=principal)
 
     return cases_plan([
         uint8_case("encode_srgb8(decode_srgb8(0..255)) == 0..255",
@@ -97,7 +98,7 @@ def _encode_srgb8():
         uint8_case("encode_srgb8 of extremes", Call("encode_srgb8", (special,)),
                    f"encode_srgb8({special.tolist()})", ref.encode_srgb8(special)),
         uint8_case("encode_srgb8 on (4, 6, 3)", Call("encode_srgb8", (nd,)),
-                   "encode_srgb8 on an array of shape (4, 6, 3)", ref.encode_srgb8(nd)),
+                   "encode_srgb8 on an array of shape (4, 6, 3)", ref.encode_srgb8(nd), True),
     ])
 
 
@@ -109,7 +110,8 @@ def _decode_srgb8():
     codes = np.arange(256)
     nd = rng.integers(0, 256, size=(2, 5, 3)).astype(np.uint8)
     return cases_plan([
-        close_case("decode_srgb8(0..255)", Call("decode_srgb8", (codes,)), ref.decode_srgb8(codes)),
+        close_case("decode_srgb8(0..255)", Call("decode_srgb8", (codes,)), ref.decode_srgb8(codes),
+                   principal=True),
         close_case("decode_srgb8 of a uint8 array (2, 5, 3)", Call("decode_srgb8", (nd,)),
                    ref.decode_srgb8(nd)),
     ])
@@ -124,7 +126,8 @@ def _luminance():
         close_case("luminance of pure red, green, blue and white",
                    Call("luminance", (np.vstack([np.eye(3), np.ones(3)]),)),
                    np.array([0.2126, 0.7152, 0.0722, 1.0])),
-        close_case("luminance on (3, 4, 3)", Call("luminance", (nd,)), nd @ weights),
+        close_case("luminance on (3, 4, 3)", Call("luminance", (nd,)), nd @ weights,
+                   principal=True),
     ])
 
 
@@ -141,7 +144,7 @@ def _brighten():
                    Call("brighten", ((200, 100, 50), 2)), ref.brighten((200, 100, 50), 2),
                    kind="iu"),
         close_case(f"brighten(c8 of shape (6, 3), {k})", Call("brighten", (c8, k)),
-                   ref.brighten(c8, k), kind="iu"),
+                   ref.brighten(c8, k), kind="iu", principal=True),
         close_case("brighten(c8, 1) leaves colours unchanged", Call("brighten", (c8, 1.0)),
                    c8, kind="iu"),
     ])

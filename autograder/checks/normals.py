@@ -26,7 +26,7 @@ from solutions import normals as ref
 S = "normals"
 
 
-def _unit_angle_case(label, call, expected):
+def _unit_angle_case(label, call, expected, principal=False):
     """Pass when the returned unit normals point within rubric.NORMAL_ANGLE_TOL_RAD of expected."""
 
     def judge(res):
@@ -44,7 +44,7 @@ def _unit_angle_case(label, call, expected):
                        f"(expected {np.round(expected.reshape(-1, 3)[i], 9).tolist()}, got "
                        f"{np.round(g.reshape(-1, 3)[i], 9).tolist()})")
 
-    return Case(label, call, expected, judge=judge)
+    return Case(label, call, expected, judge=judge, principal=principal)
 
 
 @check(S, "triangle_normal_basic", "triangle_normal: winding, broadcasting, dtype", public=True)
@@ -58,7 +58,7 @@ def _triangle_normal_basic():
         close_case("triangle_normal((0,0,0), (0,1,0), (1,0,0)) (clockwise)",
                    Call("triangle_normal", (o, y, x)), np.array([0.0, 0.0, -1.0])),
         close_case("triangle_normal on (4, 5, 3) points", Call("triangle_normal", tuple(p)),
-                   ref.triangle_normal(*p)),
+                   ref.triangle_normal(*p), principal=True),
         close_case("triangle_normal with one shared vertex broadcast",
                    Call("triangle_normal", (o, p[1], p[2])), ref.triangle_normal(o, p[1], p[2])),
     ])
@@ -75,7 +75,7 @@ def _triangle_normal_degenerate():
         close_case("a degenerate triangle next to a valid one",
                    Call("triangle_normal", (np.zeros((2, 3)), np.array([[1.0, 0, 0], [1, 0, 0]]),
                                             np.array([[0, 1.0, 0], [2, 0, 0]]))),
-                   np.array([[0.0, 0, 1], [0, 0, 0]]), no_warning=True),
+                   np.array([[0.0, 0, 1], [0, 0, 0]]), no_warning=True, principal=True),
     ])
 
 
@@ -93,7 +93,8 @@ def _triangle_normal_precision():
     thin_far = thin + np.array([1e6, 1e6, 1e6])
     return cases_plan([
         _unit_angle_case("unit triangles 1e6..1e8 from the origin",
-                         Call("triangle_normal", tuple(far.transpose(1, 0, 2))), exp_far),
+                         Call("triangle_normal", tuple(far.transpose(1, 0, 2))), exp_far,
+                         principal=True),
         _unit_angle_case("a nearly collinear triangle (height 1e-9)",
                          Call("triangle_normal", tuple(thin)), np.array([0.0, 0, 1])),
         _unit_angle_case("a nearly collinear triangle 1e6 from the origin",
@@ -120,7 +121,7 @@ def _face_normals():
     rv, rf = _random_mesh(rng)
     return cases_plan([
         close_case("face_normals of a jittered icosphere", Call("face_normals", (v, f)),
-                   ref.face_normals(v, f)),
+                   ref.face_normals(v, f), principal=True),
         close_case("face_normals of a random triangle soup", Call("face_normals", (rv, rf)),
                    ref.face_normals(rv, rf)),
     ])
@@ -137,7 +138,7 @@ def _vertex_normals():
         close_case("vertex_normals: a big and a small face meeting at vertex 0, vertex 5 unused",
                    Call("vertex_normals", (v, f)), ref.vertex_normals(v, f), no_warning=True),
         close_case("vertex_normals of a random mesh", Call("vertex_normals", (rv, rf)),
-                   ref.vertex_normals(rv, rf)),
+                   ref.vertex_normals(rv, rf), principal=True),
     ])
 
 
@@ -225,10 +226,10 @@ def judge_orientation(label, vertices, faces_in):
 
 def _orientation_cases(meshes, rng):
     out = []
-    for label, (v, f) in meshes:
+    for k, (label, (v, f)) in enumerate(meshes):
         fin = _scramble(rng, f)
         out.append(Case(label, Call("orient_outward", (v, fin)),
-                        judge=judge_orientation(label, v, fin)))
+                        judge=judge_orientation(label, v, fin), principal=k == 0))
     return out
 
 

@@ -50,8 +50,8 @@ def _look_at():
     return cases_plan([
         close_case(f"look_at(eye={np.round(e, 3).tolist()}, target={np.round(t, 3).tolist()}, "
                    f"up={list(u)})", Call("look_at", (e, t, u)), ref.look_at(e, t, u),
-                   rtol=0.0, atol=rubric.MATRIX_ATOL)
-        for e, t, u in cams])
+                   rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == len(cams) - 1)
+        for k, (e, t, u) in enumerate(cams)])
 
 
 @check(S, "perspective", "perspective: OpenGL projection (NDC z in [-1, 1])")
@@ -59,7 +59,8 @@ def _perspective():
     params = [(60.0, 1.0, 0.1, 100.0), (45.0, 16 / 9, 0.5, 20.0), (90.0, 0.75, 1.0, 10.0)]
     return cases_plan([
         close_case(f"perspective{tuple(round(x, 4) for x in p)}", Call("perspective", p),
-                   ref.perspective(*p), rtol=0.0, atol=rubric.MATRIX_ATOL) for p in params])
+                   ref.perspective(*p), rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == 0)
+        for k, p in enumerate(params)])
 
 
 def _project_judge(label, expected_xy, width, height):
@@ -98,7 +99,7 @@ def _project():
     call = Call("project", (verts, mvp, width, height))
     xy_case = _project_judge("project: pixel coordinates xy", xy, width, height)
     cases = [
-        Case(xy_case.label, call, xy_case.expected, judge=xy_case.judge),
+        Case(xy_case.label, call, xy_case.expected, judge=xy_case.judge, principal=True),
         close_case("project: the target lands on the image centre (48, 32)",
                    Call("project", (target[None], mvp, width, height)), np.array([[48.0, 32.0]]),
                    rtol=0.0, atol=rubric.PIXEL_ATOL),
@@ -118,7 +119,7 @@ def _edge_function():
         close_case("edge_function((0,0), (0,1), (1,0))",
                    Call("edge_function", ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0))), np.array(-1.0)),
         close_case("edge_function on (4, 5, 2)", Call("edge_function", (a, b, p)),
-                   ref.edge_function(a, b, p)),
+                   ref.edge_function(a, b, p), principal=True),
         close_case("edge_function with one edge and many points",
                    Call("edge_function", (a[0, 0], b[0, 0], p)),
                    ref.edge_function(a[0, 0], b[0, 0], p)),
@@ -250,7 +251,8 @@ def _clip_near():
     cases = []
     for what, tris in _clip_inputs(rng).items():
         label = f"clip_near of triangles {what}"
-        cases.append(Case(label, Call("clip_near", (tris,)), judge=_clip_judge(label, tris, rng)))
+        cases.append(Case(label, Call("clip_near", (tris,)), judge=_clip_judge(label, tris, rng),
+                          principal=what.startswith("a mix")))
     return cases_plan(cases)
 
 
@@ -296,6 +298,8 @@ def _rasterize_coverage():
     centres = np.arange(size) + 0.5
     inside = ((centres[:, None] > 0.5) & (centres[:, None] < 12.5)
               & (centres[None, :] > 0.5) & (centres[None, :] < 12.5))
+    # pixel centres off the lattice's closed square are background whatever the edge rule
+    beyond = (centres[:, None] > 12.5) | (centres[None, :] > 12.5)
 
     def evaluate(results):
         names = ["no pixel drawn twice", "no cracks inside the mesh",
@@ -318,6 +322,13 @@ def _rasterize_coverage():
                            f"{whole.shape}")
         except Fail as exc:
             return Outcome(0.0, str(exc))
+        # the principal property: the whole mesh covers its inside and nothing beyond it; the
+        # edge properties below earn points only on top of it
+        if not ((whole[inside] >= 0).all() and (whole[beyond] < 0).all()):
+            return Outcome(0.0, f"rasterize of the whole mesh: {int((whole[inside] < 0).sum())} "
+                                f"pixel centres inside the mesh are not covered and "
+                                f"{int((whole[beyond] >= 0).sum())} outside it are, so the edge "
+                                f"rules earn nothing")
         fails = []
         if (count > 1).any():
             fails.append(f"{names[0]}: {int((count > 1).sum())} pixel centres on shared edges "
@@ -340,7 +351,7 @@ def _rasterize_coverage():
     return Plan(tuple(calls), evaluate)
 
 
-def _raster_cases(label, xy, depth, faces, size):
+def _raster_cases(label, xy, depth, faces, size, principal=False):
     fid, bary, z = ref.rasterize(xy, depth, faces, size[0], size[1])
     call = Call("rasterize", (xy, depth, faces, size[0], size[1]))
 
@@ -355,7 +366,7 @@ def _raster_cases(label, xy, depth, faces, size):
             raise Fail(f"{label}: zbuf should be inf on the background")
         expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return Case(label, call, fid, judge=judge)
+    return Case(label, call, fid, judge=judge, principal=principal)
 
 
 @check(S, "rasterize_depth", "rasterize: the nearest fragment wins, ties to the lower index, "
@@ -371,7 +382,7 @@ def _rasterize_depth():
     return cases_plan([
         _raster_cases("triangle 0 in front", xy, near_far, faces, size),
         _raster_cases("triangle 0 behind", xy, 1.0 - near_far, faces, size),
-        _raster_cases("interpenetrating triangles", xy, sloped, faces, size),
+        _raster_cases("interpenetrating triangles", xy, sloped, faces, size, principal=True),
         _raster_cases("equal depths: the lower face index wins", xy, equal, faces[::-1].copy(),
                       size),
     ])
@@ -431,7 +442,7 @@ def _rasterize_mesh():
                      what=f"{label}: barycentric weights")
         expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return cases_plan([Case(label, call, fid, judge=judge)])
+    return cases_plan([Case(label, call, fid, judge=judge, principal=True)])
 
 
 @check(S, "perspective_correct", "perspective_correct: (b / w) renormalised, zero background")
@@ -446,7 +457,7 @@ def _perspective_correct():
                    np.array([0.75, 0.25, 0.0])),
         close_case("perspective_correct on (6, 5, 3) with a background pixel",
                    Call("perspective_correct", (bary, w)), ref.perspective_correct(bary, w),
-                   no_warning=True),
+                   no_warning=True, principal=True),
     ])
 
 

@@ -28,7 +28,8 @@ def _reflect():
                    np.array([-R2, R2, 0.0])),
         close_case("reflect(n, n) is n", Call("reflect", ((0.0, 0.0, 1.0), (0.0, 0.0, 1.0))),
                    np.array([0.0, 0.0, 1.0])),
-        close_case("reflect on (4, 5, 3)", Call("reflect", (l, n)), ref.reflect(l, n)),
+        close_case("reflect on (4, 5, 3)", Call("reflect", (l, n)), ref.reflect(l, n),
+                   principal=True),
     ])
 
 
@@ -45,7 +46,8 @@ def _half_vector():
                    Call("half_vector", (l[:2], -l[:2])), np.zeros((2, 3)), no_warning=True),
         close_case("half_vector on (8, 3) with two opposite pairs",
                    Call("half_vector", (opposite, np.concatenate([v, l[:2]]))),
-                   ref.half_vector(opposite, np.concatenate([v, l[:2]])), no_warning=True),
+                   ref.half_vector(opposite, np.concatenate([v, l[:2]])), no_warning=True,
+                   principal=True),
     ])
 
 
@@ -63,7 +65,7 @@ def _specular_cases(name, fn, rng):
     mirror /= np.linalg.norm(mirror)
     cases = [
         close_case(f"{name} on (5, 6, 3) buffers, shininess 32",
-                   Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0)),
+                   Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0), principal=True),
         close_case(f"{name} with light from behind the surface is 0",
                    Call(name, (up, behind, (0.0, -0.6, 0.8), 1.0)), np.array(0.0)),
         close_case(f"{name} with shininess 0", Call(name, (n, l, v, 0.0)), fn(n, l, v, 0.0),
@@ -112,7 +114,7 @@ def _highlight_angle():
         close_case("highlight_angle(10) (the chapter: about 12.06)",
                    Call("highlight_angle", (10.0,)), np.array(12.06), rtol=0.0, atol=tol),
         close_case(f"highlight_angle({s.tolist()})", Call("highlight_angle", (s,)),
-                   ref.highlight_angle(s)),
+                   ref.highlight_angle(s), principal=True),
         close_case("highlight_angle(10, threshold=0.5)",
                    Call("highlight_angle", (10.0,), {"threshold": 0.5}),
                    ref.highlight_angle(10.0, threshold=0.5)),
@@ -130,7 +132,7 @@ def _shade():
     for model in ("phong", "blinn"):
         cases.append(close_case(f"shade(..., model={model!r}) on (4, 5, 3) buffers",
                                 Call("shade", (n, l, v), dict(kw, model=model)),
-                                ref.shade(n, l, v, **kw, model=model)))
+                                ref.shade(n, l, v, **kw, model=model), principal=True))
     cases.append(close_case("shade with the defaults (white light, no ambient, blinn)",
                             Call("shade", (n, l, v), {"albedo": albedo}),
                             ref.shade(n, l, v, albedo=albedo)))

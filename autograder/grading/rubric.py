@@ -11,7 +11,10 @@ Scoring rules
 * Unit checks (7.1-7.6) send a few *cases* (inputs generated from :data:`SEED`); a case passes
   when the returned array has the expected shape, dtype kind and values within the tolerances
   below. The check's fraction is the share of its cases that pass, so one failing extreme costs
-  only its share.
+  only its share; but each function of a check has a *principal* case (an ordinary,
+  non-degenerate input), and its other cases (zeros, ``l = -v``, grazing light, background)
+  count only when the principal case passes: an answer of zeros, ones or its own input earns
+  nothing (``tests/grading/test_points.py``).
 * Render-and-compare checks (7.3-7.5 and the 7.6 end-to-end image): both images are encoded to
   sRGB8 with the reference ``encode_srgb8`` and compared per pixel with CIEDE2000. A pixel
   *matches* when its difference is under :data:`DELTA_E_JND`. The check is full when at least
