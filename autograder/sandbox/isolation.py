@@ -37,6 +37,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from autograder.sandbox import seccomp
+
 BUBBLEWRAP = "bubblewrap"
 UNSHARE = "rlimits+unshare"
 RLIMITS = "rlimits"
@@ -279,3 +281,10 @@ def isolation_available() -> str:
         if unshare and _probe([unshare, *UNSHARE_ARGS, "--", *check], tmp):
             return UNSHARE
     return RLIMITS
+
+
+def seccomp_filter() -> str | None:
+    """The seccomp program (hex) every worker loads before student code runs, whatever the
+    level; None where libseccomp or the kernel cannot provide it (see
+    :mod:`autograder.sandbox.seccomp`; :func:`seccomp.unavailable_reason` says why)."""
+    return seccomp.program_hex()

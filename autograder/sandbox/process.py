@@ -67,7 +67,7 @@ class Worker:
             "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
             "NUMEXPR_NUM_THREADS": "1", "MPLBACKEND": "Agg",
         }
-        config = {"req": req_r, "res": res_w, "uid": uid,
+        config = {"req": req_r, "res": res_w, "uid": uid, "seccomp": iso.seccomp_filter(),
                   "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}
         if mode == iso.BUBBLEWRAP:
             info_r, info_w = os.pipe2(os.O_CLOEXEC)

@@ -6,8 +6,10 @@ nothing of ``autograder`` must be importable, or even present, where student cod
 
 Order of events, all before any student code runs:
 
-1. drop from root to the run's private uid (root-started runs only), set no-new-privileges and
-   the resource limits (``RLIMIT_NPROC`` last, since it counts per uid);
+1. drop from root to the run's private uid (root-started runs only), set no-new-privileges,
+   load the grader's seccomp filter when the config carries one (raw BPF built by
+   ``autograder/sandbox/seccomp.py``; a failure to load it ends the worker here) and set the
+   resource limits (``RLIMIT_NPROC`` last, since it counts per uid);
 2. import NumPy from the site-packages directory named in the config, *before* the student's
    folder goes on ``sys.path`` (a student ``numpy.py`` cannot replace the worker's NumPy);
 3. send a hello frame, then serve requests one at a time: ``import`` (module name), then ``call``
@@ -130,10 +132,34 @@ def _apply_limits(config):
         ctypes.CDLL(None, use_errno=True).prctl(38, 1, 0, 0, 0)  # PR_SET_NO_NEW_PRIVS
     except (OSError, AttributeError):
         pass
+    if config.get("seccomp"):
+        _install_seccomp(bytes.fromhex(config["seccomp"]))
     for name, value in config.get("rlimits", {}).items():
         limit = getattr(resource, name)
         soft, hard = (value, value) if isinstance(value, int) else value
         resource.setrlimit(limit, (soft, hard))
+
+
+def _install_seccomp(program):
+    """Load the grader's seccomp filter (raw BPF, see autograder/sandbox/seccomp.py).
+
+    No-new-privileges first (the kernel requires it of an unprivileged process); any failure
+    raises, so the worker exits before student code runs rather than running it unfiltered.
+    """
+    import ctypes
+
+    class FProg(ctypes.Structure):
+        _fields_ = [("len", ctypes.c_ushort), ("filter", ctypes.c_void_p)]
+
+    buf = ctypes.create_string_buffer(program, len(program))
+    prog = FProg(len(program) // 8, ctypes.cast(buf, ctypes.c_void_p))
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong,
+                           ctypes.c_ulong]
+    if libc.prctl(38, 1, None, 0, 0) != 0:  # PR_SET_NO_NEW_PRIVS
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_NO_NEW_PRIVS) failed")
+    if libc.prctl(22, 2, ctypes.byref(prog), 0, 0) != 0:  # PR_SET_SECCOMP, MODE_FILTER
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_SECCOMP) failed")
 
 
 def _decode_args(header, blobs, np):
