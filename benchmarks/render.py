@@ -13,7 +13,7 @@ rasterizer plugged into the course renderer (``solutions.pipeline`` with ``raste
 - ``reference``: the course's vectorised NumPy rasterizer (``solutions.pipeline.rasterize``);
 - ``numba``: the compiled kernel (``autograder.render.compiled``);
 
-and the fused fast path ``fastraster.render(scene, srgb8=True)`` (rasterizer, resolve,
+and the fused fast path ``compiled.render(scene, srgb8=True)`` (rasterizer, resolve,
 interpolation, shading and the sRGB8 encode all compiled; no full-frame G-buffer), whose
 total is printed alone, with a check that its sRGB8 image is the reference path's (how many
 pixels differ and by how many codes at most). It prints the median milliseconds per frame
@@ -55,7 +55,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from autograder.render import compiled as fastraster  # noqa: E402
+from autograder.render import compiled  # noqa: E402
 from autograder.render import opengl as glref  # noqa: E402
 from autograder.render import scene as S  # noqa: E402
 from solutions import color, pipeline, specular  # noqa: E402
@@ -140,9 +140,10 @@ def time_lightlab(scene, rasterize, repeats):
     for _ in range(repeats):
         timed = _TimedRasterizer(rasterize)
         t0 = time.perf_counter()
-        gb = pipeline.gbuffer(scene, rasterizer=timed)
+        planned = pipeline.plan(scene)
+        gb = pipeline.gbuffer(scene, rasterizer=timed, buffers=planned.buffers)
         t1 = time.perf_counter()
-        image = pipeline.shade_gbuffer(scene, gb)
+        image = pipeline.shade_gbuffer(scene, gb, planned)
         t2 = time.perf_counter()
         color.encode_srgb8(image)
         t3 = time.perf_counter()
@@ -153,11 +154,11 @@ def time_lightlab(scene, rasterize, repeats):
 
 
 def time_fused(scene, repeats):
-    """Median ms per frame of ``fastraster.render(scene, srgb8=True)``, and the image."""
+    """Median ms per frame of ``compiled.render(scene, srgb8=True)``, and the image."""
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        image = fastraster.render(scene, srgb8=True)
+        image = compiled.render(scene, srgb8=True)
         times.append(time.perf_counter() - start)
     return 1e3 * statistics.median(times), image
 
@@ -196,9 +197,9 @@ def gl_single_thread_times(repeats):
 
 def numba_compile_times():
     """(cold compile s, cache load s) of the kernel, each measured in a fresh process."""
-    if fastraster.BACKEND != "numba":
+    if compiled.BACKEND != "numba":
         return None
-    code = "from autograder import fastraster; print(fastraster.warmup())"
+    code = "from autograder.render import compiled; print(compiled.warmup())"
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
         out = []
@@ -286,14 +287,14 @@ def main(argv=None) -> int:
 
     gl_ok, gl_reason = glref.gl_available()
     print(f"lightlab render benchmark  (numpy {np.__version__}, rasterizer backend "
-          f"{fastraster.BACKEND}, {os.cpu_count()} cpus, load average "
+          f"{compiled.BACKEND}, {os.cpu_count()} cpus, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     print(f"OpenGL: {gl_reason if gl_ok else 'unavailable: ' + gl_reason}")
     print(f"medians of {repeats} frames ({naive_repeats} for the naive loop); shared machine: "
           "numbers are noisy\n")
 
     compile_times = numba_compile_times()
-    fastraster.warmup()
+    compiled.warmup()
     if compile_times:
         print(f"numba kernel: cold compile {compile_times[0]:.2f} s, cache load "
               f"{compile_times[1]:.2f} s (fresh processes; not in the frame times)\n")
@@ -315,7 +316,7 @@ def main(argv=None) -> int:
 
         rows = [("lightlab + naive loop", naive_rasterize, naive_repeats),
                 ("lightlab + reference", pipeline.rasterize, repeats),
-                ("lightlab + numba", fastraster.rasterize, repeats)]
+                ("lightlab + numba", compiled.rasterize, repeats)]
         for name, rasterize, n in rows:
             raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
             print(f"{mesh:>10} {size:>5} {name:>22} {raster:8.1f} {resolve:8.1f} {shade:8.1f} "
@@ -323,7 +324,7 @@ def main(argv=None) -> int:
         fused_ms, fused8 = time_fused(scene, max(repeats, 5))
         print(f"{mesh:>10} {size:>5} {'fused (numba)':>22} {'':>8} {'':>8} {'':>8} {'':>8} "
               f"{fused_ms:9.1f}{ratios(fused_ms)}")
-        reference8 = color.encode_srgb8(pipeline.render(scene, rasterizer=fastraster.rasterize))
+        reference8 = color.encode_srgb8(pipeline.render(scene, rasterizer=compiled.rasterize))
         off = np.abs(fused8.astype(np.int64) - reference8)
         fused_checks.append(f"ico{subdivisions} {size}^2: {int(np.any(off, axis=-1).sum())} "
                             f"pixels differ, by at most {int(off.max())} codes")
@@ -351,11 +352,11 @@ def main(argv=None) -> int:
             times = []
             for _ in range(n):
                 start = time.perf_counter()
-                if shading == "fused":  # per pixel, fastraster.render
-                    out = fastraster.render(scene, samples=samples, srgb8=True)
+                if shading == "fused":  # per pixel, compiled.render
+                    out = compiled.render(scene, samples=samples, srgb8=True)
                 else:
                     image = pipeline.render(scene, samples=samples, shading=shading,
-                                            rasterizer=fastraster.rasterize)
+                                            rasterizer=compiled.rasterize)
                     out = color.encode_srgb8(image)
                 times.append(time.perf_counter() - start)
             mean, p99 = delta_e_stats(out, reference8, region)

@@ -55,6 +55,8 @@ Where the course's contract left a choice
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 #: Valid ``samples`` of :func:`render` / :func:`gbuffer` and the supersampling factor per axis.
@@ -78,8 +80,9 @@ def _as_array(x, name, *, last=None, ndim=None, dtype=None):
         a = np.asarray(x, dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name}: expected a numeric array, got {type(x).__name__}") from exc
-    if dtype is None and not np.issubdtype(a.dtype, np.number):
-        raise TypeError(f"{name}: expected a numeric array, got dtype {a.dtype}")
+    if dtype is None and (not np.issubdtype(a.dtype, np.number)
+                          or np.issubdtype(a.dtype, np.complexfloating)):
+        raise TypeError(f"{name}: expected a real numeric array, got dtype {a.dtype}")
     if dtype is None and not np.issubdtype(a.dtype, np.floating):
         a = a.astype(np.float64)
     if ndim is not None and a.ndim != ndim:
@@ -377,11 +380,117 @@ def perspective_correct(bary, w):
 # functions of 7.2-7.5, so a student's own modules render with it unchanged.
 
 
+class Geometry(NamedTuple):
+    """The triangles of all of a scene's objects, clipped against the near plane, in one set of
+    arrays (made by :func:`scene_geometry`).
+
+    The faces of all objects are numbered one after the other ("global" faces), and so are
+    their vertices.
+    """
+
+    #: (N, 4) clip-space vertices: the objects' own, then the new ones made by clipping
+    clip: np.ndarray
+    #: (T, 3) int64: the triangles to draw, as indices into ``clip``
+    tri: np.ndarray
+    #: (T,) int64: the global face each triangle comes from, in increasing order (so the
+    #: rasterizer's "lower index wins" is "lower face wins")
+    face: np.ndarray
+    #: (T, 3, 3): each drawn vertex as weights of its face's three vertices (clipping), or
+    #: None when nothing was clipped
+    weights: np.ndarray | None
+    #: (Fg,) int64: per global face, the object it belongs to
+    face_object: np.ndarray
+    #: (Fg,) int64: per global face, its index in its object
+    face_local: np.ndarray
+    #: (Fg, 3) int64: per global face, its vertices as indices into ``world``
+    faces: np.ndarray
+    #: (Vg, 3): world positions of all vertices
+    world: np.ndarray
+    #: (Vg, 3): vertex normals (zero for objects without normals)
+    normals: np.ndarray
+    #: (n_objects,) bool: which objects have no normals (flat shading)
+    flat: np.ndarray
+    #: (Fg, 3): face normals, or None when every object has vertex normals
+    face_normal: np.ndarray | None
+
+
+class GBuffer(NamedTuple):
+    """What lighting needs at the covered pixels of an image (made by :func:`gbuffer`).
+
+    Compact: every buffer after ``pixels`` has one row per *covered* pixel, in the order of
+    ``pixels``, not one per pixel of the frame (:meth:`full` spreads one over the frame). A
+    buffer the render does not need is None (see :func:`plan`).
+    """
+
+    #: (H, W) bool: the covered pixels
+    mask: np.ndarray
+    #: (N,) int64: their flat indices ``i * W + j``, increasing (row by row)
+    pixels: np.ndarray
+    #: (N,) int64: index into ``scene.objects``
+    object_id: np.ndarray | None
+    #: (N,) int64: the face of that object
+    face_id: np.ndarray | None
+    #: (N, 3) float64: world position of the surface point
+    position: np.ndarray | None
+    #: (N, 3) float64: unit world normal (perspective-correct interpolation of the vertex
+    #: normals, renormalised; the face normal for objects without normals)
+    normal: np.ndarray | None
+    #: (N,) float64: depth in [0, 1]
+    depth: np.ndarray | None
+    #: (N, 3) float64: perspective-correct weights of the face's three vertices (Gouraud)
+    bary: np.ndarray | None
+
+    def full(self, name):
+        """Buffer ``name`` over the whole frame, ``(H, W, ...)``; on the background -1 for the
+        ids, inf for the depth, False for the mask and 0 otherwise."""
+        if name == "mask":
+            return self.mask
+        values = getattr(self, name)
+        if values is None:
+            raise ValueError(f"{name}: this G-buffer was made without it")
+        out = np.full(self.mask.shape + values.shape[1:], _BACKGROUND.get(name, 0),
+                      dtype=values.dtype)
+        out.reshape(-1, *values.shape[1:])[self.pixels] = values
+        return out
+
+
+#: The G-buffer's channels, and their values on the background in :meth:`GBuffer.full`.
+CHANNELS = GBuffer._fields[2:]
+_BACKGROUND = {"object_id": -1, "face_id": -1, "depth": np.inf}
+
+
+class RenderPlan(NamedTuple):
+    """What :func:`render` computes for one scene, and nothing else (made by :func:`plan`)."""
+
+    samples: int
+    shading: str
+    #: the G-buffer channels computed (a subset of :data:`CHANNELS`)
+    buffers: tuple
+    #: whether view vectors ``v`` are computed (for the materials that use them)
+    view_vectors: bool
+    #: per light: True when ``l`` and its radiance are per-pixel buffers, False when they are
+    #: one vector (a directional light)
+    light_buffers: tuple
+    #: whether each pixel looks its material up (False: the scene has one material)
+    material_lookup: bool
+    #: the passes in order, in words
+    passes: tuple
+    #: True for the unplanned path: every buffer, every vector per pixel (tests, benchmarks)
+    full: bool
+
+
 def _samples_factor(samples):
     if isinstance(samples, bool) or samples not in SUPERSAMPLING:
         valid = ", ".join(str(s) for s in SUPERSAMPLING)
         raise ValueError(f"samples: expected one of {valid}, got {samples!r}")
     return SUPERSAMPLING[samples]
+
+
+def _check_shading(shading):
+    if not isinstance(shading, str) or shading not in SHADING_MODES:
+        valid = ", ".join(repr(s) for s in SHADING_MODES)
+        raise ValueError(f"shading: expected one of {valid}, got {shading!r}")
+    return shading
 
 
 def camera_matrix(camera):
@@ -398,18 +507,95 @@ def _face_normals(vertices, faces):
     return face_normals(vertices, faces)
 
 
-def _scene_geometry(scene, mvp):
-    """All objects' triangles, clipped against the near plane, in one set of arrays.
+def _same(a, b):
+    """Are two materials the same? (identical, or equal where ``==`` answers a plain bool)"""
+    if a is b:
+        return True
+    try:
+        return (a == b) is True
+    except (TypeError, ValueError):
+        return False
 
-    Faces of all objects are numbered one after the other ("global" faces), and so are their
-    vertices. Returns a dict: ``clip (N, 4)`` clip-space vertices (the objects' own, then the
-    new ones made by clipping), ``tri (T, 3)`` the triangles to draw as indices into ``clip``,
-    ``face (T,)`` the global face each comes from (in increasing order, so the rasterizer's
-    "lower index wins" is "lower face wins"), ``weights (T, 3, 3)`` clipping weights or None
-    when nothing was clipped; per global face ``object``, ``local`` (index in its object) and
-    ``faces (Fg, 3)`` (indices into ``world``); ``world (Vg, 3)``, ``normals (Vg, 3)`` (zero
-    for objects without normals), ``flat (n_objects,)`` and ``face_normal (Fg, 3)`` or None.
+
+def _material_groups(scene):
+    """``[(material, [object indices])]``: objects with the same material together."""
+    groups = []
+    for index, obj in enumerate(scene.objects):
+        for material, members in groups:
+            if _same(material, obj.material):
+                members.append(index)
+                break
+        else:
+            groups.append((obj.material, [index]))
+    return groups
+
+
+def plan(scene, *, samples=1, shading="pixel", full=False):
+    """What rendering ``scene`` needs: which G-buffer channels, vectors and passes.
+
+    Per-pixel shading needs normals; positions only when a material uses view vectors (Phong,
+    Blinn-Phong, cel) or a light has a position (point, spot); object ids only when the scene
+    has more than one material. A directional light's ``l`` is one vector for all pixels.
+    Gouraud shading lights the vertices, so it needs the face ids and weights instead.
+
+    Parameters
+    ----------
+    scene : Scene
+        Duck-typed: ``objects`` (each with a ``material.model``) and ``lights`` (``kind``).
+    samples, shading
+        As for :func:`render`.
+    full : bool
+        The unplanned path: every channel, view vectors for every material, every light's
+        ``l`` per pixel (the image is the same; it is there to show that).
+
+    Returns
+    -------
+    RenderPlan
     """
+    k = _samples_factor(samples)
+    _check_shading(shading)
+    groups = _material_groups(scene)
+    models = [m.model for m, _ in groups]
+    kinds = [getattr(light, "kind", None) for light in scene.lights]
+    lookup = len(groups) > 1
+    view = full or any(model != "lambert" for model in models)
+    per_pixel = tuple(full or kind != "directional" for kind in kinds)
+    if full:
+        buffers = CHANNELS
+    elif shading == "pixel":
+        wanted = {"normal"}
+        if view or any(per_pixel):
+            wanted.add("position")
+        if lookup:
+            wanted.add("object_id")
+        buffers = tuple(c for c in CHANNELS if c in wanted)
+    else:  # Gouraud: colours at the vertices, interpolated with the weights, object by object
+        wanted = {"face_id", "bary"} | ({"object_id"} if len(scene.objects) > 1 else set())
+        buffers = tuple(c for c in CHANNELS if c in wanted)
+    camera = scene.camera
+    passes = ["transform", "clip near",
+              f"rasterize {int(camera.width) * k}x{int(camera.height) * k}",
+              "interpolate " + ", ".join(b for b in buffers if b in ("position", "normal", "bary"))]
+    where = "pixels" if shading == "pixel" else "vertices"
+    if view:
+        passes.append(f"view vectors at the {where}")
+    for q, kind in enumerate(kinds):
+        passes.append(f"light {q} ({kind}): " + (f"l at the {where}" if per_pixel[q]
+                                                  else "one vector"))
+    if lookup:
+        passes.append(f"material lookup ({len(groups)} materials)")
+    for model in dict.fromkeys(models):
+        passes.append(f"shade {model}" + (" with its outline" if model == "cel" else ""))
+    if shading == "gouraud":
+        passes.append("interpolate vertex colours")
+    if k > 1:
+        passes.append(f"downsample {k}x{k}")
+    return RenderPlan(int(samples), shading, buffers, view, per_pixel, lookup, tuple(passes),
+                      bool(full))
+
+
+def scene_geometry(scene, mvp):
+    """All objects' triangles, clipped against the near plane, in one :class:`Geometry`."""
     clips, tris, srcs, weights = [], [], [], []
     objects, locals_, gfaces, worlds, normals, flat, face_normal = [], [], [], [], [], [], []
     n_clip = n_world = n_faces = 0
@@ -457,19 +643,19 @@ def _scene_geometry(scene, mvp):
     if any_clipped:
         weights = [np.broadcast_to(np.eye(3), (len(t), 3, 3)) if w is None else w
                    for t, w in zip(tris, weights, strict=True)]
-    return {
-        "clip": join(clips, (0, 4)),
-        "tri": join(tris, (0, 3), np.int64),
-        "face": join(srcs, (0,), np.int64),
-        "weights": join(weights, (0, 3, 3)) if any_clipped else None,
-        "object": join(objects, (0,), np.int64),
-        "local": join(locals_, (0,), np.int64),
-        "faces": join(gfaces, (0, 3), np.int64),
-        "world": join(worlds, (0, 3)),
-        "normals": join(normals, (0, 3)),
-        "flat": np.array(flat, dtype=bool),
-        "face_normal": join(face_normal, (0, 3)) if any(flat) else None,
-    }
+    return Geometry(
+        clip=join(clips, (0, 4)),
+        tri=join(tris, (0, 3), np.int64),
+        face=join(srcs, (0,), np.int64),
+        weights=join(weights, (0, 3, 3)) if any_clipped else None,
+        face_object=join(objects, (0,), np.int64),
+        face_local=join(locals_, (0,), np.int64),
+        faces=join(gfaces, (0, 3), np.int64),
+        world=join(worlds, (0, 3)),
+        normals=join(normals, (0, 3)),
+        flat=np.array(flat, dtype=bool),
+        face_normal=join(face_normal, (0, 3)) if any(flat) else None,
+    )
 
 
 def _interpolate(weights, values, corners):
@@ -478,8 +664,8 @@ def _interpolate(weights, values, corners):
         corners[:, 1]]) + weights[:, 2, None] * values[corners[:, 2]]
 
 
-def gbuffer(scene, *, samples=1, rasterizer=None):
-    """Rasterize a scene into per-pixel geometry buffers (the G-buffer).
+def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
+    """Rasterize a scene into the geometry of its covered pixels (the G-buffer).
 
     Parameters
     ----------
@@ -490,55 +676,55 @@ def gbuffer(scene, *, samples=1, rasterizer=None):
         Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
     rasterizer : callable, optional
         A function with the signature and contract of :func:`rasterize` (default: it).
+    buffers : iterable of str, optional
+        The channels to compute (names in :data:`CHANNELS`); all of them by default.
 
     Returns
     -------
-    dict of ndarray, with ``H, W = camera.height * k, camera.width * k``:
-        ``mask (H, W) bool`` covered pixels; ``object_id (H, W) int64`` index into
-        ``scene.objects``, -1 on background; ``face_id (H, W) int64`` face of that object, -1;
-        ``position (H, W, 3) float64`` world position; ``normal (H, W, 3) float64`` unit world
-        normal (perspective-correct interpolation of the vertex normals, renormalised; the face
-        normal for objects without normals); ``depth (H, W) float64`` in [0, 1], inf on
-        background; ``bary (H, W, 3) float64`` perspective-correct weights of the face's three
-        vertices at the pixel (used for Gouraud shading). Zero on background unless stated.
+    GBuffer
+        With ``H, W = camera.height * k, camera.width * k``; channels not asked for are None.
     """
     k = _samples_factor(samples)
+    wanted = CHANNELS if buffers is None else tuple(buffers)
+    for name in wanted:
+        if name not in CHANNELS:
+            valid = ", ".join(repr(c) for c in CHANNELS)
+            raise ValueError(f"buffers: expected names among {valid}, got {name!r}")
     camera = scene.camera
     width, height = int(camera.width) * k, int(camera.height) * k
-    mvp = camera_matrix(camera)
-    geo = _scene_geometry(scene, mvp)
-    ndc, w = perspective_divide(geo["clip"])
+    geo = scene_geometry(scene, camera_matrix(camera))
+    ndc, w = perspective_divide(geo.clip)
     xy, depth = viewport(ndc, width, height)
     raster = rasterize if rasterizer is None else rasterizer
-    tri_id, bary, zbuf = raster(xy, depth, geo["tri"], width, height)
-    tri_id = np.asarray(tri_id)
+    tri_id, bary, zbuf = raster(xy, depth, geo.tri, width, height)
+    tri_id, zbuf = np.asarray(tri_id), np.asarray(zbuf)
     mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
-    t = tri_id[mask]
-    weights = perspective_correct(np.asarray(bary)[mask], w[geo["tri"][t]])
-    if geo["weights"] is not None:  # back from clipped pieces to their source faces
-        weights = np.einsum("nk,nkj->nj", weights, geo["weights"][t])
-    face = geo["face"][t]
-    corners = geo["faces"][face]
-    position = _interpolate(weights, geo["world"], corners)
-    normal = _unit(_interpolate(weights, geo["normals"], corners))
-    if geo["face_normal"] is not None:  # objects without normals: flat shading
-        flat = geo["flat"][geo["object"][face]]
-        normal[flat] = geo["face_normal"][face[flat]]
-
-    def buffer(values, fill, dtype=np.float64):
-        out = np.full(mask.shape + values.shape[1:], fill, dtype=dtype)
-        out[mask] = values
-        return out
-
-    return {
-        "mask": mask,
-        "object_id": buffer(geo["object"][face], -1, np.int64),
-        "face_id": buffer(geo["local"][face], -1, np.int64),
-        "position": buffer(position, 0.0),
-        "normal": buffer(normal, 0.0),
-        "depth": buffer(np.asarray(zbuf)[mask], np.inf),
-        "bary": buffer(weights, 0.0),
-    }
+    pixels = np.flatnonzero(mask)
+    t = tri_id.reshape(-1)[pixels]
+    face = geo.face[t]
+    out = dict.fromkeys(CHANNELS)
+    if {"position", "normal", "bary"} & set(wanted):
+        weights = perspective_correct(np.asarray(bary).reshape(-1, 3)[pixels], w[geo.tri[t]])
+        if geo.weights is not None:  # back from clipped pieces to their source faces
+            weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
+        corners = geo.faces[face]
+        if "position" in wanted:
+            out["position"] = _interpolate(weights, geo.world, corners)
+        if "normal" in wanted:
+            normal = _unit(_interpolate(weights, geo.normals, corners))
+            if geo.face_normal is not None:  # objects without normals: flat shading
+                flat = geo.flat[geo.face_object[face]]
+                normal[flat] = geo.face_normal[face[flat]]
+            out["normal"] = normal
+        if "bary" in wanted:
+            out["bary"] = weights
+    if "object_id" in wanted:
+        out["object_id"] = geo.face_object[face]
+    if "face_id" in wanted:
+        out["face_id"] = geo.face_local[face]
+    if "depth" in wanted:
+        out["depth"] = zbuf.reshape(-1)[pixels]
+    return GBuffer(mask, pixels, **out)
 
 
 def view_vectors(scene, position, mask=None):
@@ -607,98 +793,114 @@ def light_vectors(light, position):
     raise ValueError(f"light.kind: expected 'directional', 'point' or 'spot', got {kind!r}")
 
 
-def _shade_points(scene, object_id, position, normal):
-    """Linear colours (N, 3) of surface points; ``object_id (N,)`` picks each one's material."""
+def _shade_material(scene, index, material, position, normal, planned):
+    """Linear colours (N, 3) of points of one material (``index``: its first object)."""
     from cel import cel_shade
     from specular import shade
 
-    colour = np.zeros(position.shape)
-    present = np.unique(object_id)
-    materials = {int(i): scene.objects[int(i)].material for i in present}
-    for i, m in materials.items():
-        if m.model not in MATERIAL_MODELS:
-            valid = ", ".join(repr(x) for x in MATERIAL_MODELS)
-            raise ValueError(f"objects[{i}].material.model: expected one of {valid}, "
-                             f"got {m.model!r}")
-    lights = [light_vectors(light, position) for light in scene.lights]
-    needs_v = any(m.model != "lambert" for m in materials.values())
-    v = view_vectors(scene, position) if needs_v else None
-    for i, m in materials.items():
-        sel = object_id == i
-        n = normal[sel]
-        albedo = np.asarray(m.albedo, dtype=np.float64)
-        if m.model == "cel":
-            if len(lights) != 1:
-                raise ValueError(f"objects[{i}].material: a 'cel' material needs exactly one "
-                                 f"light, the scene has {len(lights)}")
-            colour[sel] = cel_shade(n, lights[0][0][sel], v[sel], albedo=albedo,
-                                    n_tones=m.n_tones, width=m.outline_width,
-                                    line_color=m.line_color)
-            continue
-        if not lights:  # no light: only the ambient term
-            colour[sel] = m.ambient * albedo
-            continue
-        out = np.zeros(n.shape)
-        for index, (l, radiance) in enumerate(lights):
-            # The ambient term is added once, with the first light. The lambert model has no
-            # specular term and never reads v, so n stands in for it (no v buffer needed).
-            out += shade(n, l[sel], n if v is None else v[sel], albedo=albedo,
-                         light_color=radiance[sel], ambient=m.ambient if index == 0 else 0.0,
-                         ks=m.ks, shininess=m.shininess, model=m.model)
-        colour[sel] = out
-    return colour
+    m = material
+    if m.model not in MATERIAL_MODELS:
+        valid = ", ".join(repr(x) for x in MATERIAL_MODELS)
+        raise ValueError(f"objects[{index}].material.model: expected one of {valid}, "
+                         f"got {m.model!r}")
+    n = normal
+    lights = []
+    for light, per_pixel in zip(scene.lights, planned.light_buffers, strict=True):
+        if per_pixel:
+            lights.append(light_vectors(light, position))
+        else:  # a directional light: one l and one radiance for every point (no buffer)
+            l, radiance = light_vectors(light, np.zeros(3))
+            lights.append((np.broadcast_to(l, n.shape), np.broadcast_to(radiance, n.shape)))
+    # The lambert model has no specular term and never reads v, so n stands in for it there.
+    v = view_vectors(scene, position) if m.model != "lambert" or planned.full else n
+    albedo = np.asarray(m.albedo, dtype=np.float64)
+    if m.model == "cel":
+        if len(lights) != 1:
+            raise ValueError(f"objects[{index}].material: a 'cel' material needs exactly one "
+                             f"light, the scene has {len(lights)}")
+        return cel_shade(n, lights[0][0], v, albedo=albedo, n_tones=m.n_tones,
+                         width=m.outline_width, line_color=m.line_color)
+    if not lights:  # no light: only the ambient term
+        return np.broadcast_to(m.ambient * albedo, n.shape)
+    out = np.zeros(n.shape)
+    for q, (l, radiance) in enumerate(lights):  # the ambient term once, with the first light
+        out += shade(n, l, v, albedo=albedo, light_color=radiance,
+                     ambient=m.ambient if q == 0 else 0.0, ks=m.ks, shininess=m.shininess,
+                     model=m.model)
+    return out
 
 
-def shade_gbuffer(scene, gb):
+def shade_gbuffer(scene, gb, planned=None):
     """Deferred shading: light every covered pixel of a G-buffer with its object's material.
 
     Per pixel, lights summed: ``ambient * albedo + sum radiance * (albedo * lambert + ks * spec)``
     through ``specular.shade`` (the ambient term once), or ``cel.cel_shade`` with the single
-    light for a "cel" material. Only the covered pixels are shaded, as compact (N, 3) arrays;
-    the view vectors are computed only when a material needs them.
+    light for a "cel" material. Only the covered pixels are shaded, as compact (N, 3) arrays,
+    one material at a time; view vectors only for the materials that need them.
 
     Parameters
     ----------
     scene : Scene
         Lights, materials (``scene.objects[i].material``) and ``background`` (linear RGB).
-    gb : dict
-        A G-buffer from :func:`gbuffer` (``mask``, ``object_id``, ``position``, ``normal``).
+    gb : GBuffer
+        From :func:`gbuffer`: ``normal``, and ``position`` and ``object_id`` where the plan
+        needs them.
+    planned : RenderPlan, optional
+        From :func:`plan` (default: ``plan(scene)``).
 
     Returns
     -------
     ndarray of shape (H, W, 3), float64
         Linear RGB; the background colour outside the mask.
     """
-    mask = np.asarray(gb["mask"], dtype=bool)
-    image = np.zeros(mask.shape + (3,))
+    planned = plan(scene) if planned is None else planned
+    image = np.zeros(gb.mask.shape + (3,))
     image[:] = np.asarray(scene.background, dtype=np.float64)
-    if mask.any():
-        image[mask] = _shade_points(scene, gb["object_id"][mask], gb["position"][mask],
-                                    gb["normal"][mask])
+    if gb.pixels.size == 0:
+        return image
+    flat = image.reshape(-1, 3)
+    groups = _material_groups(scene)
+    if len(groups) == 1:  # one material: no lookup
+        material, members = groups[0]
+        flat[gb.pixels] = _shade_material(scene, members[0], material, gb.position, gb.normal,
+                                          planned)
+        return image
+    if gb.object_id is None:
+        raise ValueError("gb.object_id: a scene with several materials needs the object ids")
+    for material, members in groups:
+        sel = np.isin(gb.object_id, members)
+        if not sel.any():
+            continue
+        position = None if gb.position is None else gb.position[sel]
+        flat[gb.pixels[sel]] = _shade_material(scene, members[0], material, position,
+                                               gb.normal[sel], planned)
     return image
 
 
-def _gouraud(scene, gb):
+def _gouraud(scene, gb, planned):
     """Per-vertex colours, interpolated over the pixels with the G-buffer's weights."""
-    mask = np.asarray(gb["mask"], dtype=bool)
-    image = np.zeros(mask.shape + (3,))
+    image = np.zeros(gb.mask.shape + (3,))
     image[:] = np.asarray(scene.background, dtype=np.float64)
-    for i in np.unique(gb["object_id"][mask]):
+    flat_image = image.reshape(-1, 3)
+    present = [0] if gb.object_id is None else np.unique(gb.object_id)
+    for i in present:
+        if not gb.pixels.size:
+            break
         obj = scene.objects[int(i)]
-        sel = mask & (gb["object_id"] == i)
+        sel = slice(None) if gb.object_id is None else gb.object_id == i
         vertices = np.asarray(obj.vertices, dtype=np.float64)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
-        face = gb["face_id"][sel]
+        face = gb.face_id[sel]
         if obj.normals is None:  # flat: each corner lit with its face's normal
             normals = np.repeat(_face_normals(vertices, faces)[face], 3, axis=0)
             points = vertices[faces[face]].reshape(-1, 3)
-            corner = _shade_points(scene, np.full(len(points), i), points, normals)
+            corner = _shade_material(scene, int(i), obj.material, points, normals, planned)
             corner = corner.reshape(-1, 3, 3)
         else:
             normals = _unit(np.asarray(obj.normals, dtype=np.float64))
-            colours = _shade_points(scene, np.full(len(vertices), i), vertices, normals)
+            colours = _shade_material(scene, int(i), obj.material, vertices, normals, planned)
             corner = colours[faces[face]]
-        image[sel] = np.einsum("nk,nkc->nc", gb["bary"][sel], corner)
+        flat_image[gb.pixels[sel]] = np.einsum("nk,nkc->nc", gb.bary[sel], corner)
     return image
 
 
@@ -712,12 +914,13 @@ def _downsample(image, k):
     return image.reshape(h, k, w, k, *image.shape[2:]).mean(axis=(1, 3))
 
 
-def render(scene, *, samples=1, shading="pixel", rasterizer=None):
+def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
     """Render a scene to a linear RGB image.
 
     Transform, clip against the near plane, rasterize, interpolate (perspective-correct),
     shade, and with ``samples > 1`` average the samples of each pixel (box filter in linear
-    light, on a regular k x k grid of sample positions inside the pixel).
+    light, on a regular k x k grid of sample positions inside the pixel). Only what the scene
+    needs is computed (see :func:`plan`).
 
     Parameters
     ----------
@@ -730,6 +933,8 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None):
         colours interpolated across the triangles.
     rasterizer : callable, optional
         Replacement for :func:`rasterize` with the same contract.
+    full : bool
+        Compute every buffer and every vector per pixel (the same image, more work).
 
     Returns
     -------
@@ -737,9 +942,8 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None):
         Linear RGB (may exceed 1; encode with ``color.encode_srgb8``).
     """
     k = _samples_factor(samples)
-    if shading not in SHADING_MODES:
-        valid = ", ".join(repr(s) for s in SHADING_MODES)
-        raise ValueError(f"shading: expected one of {valid}, got {shading!r}")
-    gb = gbuffer(scene, samples=samples, rasterizer=rasterizer)
-    image = shade_gbuffer(scene, gb) if shading == "pixel" else _gouraud(scene, gb)
+    _check_shading(shading)
+    p = plan(scene, samples=samples, shading=shading, full=full)
+    gb = gbuffer(scene, samples=samples, rasterizer=rasterizer, buffers=p.buffers)
+    image = shade_gbuffer(scene, gb, p) if shading == "pixel" else _gouraud(scene, gb, p)
     return _downsample(image, k) if k > 1 else image

@@ -30,13 +30,10 @@ from solutions import specular as sref
 
 S = "pipeline"
 
-#: the reference snaps to 1/256 pixel; inputs sent to the student's rasterize are already on that
-#: grid, so implementations that snap and ones that do not see exactly the same geometry
-SUBPIXEL = 256.0
-
-
-def _snap(xy):
-    return np.rint(np.asarray(xy, np.float64) * SUBPIXEL) / SUBPIXEL
+#: the reference snaps to 1/256 pixel (``pipeline._snap``); inputs sent to the student's
+#: rasterize are already on that grid, so implementations that snap and ones that do not see
+#: exactly the same geometry
+_snap = ref._snap
 
 
 @check(S, "look_at", "look_at: world-to-camera matrix (camera looks down -z, y up)",

@@ -60,24 +60,20 @@ def spot_factor(light, l):
     return dref.spot_light_factor(l, light.direction, light.inner_deg, light.outer_deg)
 
 
-def object_buffers(scene, *, need_v: bool) -> tuple[dict, list[Buffers]]:
+def object_buffers(scene, *, need_v: bool) -> tuple[pref.GBuffer, list[Buffers]]:
     """The reference G-buffer of ``scene`` and per-object buffers for its first light."""
 
-    gb = pref.gbuffer(scene)
-    mask = np.asarray(gb["mask"], bool)
-    obj = np.asarray(gb["object_id"])
-    normal = np.asarray(gb["normal"], np.float64).reshape(-1, 3)
-    position = np.asarray(gb["position"], np.float64).reshape(-1, 3)
+    gb = pref.gbuffer(scene, buffers=("object_id", "position", "normal"))
     light = scene.lights[0]
     out = []
     for k, o in enumerate(scene.objects):
-        pix = np.flatnonzero(mask.ravel() & (obj.ravel() == k))
-        if pix.size == 0:
+        sel = gb.object_id == k
+        if not sel.any():
             continue
-        p = position[pix]
+        p = gb.position[sel]
         l, rad = light_vectors(light, p)
         v = dref.normalize(np.asarray(scene.camera.eye) - p) if need_v else None
-        out.append(Buffers(o.material, pix, normal[pix], p, l, rad, v))
+        out.append(Buffers(o.material, gb.pixels[sel], gb.normal[sel], p, l, rad, v))
     return gb, out
 
 
@@ -95,7 +91,7 @@ def render_plan(scene, reference_module, calls_for: CallsFn, compose: ComposeFn,
     """A render-and-compare plan for ``scene`` (see the module docstring)."""
 
     gb, groups = object_buffers(scene, need_v=need_v)
-    h, w = np.asarray(gb["mask"]).shape
+    h, w = gb.mask.shape
     background = np.asarray(scene.background, np.float64)
     per_group = [list(calls_for(b)) for b in groups]
     ref_values = [[np.asarray(_apply_reference(reference_module, c)) for c in cs]

@@ -5,9 +5,9 @@ NumPy reference): the same arguments, the same returns, and the same ``face_id``
 (and ``bary``) bit for bit on the same input. The renderer takes it through its
 ``rasterizer=`` keyword::
 
-    from autograder.render import compiled as fastraster
+    from autograder.render import compiled
     from solutions import pipeline
-    image = pipeline.render(scene, rasterizer=fastraster.rasterize)
+    image = pipeline.render(scene, rasterizer=compiled.rasterize)
 
 The reference is vectorised over batches of (triangle, pixel) pairs; this module is the loop a
 GPU runs instead, compiled with numba: for every triangle, in index order, walk the pixel
@@ -49,9 +49,7 @@ __all__ = ["rasterize", "render", "encode_srgb8", "srgb8_thresholds", "warmup", 
            "SUBPIXEL"]
 
 #: Sub-pixel precision of vertex positions: the reference's 8 bits (1/256 pixel).
-SUBPIXEL = 256.0
-#: Beyond this magnitude a float64 is already a multiple of 1/SUBPIXEL (the reference's limit).
-_SNAP_LIMIT = 2.0**44
+SUBPIXEL = pipeline.SUBPIXEL
 
 try:  # numba is an optional accelerator; everything works without it.
     import numba as _numba
@@ -178,46 +176,6 @@ def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: n
 _COMPILE_SECONDS = None
 
 
-def _check_inputs(xy, depth, faces, width, height):
-    for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-    arrays = []
-    for name, value, ndim in (("xy", xy, 2), ("depth", depth, 1)):
-        try:
-            a = np.asarray(value)
-        except (TypeError, ValueError) as exc:
-            got = type(value).__name__
-            raise TypeError(f"{name}: expected a numeric array, got {got}") from exc
-        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
-            raise TypeError(f"{name}: expected a real numeric array, got dtype {a.dtype}")
-        if a.ndim != ndim:
-            raise ValueError(f"{name}: expected {ndim} dimensions, got shape {a.shape}")
-        arrays.append(a.astype(np.float64))
-    xy, depth = arrays
-    if xy.shape[-1] != 2:
-        raise ValueError(f"xy: expected shape (V, 2), got {xy.shape}")
-    if depth.shape[0] != xy.shape[0]:
-        raise ValueError(f"depth: expected shape ({xy.shape[0]},) like xy, got {depth.shape}")
-    faces = np.asarray(faces)
-    if faces.size == 0:
-        faces = faces.reshape(0, 3).astype(np.int64)
-    if not np.issubdtype(faces.dtype, np.integer):
-        raise TypeError(f"faces: expected an integer array, got dtype {faces.dtype}")
-    if faces.ndim != 2 or faces.shape[1] != 3:
-        raise ValueError(f"faces: expected shape (F, 3), got {faces.shape}")
-    if faces.size and (faces.min() < 0 or faces.max() >= xy.shape[0]):
-        raise ValueError(f"faces: expected indices in 0..{xy.shape[0] - 1}, got "
-                         f"{faces.min()}..{faces.max()}")
-    return xy, depth, np.ascontiguousarray(faces, dtype=np.int64), int(width), int(height)
-
-
-def _snap(xy):
-    """The reference's snapping to 1/SUBPIXEL pixel (round half to even), huge values kept."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return np.where(np.abs(xy) < _SNAP_LIMIT, np.rint(xy * SUBPIXEL) / SUBPIXEL, xy)
-
-
 def rasterize(xy, depth, faces, width, height):
     """Scan-convert triangles into per-pixel face ids, barycentrics and depths (a z-buffer).
 
@@ -255,8 +213,8 @@ def rasterize(xy, depth, faces, width, height):
         from solutions.pipeline import rasterize as reference
 
         return reference(xy, depth, faces, width, height)
-    xy, depth, faces, width, height = _check_inputs(xy, depth, faces, width, height)
-    snapped = _snap(xy)
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
+    snapped = pipeline._snap(xy)
     xs = np.ascontiguousarray(snapped[:, 0])
     ys = np.ascontiguousarray(snapped[:, 1])
     face_id = np.full((height, width), -1, dtype=np.int64)
@@ -300,7 +258,7 @@ def warmup() -> float:
 # (no full-frame G-buffer is ever made), then an exact sRGB8 encoder. Every step repeats the
 # reference's float64 arithmetic operation for operation (``diffuse.normalize``'s scaling by
 # the largest component, ``np.sum``'s left-to-right order of three terms, ...), so the images
-# agree with the reference to the last bit in almost every pixel; tests/test_fastraster.py
+# agree with the reference to the last bit in almost every pixel; tests/render/test_compiled.py
 # measures how many sRGB8 codes differ on the benchmark scenes.
 
 #: Material models the fused kernel shades (anything else goes through the reference renderer).
@@ -614,14 +572,14 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
         return color.encode_srgb8(image) if srgb8 else image
     camera = scene.camera
     width, height = int(camera.width) * k, int(camera.height) * k
-    geo = pipeline._scene_geometry(scene, pipeline.camera_matrix(camera))
-    ndc, w = pipeline.perspective_divide(geo["clip"])
+    geo = pipeline.scene_geometry(scene, pipeline.camera_matrix(camera))
+    ndc, w = pipeline.perspective_divide(geo.clip)
     xy, depth = pipeline.viewport(ndc, width, height)
-    face_id, bary, zbuf = rasterize(xy, depth, geo["tri"], width, height)
-    has_clip = geo["weights"] is not None
-    clip_weights = geo["weights"] if has_clip else np.zeros((1, 3, 3))
-    face_normal = geo["face_normal"] if geo["face_normal"] is not None else np.zeros((1, 3))
-    face_object = geo["object"]
+    face_id, bary, zbuf = rasterize(xy, depth, geo.tri, width, height)
+    has_clip = geo.weights is not None
+    clip_weights = geo.weights if has_clip else np.zeros((1, 3, 3))
+    face_normal = geo.face_normal if geo.face_normal is not None else np.zeros((1, 3))
+    face_object = geo.face_object
     background = np.asarray(scene.background, dtype=np.float64)
     # With one sample per pixel the codes are written straight from the kernel; with more,
     # the linear samples are box-filtered first.
@@ -631,10 +589,10 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     thresholds, first = srgb8_thresholds()
     background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
     _shade_kernel(face_id, bary, zbuf, np.ascontiguousarray(w, dtype=np.float64),
-                  np.ascontiguousarray(geo["tri"]), np.ascontiguousarray(geo["face"]),
+                  np.ascontiguousarray(geo.tri), np.ascontiguousarray(geo.face),
                   np.ascontiguousarray(clip_weights), has_clip,
-                  np.ascontiguousarray(geo["faces"]), np.ascontiguousarray(geo["world"]),
-                  np.ascontiguousarray(geo["normals"]), np.ascontiguousarray(geo["flat"]),
+                  np.ascontiguousarray(geo.faces), np.ascontiguousarray(geo.world),
+                  np.ascontiguousarray(geo.normals), np.ascontiguousarray(geo.flat),
                   np.ascontiguousarray(face_normal), np.ascontiguousarray(face_object),
                   *params, np.asarray(camera.eye, dtype=np.float64), background, image,
                   direct, thresholds, first, background8, image8)

@@ -57,11 +57,12 @@ from pathlib import Path
 from typing import Any
 
 from autograder.render import scene as sc
+from solutions import pipeline
 
 #: Samples per pixel the renderer accepts (a square grid of k x k sub-pixels).
-SAMPLES = (1, 4, 16)
+SAMPLES = tuple(pipeline.SUPERSAMPLING)
 #: Where shading happens: per pixel (deferred) or per vertex, interpolated (Gouraud).
-SHADINGS = ("pixel", "gouraud")
+SHADINGS = pipeline.SHADING_MODES
 #: Mesh files trimesh reads that we accept.
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off")
 

@@ -24,7 +24,7 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autograder.render import compiled as fastraster
+from autograder.render import compiled
 from solutions import pipeline
 
 #: The contract's vertex snapping: 1/256 pixel (8 sub-pixel bits, as in the reference).
@@ -290,7 +290,7 @@ CHECKS = [check_matches_reference_soups, check_matches_reference_meshes, check_e
 def _reverse_order(xy, depth, faces, width, height):
     """Ties go to the *higher* face index (draw in reverse, map ids back)."""
     faces = np.asarray(faces)
-    face_id, bary, zbuf = fastraster.rasterize(xy, depth, faces[::-1], width, height)
+    face_id, bary, zbuf = compiled.rasterize(xy, depth, faces[::-1], width, height)
     return np.where(face_id >= 0, len(faces) - 1 - face_id, -1), bary, zbuf
 
 
@@ -300,22 +300,22 @@ def _front_only(xy, depth, faces, width, height):
     a, b, c = xy[faces[:, 0]], xy[faces[:, 1]], xy[faces[:, 2]]
     area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     keep = np.flatnonzero(area > 0)
-    face_id, bary, zbuf = fastraster.rasterize(xy, depth, faces[keep], width, height)
+    face_id, bary, zbuf = compiled.rasterize(xy, depth, faces[keep], width, height)
     return np.where(face_id >= 0, keep[np.maximum(face_id, 0)], -1), bary, zbuf
 
 
 def _corner_sampling(xy, depth, faces, width, height):
     """Samples at pixel corners (j, i) instead of centres (j + 0.5, i + 0.5)."""
-    return fastraster.rasterize(np.asarray(xy, dtype=float) + 0.5, depth, faces, width, height)
+    return compiled.rasterize(np.asarray(xy, dtype=float) + 0.5, depth, faces, width, height)
 
 
 def _unsnapped(xy, depth, faces, width, height):
     """The kernel run on raw, unsnapped coordinates."""
-    xy, depth, faces, width, height = fastraster._check_inputs(xy, depth, faces, width, height)
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
     face_id = np.full((height, width), -1, dtype=np.int64)
     bary = np.zeros((height, width, 3))
     zbuf = np.full((height, width), np.inf)
-    fastraster._kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), depth,
+    compiled._kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), depth,
                        faces, width, height, face_id, bary, zbuf)
     return face_id, bary, zbuf
 
@@ -323,7 +323,7 @@ def _unsnapped(xy, depth, faces, width, height):
 def _barycentric_depth(xy, depth, faces, width, height):
     """Depth interpolated with the barycentrics (b0 z0 + b1 z1 + b2 z2) instead of the plane:
     the same number in exact arithmetic, different roundings."""
-    face_id, bary, zbuf = fastraster.rasterize(xy, depth, faces, width, height)
+    face_id, bary, zbuf = compiled.rasterize(xy, depth, faces, width, height)
     faces = np.asarray(faces)
     hit = face_id >= 0
     z = np.asarray(depth, dtype=float)[faces[face_id[hit]]]
@@ -360,8 +360,8 @@ MUTANT_CHECKS = {
 
 
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
-def test_fastraster_passes(check):
-    check(fastraster)
+def test_compiled_passes(check):
+    check(compiled)
 
 
 def test_exact_oracle_agrees_with_reference():
@@ -380,27 +380,27 @@ def test_mutant_is_rejected(name):
 
 def test_fallback_without_numba(monkeypatch):
     """With numba missing, the reference itself answers (same results, and same errors)."""
-    monkeypatch.setattr(fastraster, "_numba", None)
+    monkeypatch.setattr(compiled, "_numba", None)
     args = _soup(5)
-    _same(fastraster.rasterize(*args), pipeline.rasterize(*args), "fallback")
+    _same(compiled.rasterize(*args), pipeline.rasterize(*args), "fallback")
     with pytest.raises(ValueError, match="width"):
-        fastraster.rasterize(args[0], args[1], args[2], -1, 4)
+        compiled.rasterize(args[0], args[1], args[2], -1, 4)
 
 
 def test_backend_is_numba_when_numba_is_installed():
     """The fast path must really be compiled here: numba is in the test extra."""
     import numba  # noqa: F401  (a broken numba must fail here, not skip)
 
-    seconds = fastraster.warmup()
-    assert fastraster.BACKEND == "numba"
-    assert fastraster.warmup() == seconds  # the first call's time is kept
+    seconds = compiled.warmup()
+    assert compiled.BACKEND == "numba"
+    assert compiled.warmup() == seconds  # the first call's time is kept
 
 
 def test_inputs_not_modified_and_dtypes():
     xy, depth, faces, w, h = _soup(1)
     xy32 = xy.astype(np.float32)
     before = (xy32.copy(), depth.copy(), faces.copy())
-    face_id, bary, zbuf = fastraster.rasterize(xy32, depth, faces.astype(np.int32), w, h)
+    face_id, bary, zbuf = compiled.rasterize(xy32, depth, faces.astype(np.int32), w, h)
     assert face_id.dtype == np.int64 and bary.dtype == np.float64 and zbuf.dtype == np.float64
     assert face_id.shape == (h, w) and bary.shape == (h, w, 3) and zbuf.shape == (h, w)
     for a, b in zip((xy32, depth, faces), before, strict=True):
@@ -412,9 +412,9 @@ def test_degenerate_and_non_finite_draw_nothing():
     xy = np.array([[1, 1], [5, 5], [9, 9], [1, 1], [np.nan, 3], [4, 8], [0, 0], [np.inf, 0],
                    [0, 9]], dtype=float)
     faces = np.arange(9).reshape(3, 3)
-    face_id, bary, zbuf = fastraster.rasterize(xy, np.zeros(9), faces, 10, 10)
+    face_id, bary, zbuf = compiled.rasterize(xy, np.zeros(9), faces, 10, 10)
     assert np.all(face_id == -1) and np.all(np.isinf(zbuf)) and np.all(bary == 0)
-    empty = fastraster.rasterize(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3), int), 3, 2)
+    empty = compiled.rasterize(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3), int), 3, 2)
     assert np.all(empty[0] == -1) and empty[0].shape == (2, 3)
 
 
@@ -423,7 +423,7 @@ def test_degenerate_and_non_finite_draw_nothing():
        spread=st.floats(0.3, 30.0), n=st.integers(1, 40))
 def test_matches_reference_property(seed, grid, spread, n):
     args = _soup(seed, n=n, width=23, height=17, grid=grid, spread=spread)
-    _same(fastraster.rasterize(*args), pipeline.rasterize(*args), "random soup")
+    _same(compiled.rasterize(*args), pipeline.rasterize(*args), "random soup")
 
 
 def test_renderer_gbuffer_identical_with_either_rasterizer():
@@ -438,16 +438,15 @@ def test_renderer_gbuffer_identical_with_either_rasterizer():
         (S.DirectionalLight(direction=(0, -1, -1)),),
     )
     for samples in (1, 4):
-        ours = pipeline.gbuffer(scene, samples=samples, rasterizer=fastraster.rasterize)
+        ours = pipeline.gbuffer(scene, samples=samples, rasterizer=compiled.rasterize)
         theirs = pipeline.gbuffer(scene, samples=samples)
-        assert ours.keys() == theirs.keys()
-        for key in theirs:
-            assert np.array_equal(ours[key], theirs[key]), key
+        for key in pipeline.GBuffer._fields:
+            assert np.array_equal(getattr(ours, key), getattr(theirs, key)), key
 
 
 # --------------------------------------------------------------------------- the fused renderer
 #
-# fastraster.render (rasterize + resolve + interpolate + shade in compiled loops, and an exact
+# compiled.render (rasterize + resolve + interpolate + shade in compiled loops, and an exact
 # sRGB8 encoder) against the reference renderer solutions.pipeline.render and the reference
 # encoder solutions.color.encode_srgb8. Checks take a namespace with ``render`` and
 # ``encode_srgb8``; the mutants are realistic wrong fast paths.
@@ -573,7 +572,7 @@ def check_benchmark_scenes(impl):
     """The benchmark's scene (icosphere 5 and 6, 256^2 and 512^2): sRGB8 as the reference's."""
     for subdivisions, size in ((5, 256), (6, 512)):
         scene = _benchmark_scene(subdivisions, size)
-        theirs = color.encode_srgb8(pipeline.render(scene, rasterizer=fastraster.rasterize))
+        theirs = color.encode_srgb8(pipeline.render(scene, rasterizer=compiled.rasterize))
         _srgb8_close(impl.render(scene, srgb8=True), theirs, f"ico{subdivisions} {size}^2")
 
 
@@ -582,7 +581,7 @@ FUSED_CHECKS = [check_encode_exact, check_render_matches_reference, check_benchm
 
 def _encode_strict_thresholds(linear):
     """Counts thresholds strictly below the value: wrong exactly on the steps."""
-    thresholds, _ = fastraster.srgb8_thresholds()
+    thresholds, _ = compiled.srgb8_thresholds()
     return np.searchsorted(thresholds, np.asarray(linear, dtype=np.float64),
                            side="left").astype(np.uint8)
 
@@ -598,8 +597,8 @@ def _render_ambient_per_light(scene, *, samples=1, srgb8=False):
     import dataclasses
 
     if len(scene.lights) < 2:
-        return fastraster.render(scene, samples=samples, srgb8=srgb8)
-    image = sum(fastraster.render(dataclasses.replace(scene, lights=(light,)), samples=samples)
+        return compiled.render(scene, samples=samples, srgb8=srgb8)
+    image = sum(compiled.render(dataclasses.replace(scene, lights=(light,)), samples=samples)
                 for light in scene.lights)
     return color.encode_srgb8(image) if srgb8 else image
 
@@ -614,29 +613,29 @@ def _render_smooth_flat(scene, *, samples=1, srgb8=False):
             mesh = trimesh.Trimesh(obj.vertices, obj.faces, process=False)
             obj = dataclasses.replace(obj, normals=np.asarray(mesh.vertex_normals))
         objects.append(obj)
-    return fastraster.render(dataclasses.replace(scene, objects=tuple(objects)),
+    return compiled.render(dataclasses.replace(scene, objects=tuple(objects)),
                              samples=samples, srgb8=srgb8)
 
 
 FUSED_MUTANTS = {
-    "encode_strict_thresholds": (types.SimpleNamespace(render=fastraster.render,
+    "encode_strict_thresholds": (types.SimpleNamespace(render=compiled.render,
                                                        encode_srgb8=_encode_strict_thresholds),
                                  [check_encode_exact]),
-    "encode_float32": (types.SimpleNamespace(render=fastraster.render,
+    "encode_float32": (types.SimpleNamespace(render=compiled.render,
                                              encode_srgb8=_encode_float32),
                        [check_encode_exact]),
     "ambient_per_light": (types.SimpleNamespace(render=_render_ambient_per_light,
-                                                encode_srgb8=fastraster.encode_srgb8),
+                                                encode_srgb8=compiled.encode_srgb8),
                           [check_render_matches_reference]),
     "smooth_flat": (types.SimpleNamespace(render=_render_smooth_flat,
-                                          encode_srgb8=fastraster.encode_srgb8),
+                                          encode_srgb8=compiled.encode_srgb8),
                     [check_render_matches_reference]),
 }
 
 
 @pytest.mark.parametrize("check", FUSED_CHECKS, ids=lambda c: c.__name__)
 def test_fused_renderer_passes(check):
-    check(fastraster)
+    check(compiled)
 
 
 @pytest.mark.parametrize("name", sorted(FUSED_MUTANTS))
@@ -650,7 +649,7 @@ def test_fused_mutant_is_rejected(name):
 def test_srgb8_thresholds_are_the_reference_steps():
     """Each threshold encodes to its code and the float just below it to the code before;
     every encoder bucket holds at most one threshold (the kernel's single step up)."""
-    thresholds, first = fastraster.srgb8_thresholds()
+    thresholds, first = compiled.srgb8_thresholds()
     assert thresholds.shape == (255,) and np.all(np.diff(thresholds) > 0)
     assert np.array_equal(color.encode_srgb8(thresholds), np.arange(1, 256))
     assert np.array_equal(color.encode_srgb8(np.nextafter(thresholds, 0.0)), np.arange(255))
@@ -658,7 +657,7 @@ def test_srgb8_thresholds_are_the_reference_steps():
     per_bucket = np.diff(np.searchsorted(thresholds, edges, side="right"))
     assert per_bucket.max() <= 1
     with pytest.raises(ValueError, match="NaN"):
-        fastraster.encode_srgb8(np.array([0.5, np.nan]))
+        compiled.encode_srgb8(np.array([0.5, np.nan]))
 
 
 def test_fused_falls_back_to_the_reference():
@@ -668,14 +667,14 @@ def test_fused_falls_back_to_the_reference():
 
     name, scene = next(_varied_scenes())
     theirs = pipeline.render(scene, shading="gouraud")
-    assert np.array_equal(fastraster.render(scene, shading="gouraud"), theirs)
+    assert np.array_equal(compiled.render(scene, shading="gouraud"), theirs)
     cel = S.Scene(scene.camera, (S.icosphere(2, material=S.Material(model="cel")),),
                   scene.lights[:1])
-    assert np.array_equal(fastraster.render(cel), pipeline.render(cel))
+    assert np.array_equal(compiled.render(cel), pipeline.render(cel))
     with pytest.raises(ValueError, match="samples"):
-        fastraster.render(scene, samples=3)
+        compiled.render(scene, samples=3)
     with pytest.raises(ValueError, match="shading"):
-        fastraster.render(scene, shading="phong")
+        compiled.render(scene, shading="phong")
     # inner > outer (a duck-typed light: the scene model itself refuses it earlier)
     broken = types.SimpleNamespace(kind="spot", position=(0, 3, 0), direction=(0, -1, 0),
                                    inner_deg=50.0, outer_deg=30.0, color=(1, 1, 1),
@@ -685,4 +684,31 @@ def test_fused_falls_back_to_the_reference():
     with pytest.raises(ValueError, match="inner_deg"):
         pipeline.render(duck)
     with pytest.raises(ValueError, match="inner_deg"):
-        fastraster.render(duck)
+        compiled.render(duck)
+
+
+BAD_INPUTS = {
+    "width": lambda xy, d, f: (xy, d, f, 0, 4),
+    "height": lambda xy, d, f: (xy, d, f, 4, True),
+    "xy": lambda xy, d, f: (xy[:, :1], d, f, 4, 4),
+    "xy dtype": lambda xy, d, f: (xy.astype(complex), d, f, 4, 4),
+    "depth": lambda xy, d, f: (xy, d[:-1], f, 4, 4),
+    "faces dtype": lambda xy, d, f: (xy, d, f.astype(float), 4, 4),
+    "faces shape": lambda xy, d, f: (xy, d, f[:, :2], 4, 4),
+    "faces range": lambda xy, d, f: (xy, d, f + 100, 4, 4),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_INPUTS))
+def test_refuses_what_the_reference_refuses_with_the_same_message(name):
+    """One home for rasterize's input checks: the compiled path and the reference raise the
+    same exception with the same message (it names the argument)."""
+    xy, depth, faces, _, _ = _soup(3, n=4)
+    args = BAD_INPUTS[name](xy, depth, faces)
+    errors = []
+    for impl in (compiled, pipeline):
+        with pytest.raises((ValueError, TypeError)) as info:
+            impl.rasterize(*args)
+        errors.append((type(info.value), str(info.value)))
+    assert errors[0] == errors[1]
+    assert name.split()[0] in errors[0][1]

@@ -77,7 +77,8 @@ def _lightlab(scene, *, samples=1, rasterizer=None):
 
     image = pipeline.render(scene, samples=samples, rasterizer=rasterizer)
     gb = pipeline.gbuffer(scene, rasterizer=rasterizer)
-    return color.encode_srgb8(image), gb
+    frames = {name: gb.full(name) for name in ("mask", *pipeline.CHANNELS)}  # (H, W, ...) each
+    return color.encode_srgb8(image), frames
 
 
 def _gl(scene, *, samples=1):
@@ -153,9 +154,9 @@ def test_lightlab_agrees_with_gl(renders, name):
 
 
 def test_fast_rasterizer_agrees_with_gl(renders):
-    from autograder.render import compiled as fastraster
+    from autograder.render import compiled
 
-    ours, gb = _lightlab(SCENES["sphere"], rasterizer=fastraster.rasterize)
+    ours, gb = _lightlab(SCENES["sphere"], rasterizer=compiled.rasterize)
     _, _, theirs, buffers = renders["sphere"]
     _check_all(ours, gb, theirs, buffers)
 

@@ -25,6 +25,11 @@ from scipy.spatial import ConvexHull
 
 from solutions import pipeline as REF
 
+
+def frames(gb):
+    """A G-buffer's channels spread over the frame: {name: (H, W, ...) array}."""
+    return {name: gb.full(name) for name in ("mask", *REF.CHANNELS)}
+
 NS = types.SimpleNamespace
 
 #: Matrices are built from a few float operations: agreement to this relative level.
@@ -456,7 +461,7 @@ def check_near_clip_inside_box(impl):
     box = trimesh.creation.box(extents=(2, 2, 2))  # [-1, 1]^3, outward windings
     cam = camera((0.1, 0.2, -0.1), (1.0, 0.5, 0.3), fov=100, near=0.05, far=10, width=24,
                  height=20)
-    gb = impl.gbuffer(scene(cam, [mesh_object(box.vertices, box.faces)]))
+    gb = frames(impl.gbuffer(scene(cam, [mesh_object(box.vertices, box.faces)])))
     assert gb["mask"].all(), f"{int((~gb['mask']).sum())} holes"
     for key in ("position", "normal", "depth", "bary"):
         assert np.all(np.isfinite(gb[key])), key
@@ -490,7 +495,7 @@ def slanted_quad():
 def check_perspective_correct_quad(impl):
     vertices, faces, uv, p00, uu, vv = slanted_quad()
     cam = camera((0, 0, 0), (0, -0.1, -1), fov=70, near=0.1, far=50, width=48, height=40)
-    gb = impl.gbuffer(scene(cam, [mesh_object(vertices, faces)]))
+    gb = frames(impl.gbuffer(scene(cam, [mesh_object(vertices, faces)])))
     normal = np.cross(uu, vv)
     t, hit = ray_plane(cam, camera_rays(cam), p00, normal)
     # (u, v) of the hit: solve hit - p00 = u U + v V (least squares on the 3 coordinates)
@@ -518,7 +523,7 @@ def check_sphere_normals(impl):
     mesh = trimesh.creation.icosphere(subdivisions=4)
     vn = mesh.vertices / np.linalg.norm(mesh.vertices, axis=1, keepdims=True)
     cam = camera((0.3, 0.4, 3.0), (0.0, 0.1, 0.0), fov=45, width=40, height=36)
-    gb = impl.gbuffer(scene(cam, [mesh_object(mesh.vertices, mesh.faces, vn)]))
+    gb = frames(impl.gbuffer(scene(cam, [mesh_object(mesh.vertices, mesh.faces, vn)])))
     rays = camera_rays(cam)
     d = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
     b = np.einsum("hwc,c->hw", d, cam.eye)
@@ -542,13 +547,13 @@ def check_sphere_normals(impl):
 def check_far_plane(impl):
     vertices, faces, uv, p00, uu, vv = slanted_quad()  # spans camera depths 1.2 .. 10.2
     cam = camera((0, 0, 0), (0, -0.1, -1), fov=70, near=0.1, far=6.0, width=40, height=32)
-    gb = impl.gbuffer(scene(cam, [mesh_object(vertices, faces)]))
+    gb = frames(impl.gbuffer(scene(cam, [mesh_object(vertices, faces)])))
     rays = camera_rays(cam)  # unit component along the view axis: t is the camera depth
     t, _ = ray_plane(cam, rays, p00, np.cross(uu, vv))
     assert not gb["mask"][t > 6.05].any()
     assert gb["mask"][(t < 5.9) & (t > 2.0) & (np.abs(rays[..., 0] * t) < 0.9)].all()
     far_away = mesh_object(vertices + [0, 0, -20], faces)
-    assert not impl.gbuffer(scene(cam, [far_away]))["mask"].any()
+    assert not impl.gbuffer(scene(cam, [far_away])).mask.any()
 
 
 # --------------------------------------------------------------------------- shading
@@ -771,8 +776,9 @@ def test_shade_gbuffer_materials_and_objects():
               intensity=0.8),
            NS(kind="point", position=(2.0, 3.0, 2.0), color=(0.3, 0.3, 1.0), intensity=2.0)]
     sc = scene(cam, objects, two, background=(0.05, 0.1, 0.15))
-    gb = REF.gbuffer(sc)
-    img = REF.shade_gbuffer(sc, gb)
+    typed = REF.gbuffer(sc)
+    gb = frames(typed)
+    img = REF.shade_gbuffer(sc, typed)
     m = gb["mask"]
     assert set(np.unique(gb["object_id"][m])) == {0, 1, 2}
     n, p, oid = gb["normal"][m], gb["position"][m], gb["object_id"][m]
@@ -795,8 +801,9 @@ def test_shade_gbuffer_materials_and_objects():
     spot = NS(kind="spot", position=(0.0, 3.0, 3.0), direction=(0.0, -1.0, -1.2), inner_deg=15.0,
               outer_deg=35.0, color=(1.0, 1.0, 1.0), intensity=1.5)
     sc = scene(cam, objects, [spot])
-    gb = REF.gbuffer(sc)
-    img = REF.shade_gbuffer(sc, gb)
+    typed = REF.gbuffer(sc)
+    gb = frames(typed)
+    img = REF.shade_gbuffer(sc, typed)
     m = gb["mask"]
     n, p, oid = gb["normal"][m], gb["position"][m], gb["object_id"][m]
     v = normalize(cam.eye - p)
@@ -814,7 +821,7 @@ def test_shade_gbuffer_materials_and_objects():
     np.testing.assert_allclose(img[m], expected, atol=1e-12)
     assert (rad[:, 0] > 0).any() and (rad[:, 0] == 0).any()  # the cone edge is in view
     with pytest.raises(ValueError):
-        REF.shade_gbuffer(scene(cam, objects, [spot, spot]), gb)  # cel needs exactly one light
+        REF.shade_gbuffer(scene(cam, objects, [spot, spot]), typed)  # cel needs exactly one light
 
 
 def test_gbuffer_objects_and_flat_normals():
@@ -823,7 +830,7 @@ def test_gbuffer_objects_and_flat_normals():
     cam = camera((0.0, 0.0, 5.0), (0, 0, 0), fov=40, width=30, height=30)
     front = mesh_object(box.vertices + [0.3, 0, 1.3], box.faces)  # flat
     back = mesh_object(box.vertices * 3, box.faces)
-    gb = REF.gbuffer(scene(cam, [back, front]))
+    gb = frames(REF.gbuffer(scene(cam, [back, front])))
     # the front cube's face z = 1.5 faces the camera: normal (0, 0, 1), object 1
     centre = gb["object_id"][15, 16], gb["normal"][15, 16]
     assert centre[0] == 1 and np.allclose(centre[1], [0, 0, 1])
