@@ -66,12 +66,19 @@ def _render(p):
 def _grade(p):
     p.add_argument("submissions", type=Path, metavar="SUBMISSIONS_DIR",
                    help="folder with one sub-folder or .zip per student")
-    p.add_argument("--out", type=Path, required=True, metavar="OUT_DIR",
-                   help="where grades.csv and one folder per student are written")
+    p.add_argument("--out", type=Path, default=None, metavar="OUT_DIR",
+                   help="where grades.csv and one folder per student are written (required, "
+                        "except with --nbgrader: then COURSE_DIR/lightlab/ASSIGNMENT)")
     p.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="submissions graded at the same time (default 1)")
     p.add_argument("--force", action="store_true",
                    help="grade again students that already have a complete results.json")
+    p.add_argument("--nbgrader", type=Path, default=None, metavar="COURSE_DIR",
+                   help="SUBMISSIONS_DIR is this nbgrader course's submitted/ "
+                        "(<student>/<assignment>/): write the scores into its gradebook and "
+                        "the reports into its feedback/")
+    p.add_argument("--assignment", default=None, metavar="NAME",
+                   help="with --nbgrader: the assignment to grade (default: the only one)")
     _isolation(p)
 
 
@@ -111,6 +118,17 @@ def _gradescope_run(p):
                    help="grade under weaker isolation than bubblewrap")
 
 
+def _nbgrader(p):
+    p.add_argument("action", choices=("init",),
+                   help="init: write an nbgrader course and release the assignment with "
+                        "nbgrader's generate_assignment")
+    p.add_argument("course_dir", type=Path, metavar="COURSE_DIR",
+                   help="the course folder (created if needed; an nbgrader_config.py there "
+                        "is kept)")
+    p.add_argument("--assignment", default="lighting", metavar="NAME",
+                   help="the assignment's name (default: lighting)")
+
+
 def _nothing(p):
     pass
 
@@ -144,6 +162,8 @@ COMMANDS: dict[str, Command] = {
                        "autograder.authoring.release:main", _release),
     "gradescope": Command("build a Gradescope autograder zip",
                           "autograder.grading.gradescope:main", _gradescope),
+    "nbgrader": Command("nbgrader init COURSE_DIR: an nbgrader course of the chapter, released "
+                        "by nbgrader", "autograder.authoring.nbgrader_course:main", _nbgrader),
     "gradescope-run": Command("(inside a Gradescope image) grade ROOT/submission into "
                               "ROOT/results/results.json",
                               "autograder.grading.gradescope:run_main", _gradescope_run),

@@ -22,6 +22,19 @@ name and the cell's position (``s7-3-diffuse-04``), fixed metadata, and nbformat
 indented JSON with one trailing newline. ``lightlab notebooks --check`` rebuilds in memory and
 exits 1 when a notebook in ``chapters/`` differs from its source (or has no source).
 
+Every notebook is also an nbgrader notebook (cell metadata, schema 3), so ``lightlab nbgrader
+init`` can hand the same files to nbgrader's ``generate_assignment``:
+
+* the **self-check** (the one code cell that builds a ``SelfCheck``) is read-only
+  (``locked``, grade id ``selfcheck_<module>``): nbgrader records it and restores it, so a
+  student cannot weaken the checks in the copy they hand in;
+* the builder appends the **answer** cell, a markdown nbgrader *task* cell (grade id
+  ``lightlab_<module>``, worth the section's points from :data:`autograder.grading.rubric
+  .SECTION_MAX`). A section's answer is its module (``diffuse.py``), which nbgrader cannot
+  see; the task cell is where the gradebook keeps the score that ``lightlab grade --nbgrader``
+  writes. nbgrader's own ``autograde`` leaves a task cell ungraded, so it never scores this
+  course in the student's kernel.
+
 Notebooks are the edge of the project: nothing in the core imports this module.
 """
 
@@ -31,8 +44,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from autograder import CHAPTERS_DIR, ROOT
+from autograder import CHAPTERS_DIR, ROOT, SECTIONS
 from autograder.errors import LightlabError
+from autograder.grading.rubric import SECTION_MAX
 
 #: The source folder, next to this module.
 SOURCE_DIR = Path(__file__).resolve().parent / "notebook_src"
@@ -126,15 +140,83 @@ def cell_id(stem: str, index: int) -> str:
     return f"s{slug}-{index:02d}"[:64]
 
 
+#: nbgrader's cell metadata schema (nbgrader 0.6 and later).
+NBGRADER_SCHEMA = 3
+#: The self-check cell is the code cell that builds the notebook's checker.
+SELFCHECK_MARK = "SelfCheck("
+
+
+def section_module(stem: str) -> str | None:
+    """The module a notebook exercises (``7.3_diffuse`` -> ``diffuse``); None when the name is
+    not ``<section>_<module>`` of one of the six sections."""
+    number, _, module = stem.partition("_")
+    return module if (number, module) in SECTIONS else None
+
+
+def selfcheck_metadata(module: str) -> dict:
+    """nbgrader metadata of the self-check cell: read-only, not graded."""
+    return {"grade": False, "grade_id": f"selfcheck_{module}", "locked": True,
+            "schema_version": NBGRADER_SCHEMA, "solution": False}
+
+
+def answer_metadata(module: str) -> dict:
+    """nbgrader metadata of the answer cell: a read-only task worth the section's points."""
+    return {"grade": False, "grade_id": f"lightlab_{module}", "locked": True,
+            "points": _points(SECTION_MAX[module]), "schema_version": NBGRADER_SCHEMA,
+            "solution": False, "task": True}
+
+
+def _points(x: float) -> int | float:
+    return int(x) if float(x).is_integer() else float(x)
+
+
+ANSWER_TEXT = """\
+## Your answer: `{module}.py` ({points} points)
+
+What is graded in this section is your `{module}.py`, not this notebook: hand it in with the
+other modules. The course's grader runs your functions in a sandbox, on inputs you have not
+seen and, where a function shades pixels, by comparing whole renders with the reference's. The
+self-check above is a public sample of those checks: passing it is a good sign, not a promise."""
+
+
+def answer_text(module: str) -> str:
+    """The answer cell's markdown: what is graded in this section, and how."""
+    return ANSWER_TEXT.format(module=module, points=_points(SECTION_MAX[module]))
+
+
 def build_notebook(text: str, stem: str, filename: str = "<source>"):
-    """The notebook (an ``nbformat.NotebookNode``, nbformat 4.5) for one source text."""
+    """The notebook (an ``nbformat.NotebookNode``, nbformat 4.5) for one source text.
+
+    A notebook named after a section (``7.3_diffuse``) gets its nbgrader metadata and answer
+    cell (see the module's docstring); any other name builds a plain notebook.
+
+    Raises
+    ------
+    NotebookSourceError
+        A malformed source, or a section's source without exactly one self-check cell.
+    """
     import nbformat
     from nbformat import v4
 
+    module = section_module(stem)
+    parsed = parse_percent(text, filename)
+    checks = [c for c in parsed if c.kind == "code" and SELFCHECK_MARK in c.source]
+    if module is not None and len(checks) != 1:
+        where = ", ".join(str(c.line) for c in checks) or "none"
+        raise NotebookSourceError(f"{filename}:1: a section's notebook needs exactly one "
+                                  f"self-check cell (a code cell with {SELFCHECK_MARK!r}); "
+                                  f"found at lines: {where}")
     cells = []
-    for index, cell in enumerate(parse_percent(text, filename)):
+    for index, cell in enumerate(parsed):
         make = v4.new_markdown_cell if cell.kind == "markdown" else v4.new_code_cell
-        cells.append(make(cell.source, id=cell_id(stem, index)))
+        new = make(cell.source, id=cell_id(stem, index))
+        if module is not None and cell is checks[0]:
+            new.metadata["nbgrader"] = selfcheck_metadata(module)
+        cells.append(new)
+    if module is not None:
+        answer = v4.new_markdown_cell(answer_text(module), id=cell_id(stem, len(parsed)))
+        answer.metadata["nbgrader"] = answer_metadata(module)
+        cells.append(answer)
     nb = v4.new_notebook(
         cells=cells,
         metadata={"kernelspec": dict(KERNELSPEC), "language_info": dict(LANGUAGE_INFO)},

@@ -39,6 +39,7 @@ from autograder.checks import CheckResult, SubmissionRun, all_checks, prepare, r
 from autograder.errors import LightlabError
 from autograder.fileio import png_bytes, write_bytes_atomic, write_text_atomic
 from autograder.grading import intake
+from autograder.grading import nbgrader as nbgrader_course
 from autograder.grading import results as results_mod
 from autograder.grading.report import write_report
 from autograder.grading.results import is_complete, write_grades_csv
@@ -49,12 +50,20 @@ from autograder.sandbox.policy import weakness
 REJECTED = "rejected.txt"
 
 
-def _check_arguments(submissions, out, jobs):
+def _check_submissions(submissions) -> Path:
     subs = Path(submissions)
     if not subs.exists():
         raise LightlabError(f"submissions folder {subs} does not exist")
     if not subs.is_dir():
         raise LightlabError(f"submissions folder {subs} is not a folder")
+    if nbgrader_course.is_course_root(subs):
+        raise LightlabError(f"{subs} is an nbgrader course root; grade its submitted/ folder: "
+                            f"lightlab grade {subs / 'submitted'} --nbgrader {subs}")
+    return subs
+
+
+def _check_arguments(submissions, out, jobs):
+    subs = _check_submissions(submissions)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise LightlabError(f"--out {out} exists and is not a folder")
@@ -149,14 +158,17 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
 
 
 def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, checks=None,
-                limits=None, progress: bool = True, warn=None) -> dict:
-    """Grade every submission in ``subs`` into ``out``; returns counts for the summary line."""
+                limits=None, progress: bool = True, warn=None, students=None) -> dict:
+    """Grade every submission in ``subs`` into ``out``; returns counts for the summary line.
+
+    ``students``: ``(accepted, rejected)`` as :func:`autograder.grading.intake.discover` returns
+    them, for a layout other than one entry per student (nbgrader's ``submitted/``)."""
 
     from tqdm import tqdm
 
     warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
     out.mkdir(parents=True, exist_ok=True)
-    students, rejected = intake.discover(subs)
+    students, rejected = intake.discover(subs) if students is None else students
     for name, reason in rejected:
         warn(f"rejected {intake.shown(repr(name))}: {intake.shown(reason)}")
     write_rejected(out, rejected)
@@ -192,15 +204,35 @@ def _warn(msg: str) -> None:
     print(f"lightlab grade: warning: {msg}", file=sys.stderr)
 
 
-def main(*, submissions: Path, out: Path, jobs: int = 1, force: bool = False,
-         allow_weak_isolation: bool = False) -> int:
-    """``lightlab grade``: grade every submission in ``submissions`` into ``out``."""
+def main(*, submissions: Path, out: Path | None = None, jobs: int = 1, force: bool = False,
+         allow_weak_isolation: bool = False, nbgrader: Path | None = None,
+         assignment: str | None = None) -> int:
+    """``lightlab grade``: grade every submission in ``submissions`` into ``out``; with
+    ``nbgrader`` (a course folder) ``submissions`` is its ``submitted/<student>/<assignment>/``
+    layout and the scores and feedback also go to the course (:mod:`autograder.grading.nbgrader`).
+    """
+    course = None
+    if nbgrader is None:
+        if out is None:
+            raise LightlabError("--out OUT_DIR is required (it may be left out only with "
+                                "--nbgrader)")
+        if assignment is not None:
+            raise LightlabError("--assignment goes with --nbgrader COURSE_DIR")
+    else:
+        _check_submissions(submissions)  # a course root is named before the course is opened
+        course = nbgrader_course.open_course(Path(nbgrader), Path(submissions), assignment)
+        out = course.default_out() if out is None else out
     subs, out = _check_arguments(submissions, out, jobs)
     level = require_isolation(allow_weak_isolation, _warn)
-    counts = grade_class(subs, out, jobs=jobs, force=force, warn=_warn)
+    students = None if course is None else (course.students, course.rejected)
+    counts = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students)
+    done = None if course is None else nbgrader_course.export(course, out)
     rejected = (f"{counts['rejected']} rejected (listed in {out / REJECTED}), "
                 if counts["rejected"] else "")
     print(f"lightlab grade: {counts['graded']} graded, {counts['skipped']} already graded "
           f"(--force to redo), {counts['failed']} failed, {rejected}of {counts['students']} "
           f"accepted submissions; isolation {level}; grades in {out / 'grades.csv'}")
+    if done is not None:
+        print(f"lightlab grade: {len(done['students'])} students of {course.assignment!r} written "
+              f"to {course.root}'s gradebook, {done['feedback']} feedback files to its feedback/")
     return 0
