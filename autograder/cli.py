@@ -47,17 +47,31 @@ def _notebooks(p):
                    help="folder to build into (default: chapters/)")
 
 
+def _out(p, name: str, what: str = "") -> None:
+    """The one ``--out`` of the commands that write a folder: ``./NAME`` unless given."""
+    p.add_argument("--out", type=Path, default=Path(name), metavar="DIR",
+                   help=f"output folder (default: ./{name}){what}")
+
+
 def _figures(p):
-    p.add_argument("--out", type=Path, required=True, help="folder for the PNG files")
+    _out(p, "figures")
     p.add_argument("--only", action="append", metavar="NAME",
                    help="draw only this figure (repeatable); an unknown name lists them all")
+    p.add_argument("--dpi", type=int, default=100, metavar="N",
+                   help="resolution in dots per inch (default: 100); in svg and pdf it sets "
+                        "only the embedded images")
+    p.add_argument("--format", dest="file_format", choices=("png", "svg", "pdf"),
+                   default="png", help="file format (default: png; svg and pdf are vector "
+                                       "graphics for slides and print)")
 
 
 def _render(p):
-    p.add_argument("--out", type=Path, default=Path("renders"),
-                   help="output folder (default: ./renders)")
+    _out(p, "renders")
     p.add_argument("--only", action="append", metavar="NAME",
                    help="render only this figure (repeatable); see --list")
+    p.add_argument("--scale", type=int, default=1, metavar="K",
+                   help="multiply every scene's width and height by K (a whole number, "
+                        "default: 1)")
     p.add_argument("--list", dest="list_figures", action="store_true",
                    help="list the figures and exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -96,8 +110,7 @@ def _report(p):
 
 
 def _release(p):
-    p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="folder to create with the student bundle (new or empty)")
+    _out(p, "release", "; new or empty")
     p.add_argument("--zip", dest="archive", type=Path, default=None, metavar="FILE",
                    help="where to write the zip of the bundle (default: DIR.zip)")
 

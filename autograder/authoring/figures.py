@@ -6,10 +6,11 @@ ones, so the course staff's pictures and a student's are drawn by the same code.
 loaded by path (it is not part of the package, it ships to students beside the notebooks).
 
 The output is deterministic for a given matplotlib: the Agg backend, matplotlib's default style
-(whatever the local ``matplotlibrc`` says), a fixed resolution and no "Software" stamp in the
-PNG metadata.
+(whatever the local ``matplotlibrc`` says), a fixed resolution, and no date or "Software" stamp
+in the file's metadata; SVG element ids come from a fixed hash salt instead of a random one.
+Two runs of the same tree give byte-identical PNG, SVG and PDF files.
 
-Command line: ``lightlab figures --out DIR [--only NAME ...]``.
+Command line: ``lightlab figures [--out DIR] [--only NAME ...] [--dpi N] [--format png|svg|pdf]``.
 """
 
 from __future__ import annotations
@@ -23,8 +24,26 @@ from types import ModuleType, SimpleNamespace
 from autograder import CHAPTERS_DIR
 from autograder.errors import LightlabError
 
-#: Resolution of the written PNGs (dots per inch; the figures' sizes are set in inches).
+#: Default resolution (dots per inch; the figures' sizes are set in inches). A vector file keeps
+#: the dpi only for the images embedded in it (the intensity maps, the spheres).
 DPI = 100
+#: Resolutions ``--dpi`` accepts: below 30 the text is unreadable, above 1200 a figure is
+#: hundreds of megapixels.
+DPI_RANGE = (30, 1200)
+#: File formats ``--format`` accepts (matplotlib's writers for them).
+FORMATS = ("png", "svg", "pdf")
+#: Where the figures go when ``--out`` is not given (relative to the current folder).
+DEFAULT_OUT = Path("figures")
+#: Salt of the ids matplotlib writes into an SVG (it is random per process otherwise).
+SVG_HASHSALT = "lightlab"
+
+#: Metadata matplotlib would otherwise stamp into each format: a date (svg, pdf) and the
+#: software version (all three). ``None`` leaves the entry out.
+_NO_STAMPS = {
+    "png": {"Software": None},
+    "svg": {"Date": None, "Creator": None},
+    "pdf": {"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None},
+}
 
 #: name -> (the reference modules it needs, a function (plots, ref) -> Figure). The name is also
 #: the PNG's file stem; the section number leads so that a listing reads in the chapter's order.
@@ -95,25 +114,37 @@ def _use_agg() -> None:
         matplotlib.use("agg")
 
 
-def write_figures(out_dir, names=None) -> list[Path]:
-    """Write the PNG of every figure (or of ``names``) into ``out_dir``; return the paths.
+def write_figures(out_dir, *, names=None, dpi: int = DPI, file_format: str = "png") -> list[Path]:
+    """Write every figure (or those in ``names``) into ``out_dir``; return the paths.
 
     Parameters
     ----------
     out_dir : path-like
-        Created when missing. Files are named ``<figure>.png`` (see :data:`FIGURES`).
+        Created when missing. Files are named ``<figure>.<file_format>`` (see :data:`FIGURES`).
     names : iterable of str, optional
         A subset of :data:`FIGURES`; all of them by default.
+    dpi : int
+        Dots per inch, within :data:`DPI_RANGE`.
+    file_format : str
+        One of :data:`FORMATS`: ``"png"`` (raster) or ``"svg"`` / ``"pdf"`` (vector, for slides
+        and print).
 
     Raises
     ------
     KeyError
         For an unknown figure name (the message lists the valid ones).
+    ValueError
+        For a format not in :data:`FORMATS` or a dpi outside :data:`DPI_RANGE`.
     """
     names = list(FIGURES) if names is None else list(names)
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise KeyError(f"unknown figure {unknown[0]!r}; expected one of: {', '.join(FIGURES)}")
+    if file_format not in FORMATS:
+        raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {file_format!r}")
+    lo, hi = DPI_RANGE
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not lo <= dpi <= hi:
+        raise ValueError(f"dpi: expected a whole number from {lo} to {hi}, got {dpi!r}")
     _use_agg()
     import matplotlib.pyplot as plt
 
@@ -123,10 +154,10 @@ def write_figures(out_dir, names=None) -> list[Path]:
     written = []
     for name in names:
         modules, draw = FIGURES[name]
-        with plt.style.context("default"):
+        with plt.style.context("default"), plt.rc_context({"svg.hashsalt": SVG_HASHSALT}):
             fig = draw(plots, reference(modules))
-            path = out_dir / f"{name}.png"
-            fig.savefig(path, dpi=DPI, metadata={"Software": None})
+            path = out_dir / f"{name}.{file_format}"
+            fig.savefig(path, dpi=dpi, format=file_format, metadata=_NO_STAMPS[file_format])
             plt.close(fig)
         written.append(path)
     return written
@@ -135,17 +166,21 @@ def write_figures(out_dir, names=None) -> list[Path]:
 # --------------------------------------------------------------------------- command line
 
 
-def main(*, out: Path, only: list[str] | None = None) -> int:
-
+def main(*, out: Path = DEFAULT_OUT, only: list[str] | None = None, dpi: int = DPI,
+         file_format: str = "png") -> int:
+    """``lightlab figures``: the chapter's figures into ``out``."""
     out = Path(out)
     unknown = [n for n in only or () if n not in FIGURES]
     if unknown:
         raise LightlabError(f"--only: no figure {unknown[0]!r}; the figures are "
                             f"{', '.join(FIGURES)}")
+    lo, hi = DPI_RANGE
+    if not lo <= dpi <= hi:
+        raise LightlabError(f"--dpi: expected {lo} to {hi}, got {dpi}")
     if out.exists() and not out.is_dir():
         raise LightlabError(f"--out: expected a folder, got the file {out}")
     try:
-        paths = write_figures(out, only)
+        paths = write_figures(out, names=only, dpi=dpi, file_format=file_format)
     except FileNotFoundError as exc:
         raise LightlabError(str(exc)) from None
     except ModuleNotFoundError as exc:

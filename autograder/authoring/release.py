@@ -1,4 +1,4 @@
-"""``lightlab release --out DIR [--zip FILE]``: build the bundle handed out to students.
+"""``lightlab release [--out DIR] [--zip FILE]``: build the bundle handed out to students.
 
 The bundle is a flat folder, the same layout a submission has, so students work in it and hand
 back the six modules as they are:
@@ -295,7 +295,7 @@ def build_release(out: Path, archive: Path, *, solutions_dir: Path, chapters_dir
 # --------------------------------------------------------------------------- command line
 
 
-def main(*, out: Path, archive: Path | None = None) -> int:
+def main(*, out: Path = Path("release"), archive: Path | None = None) -> int:
 
     out = Path(out)
     archive = Path(archive) if archive is not None else out.with_name(out.name + ".zip")

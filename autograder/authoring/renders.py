@@ -9,9 +9,13 @@ The command is deterministic and idempotent: the same tree gives byte-identical 
 no timestamp or other metadata), and a file whose bytes would not change is not rewritten (its
 modification time stays).
 
+``--scale K`` multiplies every scene's width and height by the whole number K (the camera's
+field of view and aspect ratio stay, so the picture is the same at K times the pixels); the
+default 1 gives the files the tests measure.
+
 Usage::
 
-    lightlab render [--out DIR] [--only NAME] [--list]
+    lightlab render [--out DIR] [--only NAME] [--scale K] [--list]
 """
 
 from __future__ import annotations
@@ -44,6 +48,11 @@ SHEET_MAX_WIDTH = 560
 SHEET_MARGIN = 12
 SHEET_CAPTION_HEIGHT = 22
 SHEET_FONT_SIZE = 14
+#: Where the renders go when ``--out`` is not given (relative to the current folder).
+DEFAULT_OUT = Path("renders")
+#: Largest ``--scale``: 8 makes the 512-pixel benchmark scene 4096 x 4096 (about 50 MB of
+#: buffers per sample); beyond that a render takes minutes and gigabytes.
+MAX_SCALE = 8
 
 
 @dataclass(frozen=True)
@@ -105,11 +114,24 @@ def scene_path(panel: str) -> Path:
     return SCENES_DIR / f"{panel}.toml"
 
 
-def render_panel(panel: str):
-    """Render one scene file of ``examples/scenes`` to an ``(H, W, 3)`` uint8 srgb8 image."""
+def check_scale(scale) -> int:
+    """``scale`` as a whole number in 1..:data:`MAX_SCALE`; ``ValueError`` otherwise."""
+    if isinstance(scale, bool) or not isinstance(scale, int) or not 1 <= scale <= MAX_SCALE:
+        raise ValueError(f"scale: expected a whole number from 1 to {MAX_SCALE}, got {scale!r}")
+    return scale
 
+
+def render_panel(panel: str, *, scale: int = 1):
+    """Render one scene file of ``examples/scenes`` to an ``(H, W, 3)`` uint8 srgb8 image.
+
+    ``scale`` multiplies the scene camera's width and height (see :func:`check_scale`).
+    """
     spec = load(scene_path(panel))
-    linear = render(spec.scene, samples=spec.samples, shading=spec.shading)
+    scene = spec.scene
+    if check_scale(scale) != 1:
+        scene = scene.with_camera(width=scene.camera.width * scale,
+                                  height=scene.camera.height * scale)
+    linear = render(scene, samples=spec.samples, shading=spec.shading)
     return np.asarray(encode_srgb8(linear), dtype=np.uint8)
 
 
@@ -192,8 +214,8 @@ def contact_sheet(items: list[tuple[Figure, object]]):
     return np.asarray(sheet)
 
 
-def write_renders(out_dir: str | Path, progress: bool = True,
-                  only: Iterable[str] | None = None) -> list[Path]:
+def write_renders(out_dir: str | Path, *, progress: bool = True,
+                  only: Iterable[str] | None = None, scale: int = 1) -> list[Path]:
     """Render the chapter's figures into ``out_dir`` and return the PNG paths written or kept.
 
     Parameters
@@ -206,6 +228,8 @@ def write_renders(out_dir: str | Path, progress: bool = True,
         Figure names to render; all figures (and the contact sheet) when None. The contact
         sheet is only written when every figure is rendered, so a partial run never replaces
         the full sheet.
+    scale : int
+        Multiplies every scene's width and height (1 to :data:`MAX_SCALE`).
 
     Returns
     -------
@@ -215,6 +239,7 @@ def write_renders(out_dir: str | Path, progress: bool = True,
     from tqdm import tqdm
 
     figures = FIGURES if only is None else tuple(figure(n) for n in only)
+    check_scale(scale)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     total = sum(len(f.panels) for f in figures)
@@ -226,7 +251,7 @@ def write_renders(out_dir: str | Path, progress: bool = True,
             images = []
             for panel in fig.panels:
                 bar.set_postfix_str(panel)
-                images.append(render_panel(panel))
+                images.append(render_panel(panel, scale=scale))
                 bar.update(1)
             image = tile(fig, images)
             path = out_dir / f"{fig.name}.png"
@@ -243,7 +268,7 @@ def write_renders(out_dir: str | Path, progress: bool = True,
 # ---- command line ------------------------------------------------------------------------
 
 
-def main(*, out: Path = Path("renders"), only: list[str] | None = None,
+def main(*, out: Path = DEFAULT_OUT, only: list[str] | None = None, scale: int = 1,
          list_figures: bool = False, no_progress: bool = False) -> int:
     """``lightlab render``: the chapter's renders into ``out`` (or ``--list`` them)."""
 
@@ -257,9 +282,14 @@ def main(*, out: Path = Path("renders"), only: list[str] | None = None,
                 figure(name)
             except ValueError as exc:
                 raise LightlabError(str(exc)) from None
-
+    if not 1 <= scale <= MAX_SCALE:
+        raise LightlabError(f"--scale: expected a whole number from 1 to {MAX_SCALE}, "
+                            f"got {scale}")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise LightlabError(f"--out: expected a folder, got the file {out}")
     try:
-        paths = write_renders(out, progress=not no_progress, only=only)
+        paths = write_renders(out, progress=not no_progress, only=only, scale=scale)
     except SceneFileError as exc:
         raise LightlabError(str(exc)) from None
     for p in paths:

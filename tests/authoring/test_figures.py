@@ -375,14 +375,14 @@ def test_written_cel_figure_has_the_tone_colours(written):
 def test_written_figures_are_deterministic(written, tmp_path):
     out, _ = written
     names = ["7.1_swatches", "7.5_tone_bands"]
-    again = figures.write_figures(tmp_path, names)
+    again = figures.write_figures(tmp_path, names=names)
     for path in again:
         assert path.read_bytes() == (out / path.name).read_bytes(), path.name
 
 
 def test_unknown_figure_name_is_refused(tmp_path):
     with pytest.raises(KeyError, match="7.1_swatches"):
-        figures.write_figures(tmp_path, ["7.9_nope"])
+        figures.write_figures(tmp_path, names=["7.9_nope"])
 
 
 def test_command_line(tmp_path, capsys):
@@ -394,3 +394,106 @@ def test_command_line(tmp_path, capsys):
     a_file.write_text("x")
     assert cli.main(["figures", "--out", str(a_file)]) == 2
     assert "expected a folder" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ resolution and vector formats
+
+#: Cheap figures for the format tests: a line plot, and one with raster images inside.
+FORMAT_FIGURES = ["7.5_tone_bands", "7.3_lambert_lights"]
+
+
+def _figure_inches(name):
+    """The figure's size in inches, as its drawing function sets it (read back, not assumed)."""
+    modules, draw = figures.FIGURES[name]
+    with plt.style.context("default"):
+        fig = draw(PLOTS, figures.reference(modules))
+    size = fig.get_size_inches()
+    plt.close(fig)
+    return size
+
+
+def test_dpi_sets_the_png_size(tmp_path):
+    name = "7.5_tone_bands"
+    w_in, h_in = _figure_inches(name)
+    for dpi in (100, 250):
+        (path,) = figures.write_figures(tmp_path / str(dpi), names=[name], dpi=dpi)
+        with Image.open(path) as im:
+            assert im.size == (round(w_in * dpi), round(h_in * dpi)), (dpi, im.size)
+
+
+def _write_twice(tmp_path, file_format):
+    first = figures.write_figures(tmp_path / "a", names=FORMAT_FIGURES, file_format=file_format)
+    second = figures.write_figures(tmp_path / "b", names=FORMAT_FIGURES, file_format=file_format)
+    return first, second
+
+
+def check_vector_files(first, second, file_format) -> None:
+    """Vector files: the right kind, no date or software stamp, identical on a rerun."""
+    magic = {"svg": b"<?xml", "pdf": b"%PDF-"}[file_format]
+    for a, b in zip(first, second, strict=True):
+        data = a.read_bytes()
+        assert a.suffix == f".{file_format}" and data.startswith(magic), a.name
+        for stamp in (b"CreationDate", b"ModDate", b"<dc:date>", b"Matplotlib v"):
+            assert stamp not in data, f"{a.name}: {stamp!r} in the file"
+        assert data == b.read_bytes(), f"{a.name}: a rerun wrote different bytes"
+
+
+@pytest.mark.parametrize("file_format", ["svg", "pdf"])
+def test_vector_output_is_deterministic(tmp_path, file_format):
+    first, second = _write_twice(tmp_path, file_format)
+    assert [p.name for p in first] == [f"{n}.{file_format}" for n in FORMAT_FIGURES]
+    check_vector_files(first, second, file_format)
+    if file_format == "svg":  # really vector: the curves are paths, the maps embedded images
+        text = first[0].read_text(encoding="utf-8")
+        assert "<path" in text and "<svg" in text
+        assert "<image" in first[1].read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    "file_format, change",
+    [("svg", {"SVG_HASHSALT": None}),
+     ("svg", {"_NO_STAMPS": {**figures._NO_STAMPS, "svg": {}}}),
+     ("pdf", {"_NO_STAMPS": {**figures._NO_STAMPS, "pdf": {}}})],
+    ids=["svg_random_ids", "svg_dated", "pdf_dated"],
+)
+def test_vector_determinism_rejects_mutant(monkeypatch, tmp_path, file_format, change):
+    for attr, value in change.items():
+        monkeypatch.setattr(figures, attr, value)
+    with pytest.raises(AssertionError):
+        check_vector_files(*_write_twice(tmp_path, file_format), file_format)
+
+
+def test_bad_format_or_dpi_is_refused(tmp_path, capsys):
+    with pytest.raises(ValueError, match="png, svg, pdf"):
+        figures.write_figures(tmp_path, names=["7.5_tone_bands"], file_format="jpg")
+    with pytest.raises(ValueError, match="dpi"):
+        figures.write_figures(tmp_path, names=["7.5_tone_bands"], dpi=0)
+    assert cli.main(["figures", "--out", str(tmp_path), "--dpi", "5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--dpi" in err and "30 to 1200" in err
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["figures", "--out", str(tmp_path), "--format", "jpg"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'jpg'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_command_line_format_and_default_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    argv = ["figures", "--only", "7.5_tone_bands", "--format", "svg", "--dpi", "150"]
+    assert cli.main(argv) == 0
+    assert "figures/7.5_tone_bands.svg" in capsys.readouterr().out
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["7.5_tone_bands.svg"]
+
+
+def test_out_is_declared_alike_for_figures_render_release():
+    """One wording and one kind of default for the commands that write a folder."""
+    parser = cli.build_parser()
+    commands = next(a for a in parser._actions if a.dest == "command").choices
+    for name, folder in (("figures", "figures"), ("render", "renders"),
+                         ("release", "release")):
+        (out,) = [a for a in commands[name]._actions if a.dest == "out"]
+        assert not out.required, name
+        assert str(out.default) == folder, (name, out.default)
+        assert out.metavar == "DIR", (name, out.metavar)
+        assert out.help.startswith(f"output folder (default: ./{folder})"), (name, out.help)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from pathlib import Path
 
 import colour
 import numpy as np
@@ -296,3 +297,71 @@ def test_idempotence_rejects_mutant(monkeypatch, tmp_path, attr, replacement):
     only = ["quad", "cel"]  # cheap figures: the mistake is in the writer, not the renders
     with pytest.raises(AssertionError):
         check_idempotent(lambda d: R.write_renders(d, progress=False, only=only), tmp_path)
+
+
+# ---------------------------------------------------------------------------------------------
+# --scale and --out
+# ---------------------------------------------------------------------------------------------
+
+#: A scaled render averaged back over K x K blocks (in linear light) matches the unscaled one:
+#: measured mean 0.0010 / 99th percentile 0.0043 (quad, K = 2). Only the triangles' edges differ
+#: (the samples fall elsewhere); a wrong camera (other field of view, shifted or stretched
+#: picture) moves whole regions by far more.
+SCALED_MEAN_TOL = 0.003
+SCALED_P99_TOL = 0.01
+
+
+def check_scaled(small, large, k):
+    h, w, _ = small.shape
+    assert large.shape == (k * h, k * w, 3), (large.shape, small.shape, k)
+    averaged = decode(large).reshape(h, k, w, k, 3).mean(axis=(1, 3))
+    diff = np.abs(averaged - decode(small))
+    assert diff.mean() < SCALED_MEAN_TOL and np.percentile(diff, 99) < SCALED_P99_TOL, (
+        f"scale {k}: mean {diff.mean():.4f}, p99 {np.percentile(diff, 99):.4f}"
+    )
+
+
+def test_scale_multiplies_the_size_and_keeps_the_picture(tmp_path, images):
+    (path,) = R.write_renders(tmp_path, progress=False, only=["quad"], scale=2)
+    cam = SF.load_scene(R.scene_path("quad")).camera
+    large = read_png(path)
+    assert large.shape == (2 * cam.height, 2 * cam.width, 3)
+    check_scaled(images["quad"], large, 2)
+
+
+def test_scale_check_rejects_a_wrong_camera(images):
+    """A scale that widens the field of view instead is the same size, another picture."""
+    from solutions.color import encode_srgb8
+    from solutions.pipeline import render
+
+    spec = SF.load(R.scene_path("quad"))
+    cam = spec.scene.camera
+    wider = spec.scene.with_camera(width=2 * cam.width, height=2 * cam.height,
+                                   fov_y_deg=cam.fov_y_deg * 1.5)
+    large = np.asarray(encode_srgb8(render(wider, samples=spec.samples)), dtype=np.uint8)
+    with pytest.raises(AssertionError):
+        check_scaled(images["quad"], large, 2)
+
+
+def test_scale_is_refused_outside_its_range(tmp_path, capsys):
+    from autograder.cli import main
+
+    for bad in (0, R.MAX_SCALE + 1):
+        with pytest.raises(ValueError, match="whole number"):
+            R.write_renders(tmp_path, progress=False, only=["quad"], scale=bad)
+        assert main(["render", "--out", str(tmp_path), "--scale", str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--scale" in err, err
+    with pytest.raises(SystemExit):
+        main(["render", "--scale", "1.5"])
+    assert "invalid int value" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_default_out_is_renders_in_the_current_folder(tmp_path, monkeypatch, capsys):
+    from autograder.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "--only", "quad", "--no-progress"]) == 0
+    assert capsys.readouterr().out.strip() == str(Path("renders") / "quad.png")
+    assert (tmp_path / "renders" / "quad.png").is_file()
