@@ -49,8 +49,8 @@ class PackError(ValueError):
 def _tolerances(case) -> dict:
     """The four tolerances the grader's comparison uses (float64 result, float32 result)."""
 
-    rtol64, atol64 = tolerance(case.rtol, case.atol, single=False)
-    rtol32, atol32 = tolerance(case.rtol, case.atol, single=True)
+    rtol64, atol64 = tolerance(case.rtol, case.atol, single=False, condition=case.condition)
+    rtol32, atol32 = tolerance(case.rtol, case.atol, single=True, condition=case.condition)
     return {"rtol64": rtol64, "atol64": atol64, "rtol32": rtol32, "atol32": atol32}
 
 

@@ -176,20 +176,23 @@ def value(result, index: int = 0, what: str = "the result") -> np.ndarray:
     return np.asarray(vals[index])
 
 
-def tolerance(rtol: float | None, atol: float | None, *, single: bool) -> tuple[float, float]:
-    """The (rtol, atol) a float comparison uses: the case's own (None: the rubric's default),
-    never tighter than float32 allows where the result is single precision (``single``: the
-    input was float32 or the result came back float32). The one home of this rule: the checks
-    and the students' self-check pack both call it."""
+def tolerance(rtol: float | None, atol: float | None, *, single: bool,
+              condition: float = 1.0) -> tuple[float, float]:
+    """The (rtol, atol) a float comparison uses: the case's own, or (None) the rubric's error
+    budget for a quantity of this ``condition`` number (:func:`rubric.budget`); never tighter
+    than float32 allows where the result is single precision (``single``: the input was
+    float32 or the result came back float32). The one home of this rule: the checks and the
+    students' self-check pack both call it."""
+    rt = rubric.budget(condition) if rtol is None else float(rtol)
+    at = rubric.budget(condition) if atol is None else float(atol)
     if single:
-        return (rubric.RTOL32 if rtol is None else max(float(rtol), rubric.RTOL32),
-                rubric.ATOL32 if atol is None else max(float(atol), rubric.ATOL32))
-    return (rubric.RTOL64 if rtol is None else float(rtol),
-            rubric.ATOL64 if atol is None else float(atol))
+        rt, at = max(rt, rubric.RTOL32), max(at, rubric.ATOL32)
+    return rt, at
 
 
 def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
-                 atol: float | None = None, what: str = "result", dtype64: bool = True) -> None:
+                 atol: float | None = None, what: str = "result", dtype64: bool = True,
+                 condition: float = 1.0, inputs: Sequence = ()) -> None:
     """Raise :class:`Fail` unless ``got`` matches ``expected`` in shape, dtype kind and value.
 
     kind: "f" floating (compared with tolerances), "iu" integers or "b" booleans (exact).
@@ -209,7 +212,8 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
     if kind == "f":
         if dtype64 and got.dtype != np.float64:
             raise Fail(f"{what}: expected float64 for float64 input, got {got.dtype}")
-        rt, at = tolerance(rtol, atol, single=not dtype64 or got.dtype.itemsize < 8)
+        rt, at = tolerance(rtol, atol, single=not dtype64 or got.dtype.itemsize < 8,
+                           condition=condition)
         g = got.astype(np.float64)
         e = exp.astype(np.float64)
         bad_finite = ~np.isfinite(g) & np.isfinite(e)
@@ -222,13 +226,75 @@ def expect_array(got, expected, *, kind: str = "f", rtol: float | None = None,
     else:
         bad = got != exp
     if np.any(bad):
-        if exp.ndim == 0:
-            raise Fail(f"{what}: expected {fmt(exp)}, got {fmt(got)}")
-        if exp.size <= 6:
-            raise Fail(f"{what}: expected {fmt(exp)}, got {fmt(got)}")
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise Fail(f"{what}: {int(np.sum(bad))} of {bad.size} values differ; first at index "
-                   f"{idx}: expected {fmt(exp[idx])}, got {fmt(got[idx])}")
+        raise Fail(difference_message(what, got, exp, bad, inputs,
+                                      tol=(rt, at) if kind == "f" else None))
+
+
+def digits_to_tell(a: float, b: float) -> int:
+    """The fewest significant digits (6 to 17) at which ``a`` and ``b`` print differently."""
+    for d in range(6, 18):
+        if f"{a:.{d}g}" != f"{b:.{d}g}":
+            return d
+    return 17
+
+
+def _fmt_digits(x, d: int) -> str:
+    a = np.asarray(x)
+    if a.ndim == 0:
+        v = a.item()
+        if isinstance(v, float):
+            return "0" if v == 0 else f"{v:.{d}g}"
+        return _scalar(v)
+    return "[" + ", ".join(_fmt_digits(e, d) for e in a) + "]"
+
+
+def input_at(inputs: Sequence, idx: tuple, shape: tuple) -> str:
+    """The inputs of element ``idx`` of a result of ``shape``: every argument whose leading
+    axes are ``shape`` (a buffer of vectors), named by position; '' when none is."""
+    parts = []
+    for k, arg in enumerate(inputs):
+        if isinstance(arg, (str, bool)) or arg is None:
+            continue
+        try:
+            a = np.asarray(arg)
+        except Exception:  # noqa: BLE001 - any odd input just is not shown
+            continue
+        if a.dtype.kind not in "biuf" or a.ndim < len(shape) or not shape:
+            continue
+        if a.shape[:len(shape)] == tuple(shape) and a.ndim <= len(shape) + 1:
+            parts.append(f"argument {k + 1} = {fmt(a[idx], limit=4)}")
+    return ", ".join(parts)
+
+
+def difference_message(what: str, got, exp, bad, inputs: Sequence = (), *, tol=None) -> str:
+    """Expected against got with enough digits to see the difference, the difference itself
+    against the tolerance, and the input it happened on."""
+    got, exp = np.asarray(got), np.asarray(exp)
+    nbad = int(np.sum(bad))
+    if exp.dtype.kind == "f" or got.dtype.kind == "f":
+        g = got.astype(np.float64)
+        e = exp.astype(np.float64)
+        with np.errstate(invalid="ignore"):
+            diff = np.where(bad, np.abs(g - e), -1.0)
+        idx = tuple(int(i) for i in np.unravel_index(int(np.nanargmax(diff)), diff.shape)) \
+            if diff.ndim else ()
+        ge, gg = float(e[idx]), float(g[idx])
+        d = digits_to_tell(ge, gg)
+        delta = f"; they differ by {abs(gg - ge):.2g}" if np.isfinite(gg - ge) else ""
+        if tol is not None and delta:
+            delta += f" (tolerance {tol[1]:.2g} + {tol[0]:.2g} * |expected|)"
+    else:
+        idx = tuple(int(i) for i in np.argwhere(bad)[0]) if np.ndim(bad) else ()
+        d = 6
+        delta = ""
+    where = input_at(inputs, idx, exp.shape) if idx else ""
+    where = f"; the input there: {where}" if where else ""
+    if exp.ndim == 0 or exp.size <= 6:
+        at = f" at index {idx}" if idx and delta else ""
+        return (f"{what}: expected {_fmt_digits(exp, d)}, got {_fmt_digits(got, d)}"
+                f"{delta.replace('; they', f';{at} they', 1)}{where}")
+    return (f"{what}: {nbad} of {bad.size} values differ; the largest at index {idx}: expected "
+            f"{_fmt_digits(exp[idx], d)}, got {_fmt_digits(got[idx], d)}{delta}{where}")
 
 
 @dataclass(frozen=True)
@@ -251,6 +317,9 @@ class Case:
     rtol: float | None = None
     atol: float | None = None
     dtype64: bool = True
+    #: condition number of the checked quantity: the default tolerances are
+    #: ``rubric.budget(condition)`` (float32 arithmetic allowed)
+    condition: float = 1.0
     #: the contract says this (degenerate) input gives no warning; the case enforces it
     no_warning: bool = False
     judge: Callable[[object], None] | None = None
@@ -270,7 +339,8 @@ class Case:
             self.judge(result)
             return
         expect_array(value(result, self.index, self.label), self.expected, kind=self.kind,
-                     rtol=self.rtol, atol=self.atol, what=self.label, dtype64=self.dtype64)
+                     rtol=self.rtol, atol=self.atol, what=self.label, dtype64=self.dtype64,
+                     condition=self.condition, inputs=getattr(self.call, "args", ()))
         if self.no_warning:
             expect_no_warning(result, self.label)
 
@@ -296,11 +366,12 @@ def expect_no_warning(result, what: str) -> None:
 
 def close_case(label: str, call, expected, *, index: int = 0, no_warning: bool = False,
                kind: str = "f", rtol: float | None = None, atol: float | None = None,
-               dtype64: bool = True, principal: bool = False) -> Case:
+               dtype64: bool = True, principal: bool = False, condition: float = 1.0) -> Case:
     """A comparing :class:`Case`: returned value ``index`` must match ``expected`` (see
     expect_array) and, with ``no_warning``, the call must raise no warning."""
     return Case(label, call, expected, index=index, kind=kind, rtol=rtol, atol=atol,
-                dtype64=dtype64, no_warning=no_warning, principal=principal)
+                dtype64=dtype64, no_warning=no_warning, principal=principal,
+                condition=condition)
 
 
 def case_function(case: Case) -> str:

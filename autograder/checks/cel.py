@@ -20,9 +20,15 @@ def _outline_mask():
     n, v = unit_vectors(rng, (4, 6)), unit_vectors(rng, (4, 6))
     up = np.array([0.0, 0.0, 1.0])
     vs = np.array([[0.0, 0.995, 0.1], [0.0, 0.995, -0.1], [0.0, 0.8, 0.6], [0.0, 0.0, 1.0]])
+    # n . v is exactly the z of v (0 * x is exact): +-width itself is not on the line
+    edge = np.array([[0.0, 0.8, 0.25], [0.0, 0.8, -0.25], [0.0, 0.9, 0.25 - 2.0 ** -20]])
     return cases_plan([
         close_case("outline_mask for n . v = 0.1, -0.1, 0.6, 1 (width 0.2)",
                    Call("outline_mask", (up, vs, 0.2)), np.array([True, True, False, False]),
+                   kind="b"),
+        close_case("outline_mask at its boundary: n . v = 0.25, -0.25 exactly (width 0.25) "
+                   "are not on the line, 0.25 - 2**-20 is",
+                   Call("outline_mask", (up, edge, 0.25)), np.array([False, False, True]),
                    kind="b"),
         close_case("outline_mask on (4, 6, 3), width 0.3", Call("outline_mask", (n, v, 0.3)),
                    ref.outline_mask(n, v, 0.3), kind="b", principal=True),
@@ -34,12 +40,17 @@ def _outline_mask():
 @check(S, "tone_index", "tone_index: floor, clip, the cap at n_tones - 1, integer", public=True)
 def _tone_index():
     rng = rng_for("cel.tone_index")
-    x = np.array([-0.5, 0.0, 0.2, 1 / 3 - 1e-9, 0.5, 2 / 3 + 1e-9, 0.999, 1.0, 3.0])
+    # every boundary exact in float32 and float64 (x * 4 is exact): just below a boundary
+    # (x - 2**-20), on it (a knee of floor), the cap at 1.0 and the clip on both sides
+    e = 2.0 ** -20
+    x = np.array([-0.5, 0.0, 0.25 - e, 0.25, 0.5 - e, 0.5, 0.75, 1.0 - e, 1.0, 3.0])
     nd = rng.uniform(-0.2, 1.2, size=(3, 4, 5))
-    # the expected tones are worked out by hand for 3 tones: [0, 1/3) [1/3, 2/3) [2/3, 1]
+    # the expected tones are worked out by hand for 4 tones: [0, 1/4) [1/4, 1/2) ... [3/4, 1]
     return cases_plan([
-        close_case(f"tone_index({np.round(x, 4).tolist()}, 3)", Call("tone_index", (x, 3)),
-                   np.array([0, 0, 0, 0, 1, 2, 2, 2, 2]), kind="iu"),
+        close_case("tone_index at and just below every boundary of 4 tones (0.25 - 2**-20, "
+                   "0.25, 0.5 - 2**-20, 0.5, 0.75, 1 - 2**-20, 1), and beyond [0, 1]",
+                   Call("tone_index", (x, 4)),
+                   np.array([0, 0, 0, 1, 1, 2, 3, 3, 3, 3]), kind="iu"),
         close_case("tone_index(1.0, 2) is 1 (capped)", Call("tone_index", (1.0, 2)),
                    np.array(1), kind="iu"),
         close_case("tone_index on (3, 4, 5), 4 tones", Call("tone_index", (nd, 4)),

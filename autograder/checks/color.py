@@ -14,6 +14,7 @@ from autograder.checks.base import (
     rng_for,
     value,
 )
+from autograder.grading import rubric
 from autograder.sandbox import Call
 from solutions import color as ref
 
@@ -50,15 +51,17 @@ def _scale_rgb_rounding():
 
 def _float_cases(fn, name, special, rng, *, shape=(3, 4, 3)):
     nd = rng.uniform(0.0, 1.0, size=shape)
+    k = rubric.COND_SRGB
     return [
-        close_case(f"{name}({special.tolist()})", Call(name, (special,)), fn(special)),
+        close_case(f"{name}({special.tolist()})", Call(name, (special,)), fn(special),
+                   condition=k),
         close_case(f"{name} on an array of shape {shape}", Call(name, (nd,)), fn(nd),
-                   principal=True),
+                   principal=True, condition=k),
         # float32 input: float32 or float64 answers are both right; the expected value is the
         # float64 reference on the same (float32-rounded) numbers
         close_case(f"{name} of a float32 array", Call(name, (nd.astype(np.float32),)),
-                   fn(nd.astype(np.float32).astype(np.float64)), dtype64=False),
-        close_case(f"{name}(0.5) (a scalar)", Call(name, (0.5,)), fn(0.5)),
+                   fn(nd.astype(np.float32).astype(np.float64)), dtype64=False, condition=k),
+        close_case(f"{name}(0.5) (a scalar)", Call(name, (0.5,)), fn(0.5), condition=k),
     ]
 
 
@@ -111,9 +114,9 @@ def _decode_srgb8():
     nd = rng.integers(0, 256, size=(2, 5, 3)).astype(np.uint8)
     return cases_plan([
         close_case("decode_srgb8(0..255)", Call("decode_srgb8", (codes,)), ref.decode_srgb8(codes),
-                   principal=True),
+                   principal=True, condition=rubric.COND_SRGB),
         close_case("decode_srgb8 of a uint8 array (2, 5, 3)", Call("decode_srgb8", (nd,)),
-                   ref.decode_srgb8(nd)),
+                   ref.decode_srgb8(nd), condition=rubric.COND_SRGB),
     ])
 
 

@@ -116,10 +116,10 @@ def _edge_function():
         close_case("edge_function((0,0), (0,1), (1,0))",
                    Call("edge_function", ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0))), np.array(-1.0)),
         close_case("edge_function on (4, 5, 2)", Call("edge_function", (a, b, p)),
-                   ref.edge_function(a, b, p), principal=True),
+                   ref.edge_function(a, b, p), principal=True, atol=rubric.EDGE_ATOL),
         close_case("edge_function with one edge and many points",
                    Call("edge_function", (a[0, 0], b[0, 0], p)),
-                   ref.edge_function(a[0, 0], b[0, 0], p)),
+                   ref.edge_function(a[0, 0], b[0, 0], p), atol=rubric.EDGE_ATOL),
     ])
 
 

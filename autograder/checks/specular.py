@@ -63,22 +63,34 @@ def _specular_cases(name, fn, rng):
     graze = dref.normalize(np.array([[1.0, 0.0, 1e-12], [1.0, 0.0, -1e-12]]))
     mirror = np.array([-1.0, 0.0, 1e-12])  # v near the mirror direction of the grazing light
     mirror /= np.linalg.norm(mirror)
+    k = rubric.cond_power
     cases = [
         close_case(f"{name} on (5, 6, 3) buffers, shininess 32",
-                   Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0), principal=True),
+                   Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0), principal=True,
+                   condition=k(32)),
         close_case(f"{name} with light from behind the surface is 0",
                    Call(name, (up, behind, (0.0, -0.6, 0.8), 1.0)), np.array(0.0)),
+        # n . l = 0 exactly (0 * x is exact): the contract's "0 where n . l <= 0" at its
+        # boundary; v on the mirror direction (row 0) and along n (row 1), so a "< 0" test
+        # gives phong 1 or blinn_phong 0.5 ** 2 = 0.25 instead of 0
+        close_case(f"{name} with n . l = 0 exactly is 0 (the boundary of n . l <= 0)",
+                   Call(name, ((0.0, 0.0, 1.0), np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+                               np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), 4.0)),
+                   np.zeros(2)),
         close_case(f"{name} with shininess 0", Call(name, (n, l, v, 0.0)), fn(n, l, v, 0.0),
                    no_warning=True),
         close_case(f"{name} with shininess 1", Call(name, (n, l, v, 1.0)), fn(n, l, v, 1.0)),
-        close_case(f"{name} with shininess 1e6 (no overflow, NaN or warning)",
-                   Call(name, (n, l, v, 1e6)), fn(n, l, v, 1e6), no_warning=True),
+        close_case(f"{name} with shininess 1e6 (no overflow, NaN or warning; float32 cannot "
+                   f"resolve c ** 1e6, so the values are judged to 0.95 absolute)",
+                   Call(name, (n, l, v, 1e6)), fn(n, l, v, 1e6), no_warning=True,
+                   condition=k(1e6)),
         close_case(f"{name} at grazing light (n . l = +-1e-12)",
-                   Call(name, (up, graze, mirror, 8.0)), fn(up, graze, mirror, 8.0)),
+                   Call(name, (up, graze, mirror, 8.0)), fn(up, graze, mirror, 8.0),
+                   condition=k(8)),
         close_case(f"{name} of float32 buffers",
                    Call(name, tuple(a.astype(np.float32) for a in (n, l, v)) + (16.0,)),
                    fn(*(a.astype(np.float32).astype(np.float64) for a in (n, l, v)), 16.0),
-                   dtype64=False),
+                   dtype64=False, condition=k(16)),
     ]
     return cases
 
@@ -89,7 +101,7 @@ def _phong():
     return cases_plan([
         close_case("phong with v on the mirror direction is 1",
                    Call("phong", ((0.0, 1.0, 0.0), (R2, R2, 0.0), (-R2, R2, 0.0), 50.0)),
-                   np.array(1.0)),
+                   np.array(1.0), condition=rubric.cond_power(50)),
     ] + _specular_cases("phong", ref.phong, rng))
 
 
@@ -99,7 +111,7 @@ def _blinn():
     return cases_plan([
         close_case("blinn_phong with n halfway between l and v is 1",
                    Call("blinn_phong", ((0.0, 1.0, 0.0), (R2, R2, 0.0), (-R2, R2, 0.0), 50.0)),
-                   np.array(1.0)),
+                   np.array(1.0), condition=rubric.cond_power(50)),
     ] + _specular_cases("blinn_phong", ref.blinn_phong, rng))
 
 
@@ -132,10 +144,11 @@ def _shade():
     for model in ("phong", "blinn"):
         cases.append(close_case(f"shade(..., model={model!r}) on (4, 5, 3) buffers",
                                 Call("shade", (n, l, v), dict(kw, model=model)),
-                                ref.shade(n, l, v, **kw, model=model), principal=True))
+                                ref.shade(n, l, v, **kw, model=model), principal=True,
+                                condition=rubric.cond_power(20)))
     cases.append(close_case("shade with the defaults (white light, no ambient, blinn)",
                             Call("shade", (n, l, v), {"albedo": albedo}),
-                            ref.shade(n, l, v, albedo=albedo)))
+                            ref.shade(n, l, v, albedo=albedo), condition=rubric.cond_power(32)))
     return cases_plan(cases)
 
 

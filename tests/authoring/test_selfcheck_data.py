@@ -185,9 +185,14 @@ def test_mutant_submission_fails_naming_the_case(bundle, tmp_path, name):
 # --------------------------------------------------------------------------- compare()
 
 
+#: a case's two pairs of tolerances as the pack may write them (distinct on purpose: the script
+#: must pick the single-precision pair where the input or the result was float32)
+T64, T32 = 1e-6, 2e-4
+
+
 def _case(**kw):
-    base = {"label": "f(x)", "kind": "f", "dtype64": True, "rtol64": rubric.RTOL64,
-            "atol64": rubric.ATOL64, "rtol32": rubric.RTOL32, "atol32": rubric.ATOL32}
+    base = {"label": "f(x)", "kind": "f", "dtype64": True, "rtol64": T64,
+            "atol64": 1e-9, "rtol32": T32, "atol32": 1e-5}
     return {**base, **kw}
 
 
@@ -202,8 +207,8 @@ def _passes(compare, got, expected, case):
 def check_compare(compare):
     """The grader's rules, with the rubric's tolerances as the oracle."""
     exp = np.array([1.0, 2.0, 3.0])
-    off = 1 + 20 * rubric.RTOL64  # inside the float32 tolerance, outside the float64 one
-    assert off - 1 < rubric.RTOL32
+    off = 1 + 20 * T64  # inside the float32 tolerance, outside the float64 one
+    assert off - 1 < T32
     assert _passes(compare, exp.copy(), exp, _case())
     # float32 input: a float32 or a float64 answer, both judged with the float32 tolerances
     assert _passes(compare, (exp * off).astype(np.float32), exp, _case(dtype64=False))
