@@ -60,18 +60,30 @@ except ImportError:  # pragma: no cover - depends on the environment
 BACKEND = "numba" if _numba is not None else "numpy"
 
 
-def _jit(function):
-    """``numba.njit`` with an on-disk cache where numba finds a writable place for it.
+def _jit(function=None, *, parallel=False):
+    """``numba.njit`` with an on-disk cache where numba finds a writable place for it;
+    ``parallel=True`` runs its ``prange`` loops on all of numba's threads.
 
     Compilation is lazy (first call). Without numba the plain function is returned (never
     called: :func:`rasterize` then delegates to the reference).
     """
+    if function is None:
+        return lambda f: _jit(f, parallel=parallel)
     if _numba is None:  # pragma: no cover - depends on the environment
         return function
     try:
-        return _numba.njit(cache=True, nogil=True)(function)
+        return _numba.njit(cache=True, nogil=True, parallel=parallel)(function)
     except RuntimeError:  # pragma: no cover - no cache locator: compile in memory only
-        return _numba.njit(cache=False, nogil=True)(function)
+        return _numba.njit(cache=False, nogil=True, parallel=parallel)(function)
+
+
+#: ``prange`` (numba's parallel range) where numba is installed.
+_prange = _numba.prange if _numba is not None else range
+
+
+def threads():
+    """How many threads the parallel kernels use (numba's, ``NUMBA_NUM_THREADS``)."""
+    return _numba.get_num_threads() if _numba is not None else 1
 
 
 @_jit
@@ -111,13 +123,19 @@ def _pixel_range(lo, hi, size):
     return first, last
 
 
-@_jit
-def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: no cover
-    """The compiled loop: fills ``face_id``, ``bary``, ``zbuf`` (initially -1, 0, inf).
+#: Columns of the per-triangle set-up table: three edges (a_x, a_y, s dx, s dy, |area|), then
+#: the depth plane (z_0, x_0, y_0, dz/dx, dz/dy).
+_F_COLUMNS = 20
+#: Integer columns: drawable (0/1), first and last row, first and last column, then whether the
+#: top-left rule gives each edge's own pixel centres to the triangle (0/1).
+_I_COLUMNS = 8
 
-    ``xs, ys`` are the snapped vertex coordinates, ``zs`` the depths, ``faces (F, 3) int64``.
-    """
-    for f in range(faces.shape[0]):
+
+@_jit(parallel=True)
+def _setup_kernel(xs, ys, zs, faces, width, height, tf, ti):  # pragma: no cover - compiled
+    """Per triangle (in parallel): the edge functions, bounding box and depth plane."""
+    for f in _prange(faces.shape[0]):
+        ti[f, 0] = 0
         v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
         x0, y0, z0 = xs[v0], ys[v0], zs[v0]
         x1, y1, z1 = xs[v1], ys[v1], zs[v1]
@@ -145,12 +163,39 @@ def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: n
         if det != 0.0:
             dzdx = (ez1 * ey2 - ez2 * ey1) / det
             dzdy = (ex1 * ez2 - ex2 * ez1) / det
+        tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3], tf[f, 4] = ax0, ay0, sdx0, sdy0, area0
+        tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9] = ax1, ay1, sdx1, sdy1, area1
+        tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14] = ax2, ay2, sdx2, sdy2, area2
+        tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19] = z0, x0, y0, dzdx, dzdy
+        ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = 1, i0, i1, j0, j1
+        ti[f, 5], ti[f, 6], ti[f, 7] = own0, own1, own2
+
+
+@_jit
+def _raster_band(tf, ti, r0, r1, base, face_id, bary, zbuf, with_bary):  # pragma: no cover
+    """The z-buffer loop over rows ``r0..r1`` of the image: every triangle in index order,
+    every pixel centre of its bounding box in those rows. Row ``i`` is stored at ``i - base``
+    of ``face_id``, ``zbuf`` (and ``bary`` when ``with_bary``)."""
+    for f in range(tf.shape[0]):
+        if ti[f, 0] == 0:
+            continue
+        i0 = max(ti[f, 1], r0)
+        i1 = min(ti[f, 2], r1)
+        if i0 > i1:
+            continue
+        j0, j1 = ti[f, 3], ti[f, 4]
+        own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
+        ax0, ay0, sdx0, sdy0, area0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3], tf[f, 4]
+        ax1, ay1, sdx1, sdy1, area1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9]
+        ax2, ay2, sdx2, sdy2, area2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14]
+        z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
         for i in range(i0, i1 + 1):
             pyc = i + 0.5
             across0 = sdx0 * (pyc - ay0)
             across1 = sdx1 * (pyc - ay1)
             across2 = sdx2 * (pyc - ay2)
             zrow = z0 + dzdy * (pyc - y0)
+            r = i - base
             for j in range(j0, j1 + 1):
                 pxc = j + 0.5
                 e0 = across0 - sdy0 * (pxc - ax0)
@@ -165,12 +210,61 @@ def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):  # pragma: n
                 z = zrow + dzdx * (pxc - x0)
                 # Strictly nearer replaces (earlier = lower index wins ties); an infinite depth
                 # still claims an empty pixel, as the reference's resolve does. NaN never wins.
-                if z < zbuf[i, j] or (z == zbuf[i, j] and face_id[i, j] < 0):
-                    zbuf[i, j] = z
-                    face_id[i, j] = f
-                    bary[i, j, 0] = e0 / area0
-                    bary[i, j, 1] = e1 / area1
-                    bary[i, j, 2] = e2 / area2
+                if z < zbuf[r, j] or (z == zbuf[r, j] and face_id[r, j] < 0):
+                    zbuf[r, j] = z
+                    face_id[r, j] = f
+                    if with_bary:
+                        bary[r, j, 0] = e0 / area0
+                        bary[r, j, 1] = e1 / area1
+                        bary[r, j, 2] = e2 / area2
+
+
+@_jit(parallel=True)
+def _raster_kernel(tf, ti, workers, band, face_id, bary, zbuf):  # pragma: no cover - compiled
+    """:func:`_raster_band` in parallel over bands of ``band`` rows (band ``b`` to worker
+    ``b % workers``, so the bands of a centred object are shared out evenly).
+
+    Each band goes through all the triangles in index order and writes only its own rows, so
+    every pixel sees the fragments in the same order as a single loop would: the result does
+    not depend on the number of threads.
+    """
+    height = face_id.shape[0]
+    n_bands = (height + band - 1) // band
+    for worker in _prange(workers):
+        for b in range(worker, n_bands, workers):
+            r0 = b * band
+            _raster_band(tf, ti, r0, min(r0 + band, height) - 1, 0, face_id, bary, zbuf, True)
+
+
+def _bands(height):
+    """(workers, rows per band): about four bands per thread."""
+    workers = threads()
+    return workers, max(1, -(-height // (4 * workers)))
+
+
+def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):
+    """The compiled rasterizer: fills ``face_id``, ``bary``, ``zbuf`` (initially -1, 0, inf).
+
+    ``xs, ys`` are the snapped vertex coordinates, ``zs`` the depths, ``faces (F, 3) int64``.
+    Set-up per triangle in parallel, then the pixels in parallel over bands of rows.
+    """
+    n = faces.shape[0]
+    tf = np.empty((n, _F_COLUMNS))
+    ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
+    _setup_kernel(xs, ys, zs, faces, width, height, tf, ti)
+    _raster_kernel(tf, ti, *_bands(height), face_id, bary, zbuf)
+
+
+def _setup(xy, depth, faces, width, height):
+    """Checked, snapped inputs set up per triangle: the tables ``(tf, ti)``."""
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
+    snapped = pipeline._snap(xy)
+    n = faces.shape[0]
+    tf = np.empty((n, _F_COLUMNS))
+    ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
+    _setup_kernel(np.ascontiguousarray(snapped[:, 0]), np.ascontiguousarray(snapped[:, 1]),
+                  np.ascontiguousarray(depth), faces, width, height, tf, ti)
+    return tf, ti
 
 
 _COMPILE_SECONDS = None
@@ -292,7 +386,7 @@ def _encode_kernel(values, thresholds, first, out):  # pragma: no cover - compil
 
     ``first[b]`` is that count at the bucket's lower end ``b / len(first)``; the loop then
     steps over the thresholds between the bucket's start and the value (at most one). The
-    same lines are repeated in :func:`_shade_kernel`: a helper function taking the arrays
+    same lines are repeated in :func:`_shade_band`: a helper function taking the arrays
     costs a reference count update per call, ten times the search itself.
     """
     n_thresholds = thresholds.shape[0]
@@ -313,21 +407,27 @@ def _encode_kernel(values, thresholds, first, out):  # pragma: no cover - compil
 
 
 @_jit
-def _shade_kernel(face_id, bary, zbuf, w, tri, face, clip_weights, has_clip, corners,
-                  world, normals, obj_flat, face_normal, face_object, albedo, ambient, ks,
-                  shininess, model, light_kind, light_vec, light_axis, light_rgb, cos_inner,
-                  cos_outer, eye, background, image, encode, thresholds, first,
-                  background8, image8):  # pragma: no cover - compiled
-    """Resolve + interpolate + shade every pixel of ``image (H, W, 3)`` (background outside),
-    or with ``encode`` of ``image8 (H, W, 3) uint8``, its srgb8 codes, directly."""
-    height, width = face_id.shape
+def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip, corners,
+                world, normals, obj_flat, face_normal, face_object, albedo, ambient, ks,
+                shininess, model, light_kind, light_vec, light_axis, light_rgb, cos_inner,
+                cos_outer, eye, background, image, encode, thresholds, first,
+                background8, image8):  # pragma: no cover - compiled
+    """Resolve + interpolate + shade rows ``r0..r1`` of ``image (H, W, 3)`` (background
+    outside), or with ``encode`` of ``image8 (H, W, 3) uint8``, its srgb8 codes, directly.
+
+    Row ``i`` of the band's z-buffer is ``face_id[i - base], zbuf[i - base]``; the winning
+    triangle's screen-space barycentrics are computed again from its set-up ``tf``, with the
+    rasterizer's own operations (so bit for bit what it would have stored).
+    """
+    width = face_id.shape[1]
     n_lights = light_kind.shape[0]
     n_thresholds = thresholds.shape[0]
     n_buckets = first.shape[0]
-    for i in range(height):
+    for i in range(r0, r1 + 1):
+        pyc = i + 0.5
         for j in range(width):
-            t = face_id[i, j]
-            if t < 0 or not zbuf[i, j] <= 1.0:  # background, or beyond the far plane
+            t = face_id[i - base, j]
+            if t < 0 or not zbuf[i - base, j] <= 1.0:  # background, or beyond the far plane
                 if encode:
                     image8[i, j, 0] = background8[0]
                     image8[i, j, 1] = background8[1]
@@ -337,15 +437,19 @@ def _shade_kernel(face_id, bary, zbuf, w, tri, face, clip_weights, has_clip, cor
                     image[i, j, 1] = background[1]
                     image[i, j, 2] = background[2]
                 continue
+            pxc = j + 0.5
+            beta0 = (tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])) / tf[t, 4]
+            beta1 = (tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])) / tf[t, 9]
+            beta2 = (tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])) / tf[t, 14]
             # perspective_correct: b_k / w_k, renormalised to sum 1
             s0 = s1 = s2 = 0.0
             w0, w1, w2 = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
             if w0 != 0.0:
-                s0 = bary[i, j, 0] / w0
+                s0 = beta0 / w0
             if w1 != 0.0:
-                s1 = bary[i, j, 1] / w1
+                s1 = beta1 / w1
             if w2 != 0.0:
-                s2 = bary[i, j, 2] / w2
+                s2 = beta2 / w2
             total = (s0 + s1) + s2
             b0 = b1 = b2 = 0.0
             if total != 0.0:
@@ -440,6 +544,32 @@ def _shade_kernel(face_id, bary, zbuf, w, tri, face, clip_weights, has_clip, cor
                 image[i, j, 0] = r
                 image[i, j, 1] = g
                 image[i, j, 2] = b
+
+
+@_jit(parallel=True)
+def _fused_kernel(tf, ti, workers, band, height, width, w, tri, face, clip_weights, has_clip,
+                  corners, world, normals, obj_flat, face_normal, face_object, albedo, ambient,
+                  ks, shininess, model, light_kind, light_vec, light_axis, light_rgb,
+                  cos_inner, cos_outer, eye, background, image, encode, thresholds, first,
+                  background8, image8):  # pragma: no cover - compiled
+    """Rasterize and shade band by band, in parallel (as :func:`_raster_kernel`): each band's
+    z-buffer is small, stays in the cache and is shaded at once; no full-frame buffer."""
+    n_bands = (height + band - 1) // band
+    for worker in _prange(workers):
+        face_id = np.empty((band, width), dtype=np.int64)
+        zbuf = np.empty((band, width))
+        no_bary = np.zeros((1, 1, 3))
+        for b in range(worker, n_bands, workers):
+            r0 = b * band
+            r1 = min(r0 + band, height) - 1
+            face_id[:] = -1
+            zbuf[:] = np.inf
+            _raster_band(tf, ti, r0, r1, r0, face_id, no_bary, zbuf, False)
+            _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
+                        corners, world, normals, obj_flat, face_normal, face_object, albedo,
+                        ambient, ks, shininess, model, light_kind, light_vec, light_axis,
+                        light_rgb, cos_inner, cos_outer, eye, background, image, encode,
+                        thresholds, first, background8, image8)
 
 
 _SRGB8_THRESHOLDS = None
@@ -575,7 +705,7 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     geo = pipeline.scene_geometry(scene, pipeline.camera_matrix(camera))
     ndc, w = pipeline.perspective_divide(geo.clip)
     xy, depth = pipeline.viewport(ndc, width, height)
-    face_id, bary, zbuf = rasterize(xy, depth, geo.tri, width, height)
+    tf, ti = _setup(xy, depth, geo.tri, width, height)
     has_clip = geo.weights is not None
     clip_weights = geo.weights if has_clip else np.zeros((1, 3, 3))
     face_normal = geo.face_normal if geo.face_normal is not None else np.zeros((1, 3))
@@ -588,7 +718,8 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     image8 = np.zeros((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
     thresholds, first = srgb8_thresholds()
     background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
-    _shade_kernel(face_id, bary, zbuf, np.ascontiguousarray(w, dtype=np.float64),
+    _fused_kernel(tf, ti, *_bands(height), height, width,
+                  np.ascontiguousarray(w, dtype=np.float64),
                   np.ascontiguousarray(geo.tri), np.ascontiguousarray(geo.face),
                   np.ascontiguousarray(clip_weights), has_clip,
                   np.ascontiguousarray(geo.faces), np.ascontiguousarray(geo.world),

@@ -712,3 +712,34 @@ def test_refuses_what_the_reference_refuses_with_the_same_message(name):
         errors.append((type(info.value), str(info.value)))
     assert errors[0] == errors[1]
     assert name.split()[0] in errors[0][1]
+
+
+def test_same_output_on_one_thread_and_on_all():
+    """The parallel kernels split the image into bands of rows; each band visits the triangles
+    in index order, so the z-buffer, the G-buffer and the fused sRGB8 image do not depend on
+    the number of threads."""
+    import numba
+
+    from autograder.render import scene as S
+
+    scene = S.Scene(
+        S.Camera(eye=(0.3, 1.5, 2.6), target=(0, 0, 0), fov_y_deg=55.0, width=61, height=47),
+        (S.icosphere(3, material=S.Material(model="blinn", ks=0.5, shininess=20.0)),
+         S.quad((20, 20), transform=S.compose(center=(0, -1, 0), rotate_deg=(-90, 0, 0)))),
+        (S.PointLight(position=(1.0, 2.0, 2.0)),),
+    )
+    args = _soup(11, n=200, width=53, height=41, grid=4)
+    before = numba.get_num_threads()
+    try:
+        runs = []
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            runs.append((compiled.rasterize(*args), compiled.render(scene, srgb8=True),
+                         compiled.render(scene, samples=4)))
+    finally:
+        numba.set_num_threads(before)
+    for other in runs[1:]:
+        _same(runs[0][0], other[0], "threads")
+        assert np.array_equal(runs[0][1], other[1]) and np.array_equal(runs[0][2], other[2])
+    _same(runs[0][0], pipeline.rasterize(*args), "reference")
+    assert np.array_equal(runs[0][1], color.encode_srgb8(pipeline.render(scene)))
