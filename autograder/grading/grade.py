@@ -43,7 +43,12 @@ from autograder.grading import nbgrader as nbgrader_course
 from autograder.grading import results as results_mod
 from autograder.grading.report import write_report
 from autograder.grading.results import is_complete, write_grades_csv
-from autograder.sandbox import BUBBLEWRAP, WeakIsolationError, require_strong_isolation
+from autograder.sandbox import (
+    STRONG,
+    WeakIsolationError,
+    keep_private,
+    require_strong_isolation,
+)
 from autograder.sandbox.policy import weakness
 
 #: Entries of the submissions folder that were not graded, one ``name: reason`` line each.
@@ -93,7 +98,7 @@ def require_isolation(allow_weak: bool, warn) -> str:
         level = require_strong_isolation(allow_weak)
     except WeakIsolationError as exc:
         raise LightlabError(str(exc)) from None
-    if level != BUBBLEWRAP:
+    if level not in STRONG:
         warn(f"grading with weak isolation {level!r} (no bubblewrap): {weakness(level)}; "
              "the level is recorded in every results.json and report")
     return level
@@ -168,6 +173,7 @@ def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, ch
 
     warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
     out.mkdir(parents=True, exist_ok=True)
+    keep_private(subs, out)  # the uid-drop level makes these unreadable to student code
     students, rejected = intake.discover(subs) if students is None else students
     for name, reason in rejected:
         warn(f"rejected {intake.shown(repr(name))}: {intake.shown(reason)}")

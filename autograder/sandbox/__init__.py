@@ -5,14 +5,23 @@ helpers), ``process`` (one worker), ``runner`` (the exchange loop), ``isolation`
 (levels), ``protocol``/``worker`` (the wire). The threat model is in the README ("Security").
 """
 
-from autograder.sandbox.isolation import BUBBLEWRAP, RLIMITS, UNSHARE, isolation_available
-from autograder.sandbox.policy import WeakIsolationError, require_strong_isolation
+from autograder.sandbox.isolation import (
+    BUBBLEWRAP,
+    RLIMITS,
+    UIDDROP,
+    UNSHARE,
+    isolation_available,
+)
+from autograder.sandbox.policy import STRONG, WeakIsolationError, require_strong_isolation
 from autograder.sandbox.limits import Call, CallResult, Limits, RunResult, SandboxError
 from autograder.sandbox.runner import run_module
+from autograder.sandbox.uiddrop import keep_private
 
 __all__ = [
     "BUBBLEWRAP",
     "RLIMITS",
+    "STRONG",
+    "UIDDROP",
     "UNSHARE",
     "Call",
     "CallResult",
@@ -21,6 +30,7 @@ __all__ = [
     "SandboxError",
     "WeakIsolationError",
     "isolation_available",
+    "keep_private",
     "require_strong_isolation",
     "run_module",
 ]

@@ -1,6 +1,10 @@
 """Which isolation this machine offers, and the command line that starts a worker in it.
 
-Three levels, best first (:func:`isolation_available` probes once and caches the answer):
+Four levels, best first (:func:`isolation_available` probes once and caches the answer; the
+environment variable ``LIGHTLAB_ISOLATION=<level>`` caps it at that level, e.g. to grade
+under uid-drop on a machine that also has bubblewrap). Every level also loads the seccomp
+filter of :mod:`autograder.sandbox.seccomp` in the worker where libseccomp and the kernel
+allow.
 
 ``"bubblewrap"``
     ``bwrap`` with new pid, net, ipc, uts (and cgroup) namespaces, ``--die-with-parent`` and
@@ -15,6 +19,13 @@ Three levels, best first (:func:`isolation_available` probes once and caches the
     over a directory, ``/dev/null`` over a file. Started as root, bwrap creates no user
     namespace, so the worker can drop to the run's private uid (which makes ``RLIMIT_NPROC``
     count only the run's processes).
+``"uid-drop"``
+    No usable bwrap (inside Docker, Gradescope), but the grader is root, the interpreter and
+    NumPy are readable by other users and the seccomp filter loads: each worker runs as a
+    fresh private uid/gid with no-new-privileges and the seccomp filter (no sockets: no
+    network), and everything the grader owns is made unreadable to it first. The host's file
+    system is otherwise visible; see :mod:`autograder.sandbox.uiddrop` for what it guarantees
+    and what it does not.
 ``"rlimits+unshare"``
     No bwrap, but ``unshare --net --pid --fork --kill-child --mount-proc`` works: no network,
     and the run's processes die with the pid namespace. The file system is the host's.
@@ -42,7 +53,10 @@ from autograder.sandbox import seccomp
 BUBBLEWRAP = "bubblewrap"
 UNSHARE = "rlimits+unshare"
 RLIMITS = "rlimits"
-LEVELS = (BUBBLEWRAP, UNSHARE, RLIMITS)
+UIDDROP = "uid-drop"
+LEVELS = (BUBBLEWRAP, UIDDROP, UNSHARE, RLIMITS)
+#: Caps the level (for tests, benchmarks and instructors who want a weaker one on purpose).
+CEILING_VAR = "LIGHTLAB_ISOLATION"
 
 WORKER_SCRIPT = Path(__file__).with_name("worker.py")
 #: Where things appear inside the bubblewrap sandbox.
@@ -250,35 +264,65 @@ def bwrap_prefix(
 UNSHARE_ARGS = ["--net", "--pid", "--fork", "--kill-child", "--mount-proc"]
 
 
-def _probe(command: list[str], cwd: str) -> bool:
+def _probe(command: list[str], cwd: str, uid: int | None = None) -> bool:
+    ids = {} if uid is None else {"user": uid, "group": uid, "extra_groups": []}
     try:
         done = subprocess.run(
             command, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL, timeout=PROBE_TIMEOUT_S, env={"PATH": "/usr/bin:/bin"},
+            **ids,
         )
     except (OSError, subprocess.SubprocessError):
         return False
     return done.returncode == 0
 
 
+def ceiling() -> str:
+    """The strongest level allowed here: ``$LIGHTLAB_ISOLATION`` or "bubblewrap".
+
+    Raises
+    ------
+    ValueError
+        The variable names no level (one line listing them).
+    """
+    value = os.environ.get(CEILING_VAR, "").strip() or BUBBLEWRAP
+    if value not in LEVELS:
+        raise ValueError(f"{CEILING_VAR}={value!r}: expected one of {', '.join(LEVELS)}")
+    return value
+
+
+def uid_drop_possible() -> bool:
+    """Root, an interpreter and NumPy other users can read, and a seccomp filter that loads."""
+    return (os.geteuid() == 0 and private_uid_possible() and seccomp_filter() is not None)
+
+
 @functools.lru_cache(maxsize=1)
 def isolation_available() -> str:
-    """The best isolation level that works here: "bubblewrap", "rlimits+unshare" or "rlimits".
+    """The best isolation level that works here, at or below :func:`ceiling`: "bubblewrap",
+    "uid-drop", "rlimits+unshare" or "rlimits".
 
     Probed once per process by actually starting a sandboxed interpreter (an installed but
-    unusable bwrap, e.g. inside a locked-down container, counts as absent).
+    unusable bwrap, e.g. inside a locked-down container, counts as absent); uid-drop by
+    importing NumPy as a fresh unprivileged uid.
     """
     lay = layout()
+    allowed = LEVELS[LEVELS.index(ceiling()):]
     check = [lay.python, "-I", "-S", "-c", "pass"]
     with tempfile.TemporaryDirectory(prefix="lightlab-probe-") as tmp:
         os.chmod(tmp, 0o755)
         bwrap = shutil.which("bwrap")
-        if bwrap:
+        if BUBBLEWRAP in allowed and bwrap:
             prefix = bwrap_prefix(bwrap, tmp, info_fd=None, as_root=os.geteuid() == 0)
             if _probe(prefix + check, tmp):
                 return BUBBLEWRAP
+        if UIDDROP in allowed and uid_drop_possible():
+            numpy = [lay.python, "-I", "-S", "-c",
+                     f"import sys; sys.path.append({lay.site!r}); import numpy"]
+            if _probe(numpy, tmp, uid=(1 << 30) + int.from_bytes(os.urandom(3), "little")):
+                return UIDDROP
         unshare = shutil.which("unshare")
-        if unshare and _probe([unshare, *UNSHARE_ARGS, "--", *check], tmp):
+        if UNSHARE in allowed and unshare and _probe([unshare, *UNSHARE_ARGS, "--", *check],
+                                                     tmp):
             return UNSHARE
     return RLIMITS
 

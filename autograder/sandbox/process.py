@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from autograder.sandbox import isolation as iso
+from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import Limits, SandboxError
 from autograder.sandbox.proctree import (
     CLK_TCK,
@@ -82,7 +83,8 @@ class Worker:
             if uid is not None:
                 os.chown(home, uid, uid)
             env.update(HOME=str(home), TMPDIR=str(home), **{RUN_TOKEN_VAR: token})
-            config.update(path=str(sub_dir), site=lay.site)
+            site = uiddrop.private_site(run_dir) if mode == iso.UIDDROP else lay.site
+            config.update(path=str(sub_dir), site=site)
             prefix = [shutil.which("unshare") or "unshare", *iso.UNSHARE_ARGS, "--"] if (
                 mode == iso.UNSHARE) else []
             script = str(iso.WORKER_SCRIPT)
@@ -166,7 +168,7 @@ class Worker:
         except subprocess.TimeoutExpired:
             return "closed its results pipe"
         signum = -code if code < 0 else code - 128 if (
-            code > 128 and self.mode != iso.RLIMITS) else None
+            code > 128 and self.mode not in (iso.RLIMITS, iso.UIDDROP)) else None
         if signum:
             name = _signal_name(signum)
             return f"was killed by {name}{_SIGNAL_HINTS.get(name, '')}"
@@ -194,7 +196,7 @@ class Worker:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
-        if self.mode == iso.RLIMITS:
+        if self.mode in (iso.RLIMITS, iso.UIDDROP):  # no pid namespace: find them by uid
             if self.uid is not None:
                 kill_uid(self.uid)
             else:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from autograder.sandbox import isolation as iso
+from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import (
     _MODULE_NAME,
     Call,
@@ -241,7 +242,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         fresh worker re-imports the module for the rest).
     limits : Limits
     isolation : str, optional
-        Force a level ("bubblewrap", "rlimits+unshare", "rlimits") instead of the best
+        Force a level ("bubblewrap", "uid-drop", "rlimits+unshare", "rlimits") instead of the best
         available one; used by tests and benchmarks. Asking for more than is available raises
         :class:`SandboxError`.
 
@@ -274,6 +275,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
     run = Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s
     run_dir = Path(tempfile.mkdtemp(prefix="lightlab-run-"))
+    uid = None
     try:
         sub_dir = run_dir / "submission"
         problem = copy_submission(Path(submission_dir), sub_dir)
@@ -282,6 +284,12 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         uid = _private_uid()
         if uid is not None and mode != iso.BUBBLEWRAP and not iso.private_uid_possible():
             uid = None  # the interpreter would be unreadable after the drop
+        if mode == iso.UIDDROP:  # the grader's files closed, the copy handed to this uid
+            if uid is None:
+                raise SandboxError("uid-drop needs a root grader and an interpreter that "
+                                   "other users can read")
+            uiddrop.prepare()
+            uiddrop.hand_over(sub_dir, uid)
         os.chmod(run_dir, 0o711)
         results: list[CallResult] = []
         import_error = None
@@ -324,6 +332,8 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
             results += [_failed(reason) for _ in calls[len(results):]]
         return RunResult(tuple(results), import_error, run.output_text(), mode, run.tampered)
     finally:
+        if mode == iso.UIDDROP and uid is not None:
+            uiddrop.sweep(uid)
         shutil.rmtree(run_dir, ignore_errors=True)
 
 

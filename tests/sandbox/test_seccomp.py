@@ -20,7 +20,9 @@ from autograder.sandbox.isolation import LEVELS
 ATTACK = Path(__file__).resolve().parent.parent / "attacks" / "kernel_surface"
 FAST = Limits(call_timeout_s=10.0, total_timeout_s=60.0)
 BEST = isolation.isolation_available()
-MODES = [m for m in LEVELS if LEVELS.index(m) >= LEVELS.index(BEST)]
+#: uid-drop runs in its own file (tests/sandbox/test_uid_drop.py, kernel_surface included),
+#: where a world-readable interpreter is arranged
+MODES = [m for m in LEVELS if LEVELS.index(m) >= LEVELS.index(BEST) and m != isolation.UIDDROP]
 EPERM, ENOSYS = errno.EPERM, errno.ENOSYS
 
 pytestmark = [
