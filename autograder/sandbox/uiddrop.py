@@ -227,7 +227,7 @@ def _prepare(paths: tuple[str, ...], _layout) -> None:
 
 def hand_over(sub_dir: Path, uid: int) -> None:
     """Make the private copy ``root:<uid's gid>``, folders 0750 and files 0440."""
-    for folder, dirs, files in os.walk(sub_dir):
+    for folder, _dirs, files in os.walk(sub_dir):
         os.chown(folder, 0, uid)
         os.chmod(folder, 0o750)
         for name in files:
