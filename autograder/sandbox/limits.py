@@ -81,7 +81,14 @@ class Limits:
         :data:`CPU_POLL_S` while it runs (never reported by the worker). A call over it fails
         as timed out, "used more than N s of CPU time"; one still running is killed with its
         worker. A process that leaves the tree (re-parented outside the pid namespace, only
-        possible in the "rlimits" mode) is not counted; ``cpu_s`` still caps it.
+        possible in the "rlimits" mode) is not counted; ``cpu_s`` still caps it. Where the
+        grader can create a cgroup (:mod:`autograder.sandbox.cgroup`) the CPU time is the
+        cgroup's ``cpu.stat`` instead: every process the worker ever started, waited for or
+        not, counts.
+    tree_memory_bytes : int
+        Memory of the worker's processes together (a cgroup's ``memory.max`` or v1
+        ``memory.limit_in_bytes``; the cgroup's ``pids.max`` is ``max_procs``), where the
+        grader can create one. Without, only ``memory_bytes`` per process holds.
     """
 
     call_timeout_s: float = 40.0
@@ -94,6 +101,7 @@ class Limits:
     max_reply_bytes: int = 32 << 20
     max_total_reply_bytes: int = 64 << 20
     call_cpu_s: float = 10.0
+    tree_memory_bytes: int = 2 << 30
 
     def __post_init__(self) -> None:
         for name in ("call_timeout_s", "total_timeout_s", "call_cpu_s"):
@@ -101,7 +109,7 @@ class Limits:
             if not isinstance(value, (int, float)) or not value > 0:
                 raise ValueError(f"Limits.{name}: expected a positive number, got {value!r}")
         for name in ("cpu_s", "memory_bytes", "file_bytes", "max_procs", "output_bytes",
-                     "max_reply_bytes", "max_total_reply_bytes"):
+                     "max_reply_bytes", "max_total_reply_bytes", "tree_memory_bytes"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
                 raise ValueError(f"Limits.{name}: expected a positive int, got {value!r}")

@@ -14,6 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from autograder.sandbox import cgroup
 from autograder.sandbox import isolation as iso
 from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import Limits, SandboxError
@@ -21,10 +22,10 @@ from autograder.sandbox.proctree import (
     CLK_TCK,
     REAP_TIMEOUT_S,
     RUN_TOKEN_VAR,
+    TreeSampler,
     kill_token,
     kill_uid,
     nproc_limit,
-    tree_cpu_ticks,
 )
 from autograder.sandbox.protocol import ReplyReader
 
@@ -90,7 +91,12 @@ class Worker:
             script = str(iso.WORKER_SCRIPT)
         command = [*prefix, lay.python, "-I", "-S", "-B", "-u", script, json.dumps(config)]
 
+        self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
+        group = self.group
+
         def set_limits() -> None:  # runs in the child between fork and exec
+            if group is not None:
+                group.enter()  # before exec: every process of the worker is counted
             resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
             resource.setrlimit(resource.RLIMIT_CPU, (limits.cpu_s, limits.cpu_s + 1))
             resource.setrlimit(resource.RLIMIT_AS, (limits.memory_bytes, limits.memory_bytes))
@@ -102,10 +108,12 @@ class Worker:
                 pass_fds=keep, env=env, cwd=str(sub_dir), start_new_session=True,
                 preexec_fn=set_limits,
             )
-        except OSError as exc:
+        except (OSError, subprocess.SubprocessError) as exc:
             for fd in (req_r, res_w, out_w, info_r, info_w, self.req_w, self.res_r, self.out_r):
                 if fd is not None:
                     os.close(fd)
+            if self.group is not None:
+                self.group.remove()
             raise SandboxError(f"could not start the worker: {exc}") from None
         finally:
             for fd in (req_r, res_w, out_w, info_w):
@@ -114,6 +122,7 @@ class Worker:
                         os.close(fd)
                     except OSError:
                         pass
+        self.sampler = TreeSampler(self.proc.pid)
         for fd in (self.req_w, self.res_r, self.out_r):
             os.set_blocking(fd, False)
         if info_r is not None:
@@ -181,6 +190,8 @@ class Worker:
 
     def kill(self, token: str) -> None:
         """Kill the worker's whole process tree and wait until it is gone."""
+        if self.group is not None:
+            self.group.kill()  # every process ever started in it, wherever it went
         if self.inner_pid is not None and self.proc.poll() is None:
             # pid 1 of the sandbox's pid namespace: its death kills every process inside, and
             # the outer process (bwrap / unshare) reaps it only once the namespace is empty.
@@ -208,10 +219,16 @@ class Worker:
             self.proc.wait()
 
     def cpu_seconds(self) -> float:
-        """CPU seconds used so far by this worker's process tree (see :func:`tree_cpu_ticks`)."""
-        return tree_cpu_ticks(self.proc.pid) / CLK_TCK
+        """CPU seconds used so far by every process of this worker: its cgroup's ``cpu.stat``
+        where there is one, else the process tree sampled from /proc (:class:`TreeSampler`)."""
+        if self.group is not None and self.group.counts_cpu:
+            return self.group.cpu_seconds()
+        return self.sampler.ticks() / CLK_TCK
 
     def close(self) -> None:
+        if self.group is not None:
+            self.group.remove()
+            self.group = None
         for fd in (self.req_w, self.res_r, self.out_r):
             try:
                 os.close(fd)

@@ -20,24 +20,6 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 MAX_TREE_PROCS = 4096
 
 
-def _stat_ticks(pid: int) -> int | None:
-    """utime + stime + cutime + cstime of ``pid`` in clock ticks, or None if it is gone.
-
-    The kernel writes /proc/<pid>/stat; only the command name in it (in parentheses, up to 16
-    bytes) is the process's own choice, so the fields are counted from the LAST ")".
-    """
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as handle:
-            text = handle.read()
-    except OSError:
-        return None
-    fields = text[text.rfind(b")") + 2:].split()
-    try:  # fields 14-17 of proc(5), counted from field 3 (state) here
-        return sum(int(v) for v in fields[11:15])
-    except ValueError:
-        return None
-
-
 def _children(pid: int) -> list[int]:
     """Direct children of every thread of ``pid`` (a thread's children are listed per thread)."""
     found: list[int] = []
@@ -54,29 +36,62 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-def tree_cpu_ticks(root: int) -> int:
-    """CPU clock ticks of the process tree under ``root`` (``root`` included).
+def _stat_fields(pid: int) -> list[bytes] | None:
+    """The fields of /proc/<pid>/stat from field 3 (state) on, or None if it is gone.
+
+    The kernel writes that file; only the command name in it (in parentheses, up to 16 bytes)
+    is the process's own choice, so the fields are counted from the LAST ")".
+    """
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            text = handle.read()
+    except OSError:
+        return None
+    return text[text.rfind(b")") + 2:].split()
+
+
+class TreeSampler:
+    """CPU ticks of the process tree under ``root`` (the process the grader started: bwrap,
+    unshare or the worker), remembering every process it ever saw.
 
     Each live process counts its own user + system time (all its threads) plus its reaped
-    children's (``cutime``/``cstime``), so a child counts once whether it is still running or
-    was waited for. In a pid namespace its init (the worker under unshare, bwrap's own init
-    under bubblewrap) reaps orphans, so they are counted too; every mode's tree starts at the
-    process the grader started (bwrap, unshare or the worker itself).
+    children's (``cutime``/``cstime``), so a waited-for child counts once, running or reaped;
+    in a pid namespace its init reaps orphans, so they are counted too. But a child whose
+    parent ignores SIGCHLD is reaped by the kernel and its time appears in nobody's
+    ``cutime``: the live tree forgets it the moment it exits. Each sample therefore also
+    keeps the largest own time (user + system, no children) seen for each process (keyed by
+    pid and start time, so a reused pid is a new process); the tree's CPU is the larger of
+    the live tree's total and the sum over every process ever seen. Both are lower bounds;
+    what escapes is a child's time after its last sample (at most one poll,
+    :data:`runner.CPU_POLL_S`), so many short-lived unwaited children can still hide CPU
+    until the wall-clock stop, and in the "rlimits" mode an orphan leaves the tree.
     """
-    total = 0
-    seen: set[int] = set()
-    todo = [root]
-    while todo and len(seen) < MAX_TREE_PROCS:
-        pid = todo.pop()
-        if pid in seen:
-            continue
-        seen.add(pid)
-        ticks = _stat_ticks(pid)
-        if ticks is None:
-            continue
-        total += ticks
-        todo += _children(pid)
-    return total
+
+    def __init__(self, root: int) -> None:
+        self.root = root
+        self.own: dict[tuple[int, bytes], int] = {}
+
+    def ticks(self) -> int:
+        total = 0
+        seen: set[int] = set()
+        todo = [self.root]
+        while todo and len(seen) < MAX_TREE_PROCS:
+            pid = todo.pop()
+            if pid in seen:
+                continue
+            seen.add(pid)
+            fields = _stat_fields(pid)
+            if fields is None or len(fields) < 20:
+                continue
+            try:
+                own = int(fields[11]) + int(fields[12])
+                total += own + int(fields[13]) + int(fields[14])
+            except ValueError:
+                continue
+            key = (pid, fields[19])
+            self.own[key] = max(self.own.get(key, 0), own)
+            todo += _children(pid)
+        return max(total, sum(self.own.values()))
 
 
 def user_tasks(uid: int) -> int:

@@ -1,0 +1,62 @@
+"""The second red-team pass (issue 8): each new attack in tests/attacks/ is contained, with the
+kernel features this machine has (cgroups, bubblewrap) and, where a defence has a fallback,
+with the feature turned off too."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from autograder.sandbox import BUBBLEWRAP, RLIMITS, UNSHARE, Call, Limits, isolation_available
+from autograder.sandbox import cgroup, run_module
+
+ATTACKS = Path(__file__).resolve().parent.parent / "attacks"
+BEST = isolation_available()
+LEVELS = (BUBBLEWRAP, UNSHARE, RLIMITS)
+MODES = [m for m in LEVELS if LEVELS.index(m) >= LEVELS.index(BEST)]
+HAVE_CGROUP_CPU = bool(cgroup.create(1 << 30, 64) and cgroup.leftovers()) and all(
+    cgroup.Group(v2=d).remove() is None for d in cgroup.leftovers())
+needs_cgroup = pytest.mark.skipif(not HAVE_CGROUP_CPU,
+                                  reason="no cgroup v2 can be created here")
+
+
+def run(name, calls, *, limits, isolation=None, module="diffuse"):
+    return run_module(ATTACKS / name, module, calls, limits=limits, isolation=isolation)
+
+
+@pytest.fixture(params=["cgroup", "proc"])
+def accounting(request, monkeypatch):
+    """Both ways of counting CPU: the cgroup's cpu.stat, and /proc sampling without it."""
+    if request.param == "cgroup" and not HAVE_CGROUP_CPU:
+        pytest.skip("no cgroup v2 can be created here")
+    if request.param == "proc":
+        monkeypatch.setattr(cgroup, "ENABLED", False)
+    return request.param
+
+
+# --------------------------------------------------------------------------- item 5: CPU
+
+
+CPU = Limits(call_cpu_s=1.0, call_timeout_s=30.0, total_timeout_s=60.0)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_unwaited_children_count_against_the_call(mode, accounting):
+    calls = [Call("ignored_sigchld", (3.0, 4)), Call("double_fork", (3.0, 4))]
+    if mode == RLIMITS and accounting == "proc":
+        # no pid namespace and no cgroup: an orphan leaves the tree the grader can see (the
+        # README's Security section says so); RLIMIT_CPU and the teardown kill still hold
+        calls = calls[:1]
+    result = run("unwaited_children", calls, limits=CPU, isolation=mode)
+    for call in result.calls:
+        assert call.timed_out and not call.ok, call
+        assert "used more than 1 s of CPU time" in call.error, call.error
+    assert not cgroup.leftovers()
+
+
+@needs_cgroup
+@pytest.mark.parametrize("mode", MODES)
+def test_children_shorter_than_a_sample_count_in_the_cgroup(mode):
+    result = run("unwaited_children", [Call("many_short", (3.0,))], limits=CPU, isolation=mode)
+    assert result.calls[0].timed_out and "used more than 1 s" in result.calls[0].error
