@@ -239,6 +239,8 @@ def main(*, submissions: Path, out: Path | None = None, jobs: int = 1, force: bo
           f"(--force to redo), {counts['failed']} failed, {rejected}of {counts['students']} "
           f"accepted submissions; isolation {level}; grades in {out / 'grades.csv'}")
     if done is not None:
+        for student in done["missing"]:
+            _warn(f"{student}: not written to the gradebook (no complete results.json)")
         print(f"lightlab grade: {len(done['students'])} students of {course.assignment!r} written "
               f"to {course.root}'s gradebook, {done['feedback']} feedback files to its feedback/")
     return 0

@@ -13,6 +13,10 @@ nbgrader:
   that :mod:`autograder.authoring.notebooks` adds, worth the section's points), as an automatic
   score, with one comment line per check. The formgrader shows them, and the assignment's
   total is the lightlab total.
+* **autograded/**: ``autograded/<student>/<assignment>/`` gets the submission's notebooks,
+  modules and ``timestamp.txt`` (copied, never run), and the gradebook's submission the same
+  timestamp: that is how nbgrader's formgrader and ``generate_feedback`` know a submission
+  has been graded, and what the formgrader shows next to the scores.
 * **feedback**: the student's lightlab report (one self-contained HTML file) as
   ``feedback/<student>/<assignment>/<notebook>.html`` for each notebook of the assignment,
   with the submission's ``timestamp.txt`` and ``submission_secret.txt`` beside it: the layout
@@ -35,7 +39,7 @@ from autograder import MODULES
 from autograder.errors import LightlabError
 from autograder.fileio import write_text_atomic
 from autograder.grading import intake
-from autograder.grading.results import RESULTS, fmt_points, load_results
+from autograder.grading.results import RESULTS, fmt_points, load_results, student_dir
 
 CONFIG_NAME = "nbgrader_config.py"
 #: The grade id of a section's answer cell in the gradebook: ``lightlab_<module>``.
@@ -249,6 +253,23 @@ def _timestamp(folder: Path) -> str | None:
         return None
 
 
+def write_autograded(course: Course, student: str, submitted: Path) -> Path:
+    """``autograded/<student>/<assignment>/``: the submission's notebooks, modules and
+    timestamp (regular files at its top level only; symlinks are not followed)."""
+    cd = course.coursedir
+    dest = Path(cd.format_path(cd.autograded_directory, student, course.assignment))
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    keep = {f"{m}.py" for m in MODULES} | {"timestamp.txt"}
+    for path in sorted(Path(submitted).iterdir()):
+        if path.is_symlink() or not path.is_file():
+            continue
+        if path.name in keep or path.suffix == ".ipynb":
+            shutil.copyfile(path, dest / path.name)
+    return dest
+
+
 def write_feedback(course: Course, student: str, results_dir: Path) -> list[Path]:
     """The student's report as ``feedback/<student>/<assignment>/<notebook>.html`` (one per
     notebook), with the submission's timestamp and secret next to them."""
@@ -269,19 +290,21 @@ def write_feedback(course: Course, student: str, results_dir: Path) -> list[Path
 
 def export(course: Course, out: Path) -> dict:
     """Write every graded student's section scores into the gradebook and their feedback into
-    ``feedback/``; return counts. A student without a complete results.json is skipped."""
+    ``feedback/``; return ``{"students": [...], "missing": [...], "feedback": n}``. A student
+    without a complete results.json (its grading failed) is left out and listed as missing."""
     out = Path(out)
     from sqlalchemy.exc import SAWarning
 
-    exported, feedback = [], 0
+    exported, missing, feedback = [], [], 0
     with scripts_on_path(), gradebook(course.coursedir) as gb, warnings.catch_warnings():
         # nbgrader's add_submission trips SQLAlchemy's autoflush warnings (its own autograde
         # does too); they are about nbgrader's session handling, not about the data
         warnings.simplefilter("ignore", SAWarning)
         for student, folder in course.students:
-            results_dir = out / student
+            results_dir = student_dir(out, student)
             results = load_results(results_dir / RESULTS)
             if results is None:
+                missing.append(student)
                 continue
             sections = results["extra_data"]["lightlab"]["sections"]
             gb.update_or_create_student(student)
@@ -296,6 +319,7 @@ def export(course: Course, out: Path) -> dict:
                 comment = gb.find_comment(cell, notebook, course.assignment, student)
                 comment.auto_comment = _comment(results, module)
             gb.db.commit()
+            write_autograded(course, student, folder)
             feedback += len(write_feedback(course, student, results_dir))
             exported.append(student)
-    return {"students": exported, "feedback": feedback}
+    return {"students": exported, "missing": missing, "feedback": feedback}
