@@ -6,7 +6,8 @@ worker), the results are split back per check and evaluated here, in the grader'
 chained checks (:class:`~autograder.checks.base.More`) get further rounds, each in a fresh
 worker. Most checks of a module share the ``"main"`` group; a check gets its own group where one
 check's input would be another's expected answer (a worker that remembers its inputs must not
-be able to replay them), or where its calls need a larger time budget. A missing module, an
+be able to replay them), or where its calls need a larger time budget; public (visible) and
+hidden checks are always in different workers. A missing module, an
 import error, a crash or a time-out costs the checks that needed it and nothing else.
 """
 
@@ -111,7 +112,9 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     by_module: dict[str, dict[tuple, list[Check]]] = {}
     for c in checks:
         groups = by_module.setdefault(c.section, {})
-        groups.setdefault((c.worker, c.call_timeout_s), []).append(c)
+        # visible and hidden checks never share a worker: a visible check's message may echo
+        # anything its worker saw, and must not carry a hidden check's inputs
+        groups.setdefault((c.public, c.worker, c.call_timeout_s), []).append(c)
     order = [m for m in MODULES if m in by_module] + [m for m in by_module if m not in MODULES]
     work = []
     for module in order:
@@ -122,7 +125,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                     outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check "
                                                   f"could not run")
             continue
-        for (_, budget), group in by_module[module].items():
+        for (_, _, budget), group in by_module[module].items():
             glimits = limits
             if budget is not None and budget > limits.call_timeout_s:
                 glimits = limits.with_call_timeout(budget)  # CPU limit scales too

@@ -60,3 +60,41 @@ def test_unwaited_children_count_against_the_call(mode, accounting):
 def test_children_shorter_than_a_sample_count_in_the_cgroup(mode):
     result = run("unwaited_children", [Call("many_short", (3.0,))], limits=CPU, isolation=mode)
     assert result.calls[0].timed_out and "used more than 1 s" in result.calls[0].error
+
+
+# --------------------------------------------------------------------------- item 12
+
+
+def _digest(value) -> str:
+    import zlib
+
+    import numpy as np
+    return f"{zlib.crc32(np.ascontiguousarray(np.asarray(value)).tobytes()):08x}"
+
+
+def test_a_visible_message_never_carries_a_hidden_input():
+    from autograder.checks import all_checks, run_checks
+
+    checks = [c for c in all_checks() if c.section == "color"]
+    assert {c.public for c in checks} == {True, False}
+    records = []
+
+    def recording(folder, module, calls, *, limits):
+        records.append(tuple(calls))
+        return run_module(folder, module, calls, limits=limits)
+
+    run = run_checks(ATTACKS / "hidden_echo", checks, run_module=recording)
+    hidden_calls = {id(call) for c in checks if not c.public for call in c.calls}
+    public_calls = {id(call) for c in checks if c.public for call in c.calls}
+    for calls in records:  # no worker served both kinds
+        ids = {id(call) for call in calls}
+        assert ids <= hidden_calls or ids <= public_calls
+    hidden = {_digest(a) for c in checks if not c.public for call in c.calls
+              for a in (*call.args, *call.kwargs.values())}
+    public = {_digest(a) for c in checks if c.public for call in c.calls
+              for a in (*call.args, *call.kwargs.values())}
+    hidden -= public  # an input both kinds send is no secret
+    visible = [r for r in run.results if r.public]
+    assert visible and all("seen " in r.message for r in visible), visible
+    for r in visible:
+        assert not hidden & set(r.message.split()), r.message
