@@ -696,6 +696,7 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     """
 
     k = pipeline._samples_factor(samples)
+    pipeline.plan(scene, samples=samples, shading=shading)  # refuses what the reference refuses
     params = _fast_parameters(scene) if shading == "pixel" and _numba is not None else None
     if params is None:
         image = pipeline.render(scene, samples=samples, shading=shading, rasterizer=rasterize)
