@@ -162,7 +162,7 @@ COMMANDS: dict[str, Command] = {
                      "autograder.authoring.stubs:main", _stubs),
     "notebooks": Command("build the chapter notebooks from their sources",
                          "autograder.authoring.notebooks:main", _notebooks),
-    "figures": Command("draw the chapter's figures for sections 7.1-7.5",
+    "figures": Command("draw the chapter's figures for sections 7.1-7.6",
                        "autograder.authoring.figures:main", _figures),
     "render": Command("render the chapter's reference images",
                       "autograder.authoring.renders:main", _render),

@@ -37,11 +37,22 @@ TINT_COLOR = (200, 100, 50)
 QUAD_VERTICES = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0))
 QUAD_FACES = ((0, 1, 2), (0, 2, 3))
 
-#: 7.3: four point lights at distance 2 from the origin of the plane z = 0, at 90, 60, 30 and 0
-#: degrees from its normal (0, 0, 1): n·l at the origin is 0, 1/2, sqrt(3)/2 and 1.
-_S3 = math.sqrt(3.0)
-LIGHT_POSITIONS = ((2.0, 0.0, 0.0), (_S3, 0.0, 1.0), (1.0, 0.0, _S3), (0.0, 0.0, 2.0))
+#: 7.3: four point lights 2.5 from the origin of the plane z = 0, at 80, 60, 30 and 0
+#: degrees from its normal (0, 0, 1), in the x-z plane: n·l at the origin is the cosine of the
+#: angle (0.174, 0.5, 0.866 and 1). Not 90 degrees: a point light *in* the plane gives n·l = 0
+#: at every point of it, a black picture that shows nothing of the falloff; 80 degrees is the
+#: grazing light. The renders (``lightlab render``, examples/scenes/diffuse_light_*.toml) put
+#: their lights at the same four places.
+LIGHT_ANGLES_DEG = (80.0, 60.0, 30.0, 0.0)
+LIGHT_DISTANCE = 2.5
+LIGHT_POSITIONS = tuple(
+    (LIGHT_DISTANCE * math.sin(math.radians(a)), 0.0, LIGHT_DISTANCE * math.cos(math.radians(a)))
+    for a in LIGHT_ANGLES_DEG
+)
 PLANE_NORMAL = (0.0, 0.0, 1.0)
+#: Half the side of the square of the plane the 7.3 intensity maps show; wider than the lights'
+#: distance so that the spot under every light (the marker) lies well inside the map.
+MAP_HALF_EXTENT = 3.0
 
 #: 7.4 / 7.5: where the light comes from for the sphere pictures (upper left, in front), and the
 #: viewer: an orthographic camera looking down -z, so v = (0, 0, 1) everywhere.
@@ -112,6 +123,14 @@ def sphere_normals(size: int = 96) -> tuple[np.ndarray, np.ndarray]:
     n = np.stack([x, y, z], axis=-1)
     n[~mask] = 0.0
     return n, mask
+
+
+def _colorbar(fig, ax, image, **kwargs):
+    """A colour bar for ``image`` right of ``ax``, exactly as tall as the picture."""
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    cax = make_axes_locatable(ax).append_axes("right", size="5%", pad=0.08)
+    return fig.colorbar(image, cax=cax, **kwargs)
 
 
 def _show(ax, image, title: str, **kwargs) -> None:
@@ -204,15 +223,20 @@ def quad_normals(triangle_normal, vertices=QUAD_VERTICES, faces=QUAD_FACES, *, s
     middle = vertices.mean(axis=0)
     for i, p in enumerate(vertices):
         ax.text(*(p + 0.15 * (p - middle)), f"P{i}", fontsize=9, ha="center", va="center")
+    # The arrows carry short labels at their tips; the values go to the legend, where long
+    # labels cannot run into each other or into the arrows (in 3-D they did).
     for i, (c, nv) in enumerate(zip(centroids, normals, strict=True)):
-        ax.quiver(*c, *(0.6 * nv), color="tab:blue", linewidth=2)
         nv0 = nv + 0.0  # turns -0.0 into 0.0 for the label
-        ax.text(*(c + 0.65 * nv), f"n{i + 1} = ({nv0[0]:.2f}, {nv0[1]:.2f}, {nv0[2]:.2f})",
-                fontsize=9, color="tab:blue")
+        ax.quiver(*c, *(0.6 * nv), color="tab:blue", linewidth=2,
+                  label=f"n{i + 1} = ({nv0[0]:.2f}, {nv0[1]:.2f}, {nv0[2]:.2f})")
+        ax.text(*(c + 0.7 * nv), f"n{i + 1}", fontsize=9, color="tab:blue", ha="center")
     if flipped is not None:
         c = centroids[-1] + (-0.15, 0.15, 0.0)
-        ax.quiver(*c, *(0.6 * flipped), color="tab:red", linestyle="--", linewidth=1.5)
-        ax.text(*(c + 0.65 * flipped), "swapped corners", fontsize=8, color="tab:red")
+        f0 = flipped + 0.0
+        ax.quiver(*c, *(0.6 * flipped), color="tab:red", linestyle="--", linewidth=1.5,
+                  label=f"second triangle, two corners swapped: "
+                        f"({f0[0]:.2f}, {f0[1]:.2f}, {f0[2]:.2f})")
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, 1.0), fontsize=8, framealpha=0.9)
     lo, hi = vertices.min(axis=0) - 0.2, vertices.max(axis=0) + 0.2
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -228,7 +252,8 @@ def quad_normals(triangle_normal, vertices=QUAD_VERTICES, faces=QUAD_FACES, *, s
 # ------------------------------------------------------------------------------------ 7.3
 
 
-def lambert_map(lambert, point_light_vector, light_position, *, half_extent=2.0, size=41):
+def lambert_map(lambert, point_light_vector, light_position, *, half_extent=MAP_HALF_EXTENT,
+                size=41):
     """Lambert intensity over the plane z = 0 (normal (0, 0, 1)) lit by one point light.
 
     The plane is sampled at the centres of a ``size`` x ``size`` grid covering
@@ -248,12 +273,13 @@ def lambert_map(lambert, point_light_vector, light_position, *, half_extent=2.0,
 
 
 def lambert_lights(lambert, point_light_vector, light_positions=LIGHT_POSITIONS, *,
-                   half_extent=2.0, size=41):
+                   half_extent=MAP_HALF_EXTENT, size=41):
     """The chapter's four lighting situations over a plane with normal (0, 0, 1).
 
     Top row: side view (x right, z up) of the plane, its normal and the light vector at the
     origin, titled with the intensity there. Bottom row: the Lambert intensity over the whole
-    plane seen from above (:func:`lambert_map`), black 0 to white 1.
+    plane seen from above (:func:`lambert_map`), black 0 to white 1 as the colour bar shows,
+    with a marker on the spot right below the light.
 
     Parameters
     ----------
@@ -291,19 +317,20 @@ def lambert_lights(lambert, point_light_vector, light_positions=LIGHT_POSITIONS,
         ax.text(-0.3, 1.05, "n", color="tab:blue")
         ax.text(l0[0] + 0.15, l0[2] - 0.05, f"l{k + 1}", color="tab:orange")
         ax.set_xlim(-e - 0.3, e + 0.5)
-        ax.set_ylim(-0.4, e + 0.4)
+        ax.set_ylim(-0.4, max(e, float(pos[2])) + 0.4)
         ax.set_aspect("equal")
         ax.set_title(f"light {k + 1} at ({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f})\n"
                      f"n·l at the origin = {i0:.3f}", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
         ax2 = axes[1, k]
-        ax2.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, extent=(-e, e, -e, e),
-                   interpolation="nearest")
-        ax2.plot([pos[0]], [pos[1]], "+", color="gold", markersize=10)
+        shown = ax2.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, extent=(-e, e, -e, e),
+                           interpolation="nearest")
+        ax2.plot([pos[0]], [pos[1]], "+", color="gold", markersize=10, markeredgewidth=2)
         ax2.set_title("intensity over the plane (top view)", fontsize=9)
         ax2.set_xticks([-e, 0, e])
         ax2.set_yticks([-e, 0, e])
+        _colorbar(fig, ax2, shown, ticks=[0, 0.5, 1], label="n·l")
     fig.suptitle("Lambert: intensity = max(n·l, 0), n = (0, 0, 1)", fontsize=11)
     fig.tight_layout()
     return fig
@@ -502,11 +529,14 @@ def cel_sphere(cel_shade, tone_index, outline_mask, lambert, encode=None, *, n_t
                    size=size)
     shown = np.asarray(encode(b["image"]), dtype=np.uint8)
     off = ~b["mask"]
-    fig, axes = plt.subplots(1, 4, figsize=(11.0, 3.2))
+    fig, axes = plt.subplots(1, 4, figsize=(11.6, 3.2))
     _show(axes[0], np.ma.masked_where(off, b["intensity"]), "Lambert n·l", cmap="gray",
           vmin=0.0, vmax=1.0)
+    # One colour per tone (viridis cut into n_tones), each centred on its integer, so the colour
+    # bar reads as a key: a block per tone, labelled with its index.
     _show(axes[1], np.ma.masked_where(off, b["tone"]), f"tone_index, {n_tones} tones",
-          cmap="viridis", vmin=0, vmax=max(n_tones - 1, 1))
+          cmap=plt.get_cmap("viridis", n_tones), vmin=-0.5, vmax=n_tones - 0.5)
+    _colorbar(fig, axes[1], axes[1].images[0], ticks=range(n_tones), label="tone index")
     _show(axes[2], np.ma.masked_where(off, b["outline"].astype(float)),
           f"outline: |n·v| < {width:g}", cmap="gray_r", vmin=0.0, vmax=1.0)
     _show(axes[3], shown, "cel_shade")
@@ -546,13 +576,15 @@ def raster_triangles(edge_function, rasterize, xy=RASTER_XY, faces=RASTER_FACES,
     face_id, _, _ = rasterize(xy, np.zeros(len(xy)), faces, width, height)
     face_id = np.asarray(face_id)
 
-    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0))
+    fig, axes = plt.subplots(1, 2, figsize=(10.8, 4.0))
     extent = (0, width, height, 0)
     limit = max(float(np.abs(edge).max()), 1e-12)
-    axes[0].imshow(edge, cmap="coolwarm", vmin=-limit, vmax=limit, extent=extent,
-                   interpolation="nearest")
+    signs = axes[0].imshow(edge, cmap="coolwarm", vmin=-limit, vmax=limit, extent=extent,
+                           interpolation="nearest")
+    _colorbar(fig, axes[0], signs, label="E(a, b, p)")
     axes[0].annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "->", "lw": 2})
-    axes[0].set_title("edge_function(a, b, p) for the first edge", fontsize=10)
+    axes[0].set_title("edge_function(a, b, p) for the first edge a → b:\n"
+                      "positive (red) on one side, negative (blue) on the other", fontsize=10)
     shown = np.ma.masked_where(face_id < 0, face_id)
     axes[1].imshow(shown, cmap="Pastel1", vmin=0, vmax=8, extent=extent, interpolation="nearest")
     counts = [int((face_id == f).sum()) for f in range(len(faces))]
@@ -566,5 +598,5 @@ def raster_triangles(edge_function, rasterize, xy=RASTER_XY, faces=RASTER_FACES,
         ax.set_xlim(0, width)
         ax.set_ylim(height, 0)
         ax.set_aspect("equal")
-    fig.tight_layout()
+    fig.tight_layout(w_pad=3.0)
     return fig

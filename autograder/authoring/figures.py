@@ -1,4 +1,4 @@
-"""Draw the chapter's figures (sections 7.1 to 7.5) with the reference solutions.
+"""Draw the chapter's figures (sections 7.1 to 7.6) with the reference solutions.
 
 The plotting code is the students' own ``chapters/plots.py``: it takes the section's functions
 as arguments, the notebooks pass the student's functions and this module passes the reference
@@ -78,6 +78,11 @@ FIGURES = {
         lambda plots, ref: plots.cel_sphere(ref.cel.cel_shade, ref.cel.tone_index,
                                             ref.cel.outline_mask, ref.diffuse.lambert,
                                             ref.color.encode_srgb8),
+    ),
+    "7.6_raster_triangles": (
+        ("pipeline",),
+        lambda plots, ref: plots.raster_triangles(ref.pipeline.edge_function,
+                                                  ref.pipeline.rasterize),
     ),
 }
 

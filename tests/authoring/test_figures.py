@@ -37,10 +37,10 @@ MIN_SIDE, MAX_SIDE = 300, 2000
 
 
 def _reference() -> SimpleNamespace:
-    from solutions import cel, color, diffuse, normals, specular
+    from solutions import cel, color, diffuse, normals, pipeline, specular
 
     ns = {}
-    for module in (color, normals, diffuse, specular, cel):
+    for module in (color, normals, diffuse, specular, cel, pipeline):
         ns.update({k: getattr(module, k) for k in dir(module) if not k.startswith("_")})
     return SimpleNamespace(**ns)
 
@@ -120,12 +120,34 @@ def check_swatches(ns) -> None:
     check_swatch_pixels(_fig_pixels(PLOTS.swatches(ns.scale_rgb, ns.brighten)))
 
 
+def _texts(fig) -> list[str]:
+    """Every text of a figure: in its axes, their legends, and on the figure itself."""
+    texts = [t.get_text() for t in fig.texts]
+    for ax in fig.axes:
+        texts += [t.get_text() for t in ax.texts]
+        if ax.get_legend() is not None:
+            texts += [t.get_text() for t in ax.get_legend().get_texts()]
+    return texts
+
+
 def check_quad(ns) -> None:
     fig = PLOTS.quad_normals(ns.triangle_normal)
-    texts = [t.get_text() for t in fig.axes[0].texts]
+    texts = _texts(fig)
     plt.close(fig)
     for k in (1, 2):
         assert f"n{k} = (0.00, 0.00, 1.00)" in texts, f"no label for n{k} = (0, 0, 1) in {texts}"
+
+
+#: The chapter's four light angles from the normal, degrees. 80, not 90: a point light in the
+#: plane gives n·l = 0 over all of it (a black map); the renders use the same four.
+LIGHT_ANGLES = (80, 60, 30, 0)
+
+
+def test_light_positions_are_the_chapters_angles():
+    for pos, angle in zip(PLOTS.LIGHT_POSITIONS, LIGHT_ANGLES, strict=True):
+        p = np.asarray(pos, dtype=np.float64)
+        got = math.degrees(math.acos(p[2] / np.linalg.norm(p)))  # normal (0, 0, 1)
+        assert abs(got - angle) < 1e-9 and abs(np.linalg.norm(p) - 2.5) < 1e-12, (pos, angle)
 
 
 def check_lambert(ns) -> None:
@@ -133,7 +155,7 @@ def check_lambert(ns) -> None:
     maps = [ax.images[0].get_array() for ax in fig.axes[4:8]]
     titles = [ax.get_title() for ax in fig.axes[:4]]
     plt.close(fig)
-    x, y = _oracle_centres(41, 2.0)
+    x, y = _oracle_centres(41, PLOTS.MAP_HALF_EXTENT)
     for k, (light, got) in enumerate(zip(PLOTS.LIGHT_POSITIONS, maps, strict=True)):
         lx, ly, lz = light
         # n = (0, 0, 1): n . l is the height of the light over the distance to it.
@@ -141,7 +163,8 @@ def check_lambert(ns) -> None:
         np.testing.assert_allclose(
             np.asarray(got), want, atol=1e-12, err_msg=f"intensity map of light {k + 1}"
         )
-    for title, want in zip(titles, (0.0, 0.5, math.sqrt(3) / 2, 1.0), strict=True):
+    cosines = [math.cos(math.radians(a)) for a in LIGHT_ANGLES]
+    for title, want in zip(titles, cosines, strict=True):
         assert f"= {want:.3f}" in title, f"title {title!r} should show n·l = {want:.3f}"
 
 
@@ -250,7 +273,19 @@ def check_tone_bands(ns) -> None:
         )
 
 
+def check_raster(ns) -> None:
+    fig = PLOTS.raster_triangles(ns.edge_function, ns.rasterize)
+    got = np.asarray(fig.axes[0].images[0].get_array(), dtype=np.float64)
+    plt.close(fig)
+    (ax, ay), (bx, by) = (PLOTS.RASTER_XY[i] for i in PLOTS.RASTER_FACES[0][:2])
+    width, height = PLOTS.RASTER_SIZE
+    px, py = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    want = (bx - ax) * (py - ay) - (by - ay) * (px - ax)  # the chapter's 2-D cross product
+    np.testing.assert_allclose(got, want, atol=1e-9, err_msg="edge function over the screen")
+
+
 CHECKS = {
+    "raster": check_raster,
     "swatches": check_swatches,
     "quad": check_quad,
     "lambert": check_lambert,
@@ -309,6 +344,10 @@ def _outline_fixed_width(n, v, width=0.2):
     return REF.outline_mask(n, v, 0.2)
 
 
+def _edge_function_swapped(a, b, p):
+    return REF.edge_function(b, a, p)
+
+
 MUTANTS = {
     "brighten in sRGB": ("swatches", {"brighten": _naive_brighten}),
     "clockwise triangle normal": ("quad", {"triangle_normal": _clockwise_normal}),
@@ -321,6 +360,7 @@ MUTANTS = {
     "tone index rounds (cel)": ("cel", {"tone_index": _tone_index_rounded}),
     "cel darkest tone black": ("cel", {"cel_shade": _cel_shade_black_bottom}),
     "outline ignores width": ("cel", {"outline_mask": _outline_fixed_width}),
+    "edge function of the reversed edge": ("raster", {"edge_function": _edge_function_swapped}),
 }
 
 
@@ -497,3 +537,156 @@ def test_out_is_declared_alike_for_figures_render_release():
         assert str(out.default) == folder, (name, out.default)
         assert out.metavar == "DIR", (name, out.metavar)
         assert out.help.startswith(f"output folder (default: ./{folder})"), (name, out.help)
+
+
+# ------------------------------------------------------------------ colour bars, labels, markers
+
+
+def _draw(name):
+    modules, draw = figures.FIGURES[name]
+    with plt.style.context("default"):
+        fig = draw(PLOTS, figures.reference(modules))
+    fig.canvas.draw()
+    return fig
+
+
+def _colorbar_of(image):
+    bar = image.colorbar
+    assert bar is not None, "the picture has no colour bar"
+    return bar
+
+
+def check_colorbars(figs) -> None:
+    """Maps of a quantity carry a colour bar that reads it: 0..1, a tone key, a signed scale."""
+    for ax in figs["7.3_lambert_lights"].axes[4:8]:
+        bar = _colorbar_of(ax.images[0])
+        assert (bar.norm.vmin, bar.norm.vmax) == (0.0, 1.0), (bar.norm.vmin, bar.norm.vmax)
+        assert bar.ax.get_ylabel() == "n·l"
+    tones = figs["7.5_cel_sphere"].axes[1].images[0]
+    bar = _colorbar_of(tones)
+    assert list(bar.get_ticks()) == [0, 1, 2], bar.get_ticks()
+    colours = {tuple(np.round(tones.cmap(tones.norm(k)), 6)) for k in range(3)}
+    assert len(colours) == 3 and tones.cmap.N == 3, "one flat colour per tone"
+    edge = figs["7.6_raster_triangles"].axes[0].images[0]
+    bar = _colorbar_of(edge)
+    assert bar.norm.vmin == -bar.norm.vmax < 0, "the edge function's scale is centred on 0"
+
+
+COLORBAR_FIGURES = ("7.3_lambert_lights", "7.5_cel_sphere", "7.6_raster_triangles")
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    figs = {name: _draw(name) for name in COLORBAR_FIGURES + ("7.2_quad_normals",)}
+    yield figs
+    for fig in figs.values():
+        plt.close(fig)
+
+
+def test_maps_have_colour_bars(drawn):
+    check_colorbars(drawn)
+
+
+def test_colour_bar_check_rejects_a_map_without_one(drawn):
+    _colorbar_of(drawn["7.6_raster_triangles"].axes[0].images[0])  # there is one to lose
+    image = drawn["7.6_raster_triangles"].axes[0].images[0]
+    bar, image.colorbar = image.colorbar, None
+    try:
+        with pytest.raises(AssertionError):
+            check_colorbars(drawn)
+    finally:
+        image.colorbar = bar
+
+
+def check_markers_inside(fig) -> None:
+    """Every light marker of the 7.3 figure is drawn whole inside its panel."""
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes[:8]:
+        box = ax.get_window_extent(renderer)
+        markers = [line for line in ax.get_lines() if line.get_marker() in ("o", "+")]
+        assert markers, f"no light marker in {ax.get_title()!r}"
+        for line in markers:
+            m = line.get_window_extent(renderer)
+            inside = box.x0 <= m.x0 and m.x1 <= box.x1 and box.y0 <= m.y0 and m.y1 <= box.y1
+            assert inside, f"the light marker of {ax.get_title()!r} is cut by the panel's edge"
+
+
+def test_light_markers_are_inside_their_panels(drawn):
+    check_markers_inside(drawn["7.3_lambert_lights"])
+
+
+def test_marker_check_rejects_a_light_at_the_maps_edge():
+    """The old figure: the map ended at the light's distance, the marker half outside."""
+    with plt.style.context("default"):
+        fig = PLOTS.lambert_lights(REF.lambert, REF.point_light_vector,
+                                   ((2.0, 0.0, 0.0),), half_extent=2.0)
+    fig.canvas.draw()
+    try:
+        with pytest.raises(AssertionError, match="cut by the panel's edge"):
+            check_markers_inside(fig)
+    finally:
+        plt.close(fig)
+
+
+def _quad_layout(fig):
+    """Display boxes of the 7.2 figure's labels and display points along its lines.
+
+    3-D labels are measured as 2-D texts at their projected anchor (matplotlib measures a
+    Text3D at its unprojected position); lines are the quad's edges and the arrows.
+    """
+    from matplotlib.text import Text
+    from mpl_toolkits.mplot3d import proj3d
+
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+
+    def display(points):
+        p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        x, y, _ = proj3d.proj_transform(p[:, 0], p[:, 1], p[:, 2], ax.get_proj())
+        return ax.transData.transform(np.column_stack([x, y]))
+
+    boxes = []
+    for t in ax.texts:
+        (x, y), = display(t.get_position_3d())
+        probe = Text(x, y, t.get_text(), fontsize=t.get_fontsize(), ha=t.get_ha(),
+                     va=t.get_va())
+        probe.set_figure(fig)
+        boxes.append((t.get_text(), probe.get_window_extent(renderer)))
+    if ax.get_legend() is not None:
+        boxes.append(("the legend", ax.get_legend().get_window_extent(renderer)))
+    v = np.asarray(PLOTS.QUAD_VERTICES, dtype=np.float64)
+    segments = [(v[a], v[b]) for face in PLOTS.QUAD_FACES
+                for a, b in zip(face, face[1:] + face[:1], strict=True)]
+    for c in ax.collections:
+        segments += [(np.asarray(s[0]), np.asarray(s[-1])) for s in getattr(c, "_segments3d", [])]
+    t = np.linspace(0.0, 1.0, 60)[:, None]
+    points = np.concatenate([display(a + (b - a) * t) for a, b in segments])
+    return boxes, points
+
+
+def check_labels_apart(fig) -> None:
+    boxes, points = _quad_layout(fig)
+    for i, (a, box_a) in enumerate(boxes):
+        for b, box_b in boxes[i + 1:]:
+            assert not box_a.overlaps(box_b), f"labels {a!r} and {b!r} overlap"
+        x, y = points[:, 0], points[:, 1]
+        hit = (box_a.x0 <= x) & (x <= box_a.x1) & (box_a.y0 <= y) & (y <= box_a.y1)
+        assert not hit.any(), f"label {a!r} lies over a line of the drawing"
+
+
+def test_quad_labels_do_not_overlap(drawn):
+    check_labels_apart(drawn["7.2_quad_normals"])
+
+
+def test_label_check_rejects_labels_on_the_arrows(drawn):
+    """The old figure's labels sat at the arrows' tips, the "swapped corners" one on its arrow."""
+    fig = drawn["7.2_quad_normals"]
+    ax = fig.axes[0]
+    added = [ax.text(0.3, 0.6, z, text, fontsize=8)
+             for text, z in (("swapped corners", -0.62), ("n2 = (0.00, 0.00, 1.00)", 0.62))]
+    try:
+        with pytest.raises(AssertionError):
+            check_labels_apart(fig)
+    finally:
+        for t in added:
+            t.remove()

@@ -453,7 +453,7 @@ def _figure_calls(nb) -> int:
 
 
 def _self_checks(nb) -> int:
-    return nb.cells[-1].source.count("with check(")
+    return sum(cell.source.count("with check(") for cell in nb.cells if cell.cell_type == "code")
 
 
 def _student_folder(dest: Path, modules_from: Path | None) -> Path:

@@ -365,3 +365,60 @@ def test_default_out_is_renders_in_the_current_folder(tmp_path, monkeypatch, cap
     assert main(["render", "--only", "quad", "--no-progress"]) == 0
     assert capsys.readouterr().out.strip() == str(Path("renders") / "quad.png")
     assert (tmp_path / "renders" / "quad.png").is_file()
+
+
+# ---------------------------------------------------------------------------------------------
+# the renders and the notebooks tell one story
+# ---------------------------------------------------------------------------------------------
+
+
+def _listing(capsys):
+    from autograder.cli import main
+
+    assert main(["render", "--list"]) == 0
+    return {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
+
+
+def _notebook_source(stem):
+    from autograder.authoring import notebooks
+
+    (path,) = [p for p in notebooks.sources() if p.stem == stem]
+    return path.read_text(encoding="utf-8")
+
+
+def test_diffuse_renders_and_notebook_agree(capsys):
+    """The four 7.3 lights: the same angles and distance in the scene files, in ``render --list``,
+    in the notebook's text and in the figure the notebook draws (chapters/plots.py)."""
+    from autograder.authoring import figures
+
+    plots = figures.load_plots()
+    listing = _listing(capsys)["diffuse_light_positions"]
+    text = " ".join(_notebook_source("7.3_diffuse").split())
+    for name, pos in zip(DIFFUSE_ANGLES, plots.LIGHT_POSITIONS, strict=True):
+        (light,) = SF.load_scene(R.scene_path(name)).lights
+        p = np.asarray(light.position, dtype=np.float64)  # the plane's centre is the origin
+        angle = math.degrees(math.acos(p[2] / np.linalg.norm(p)))
+        assert abs(angle - DIFFUSE_ANGLES[name]) < 1e-4, (name, angle)
+        np.testing.assert_allclose(p, pos, atol=1e-5, err_msg=f"{name} vs plots.LIGHT_POSITIONS")
+    angles = [f"{a}°" for a in DIFFUSE_ANGLES.values()]
+    assert ", ".join(angles) in listing, listing
+    assert f"{', '.join(angles[:-1])} and {angles[-1]}" in text, "the notebook's four angles"
+    assert "2.5 units" in text
+
+
+def test_specular_and_cel_renders_and_notebooks_agree(capsys):
+    import inspect
+
+    from autograder.authoring import figures
+
+    plots = figures.load_plots()
+    listing = _listing(capsys)
+    powers = [o.material.shininess for o in SF.load_scene(R.scene_path("specular_power")).objects]
+    shown = inspect.signature(plots.highlight_size).parameters["shininesses"].default
+    assert powers == list(shown) == [2, 10, 50], (powers, shown)
+    assert "power 2, 10, 50" in listing["specular_power"]
+    (ring,) = SF.load_scene(R.scene_path("cel")).objects
+    tones = inspect.signature(plots.cel_sphere).parameters["n_tones"].default
+    assert ring.material.n_tones == tones == 3 and "three tones" in listing["cel"]
+    text = " ".join(_notebook_source("7.5_cel").split())
+    assert f"width, e.g. {ring.material.outline_width:g}" in text

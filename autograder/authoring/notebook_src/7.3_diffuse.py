@@ -22,7 +22,8 @@ import plots
 from nbhelpers import SelfCheck, stub_guard, try_call
 
 N = np.array(plots.PLANE_NORMAL)  # the plane z = 0 and its normal (0, 0, 1)
-LIGHTS = np.array(plots.LIGHT_POSITIONS)  # four point lights, 2 units from the origin
+LIGHTS = np.array(plots.LIGHT_POSITIONS)  # four point lights, 2.5 units from the origin
+ANGLES = np.array(plots.LIGHT_ANGLES_DEG)  # their angles from the normal: 80, 60, 30, 0
 
 # %% [markdown]
 # ## The formula
@@ -50,10 +51,14 @@ LIGHTS = np.array(plots.LIGHT_POSITIONS)  # four point lights, 2 units from the 
 #
 # ## Four situations
 #
-# The plane $z = 0$ has the normal $(0, 0, 1)$ everywhere. Four point lights sit 2 units from
-# the origin at 90°, 60°, 30° and 0° from the normal. At the origin the intensity is the cosine
-# of that angle: 0, 0.5, 0.866 and 1. The lower row shows the whole plane from above: a point
-# light is brightest on the spot right below it and fades with the slant.
+# The plane $z = 0$ has the normal $(0, 0, 1)$ everywhere. Four point lights sit 2.5 units from
+# the origin at 80°, 60°, 30° and 0° from the normal. At the origin the intensity is the cosine of
+# that angle: 0.174, 0.5, 0.866 and 1. (Why not 90°? A point light at 90° lies *in* the plane:
+# every point of the plane sees it edge-on, $n \cdot l = 0$ everywhere, and the picture is black.
+# At 80° the light grazes the plane.) The lower row shows the whole plane from above, with the
+# colour bar giving $n \cdot l$: a point light is brightest on the spot right below it (the
+# marker) and fades with the slant. The chapter's renders (`lightlab render`) light a grey plane
+# with the same four lights.
 
 # %%
 with stub_guard():
@@ -89,10 +94,10 @@ with check("normalize((3, 4, 0)) is (0.6, 0.8, 0)"):
 with check("normalize of the zero vector is the zero vector"):
     got = np.asarray(diffuse.normalize((0.0, 0.0, 0.0)))
     assert np.array_equal(got, [0, 0, 0]), f"got {got} (NaN means a division by zero)"
-with check("the four lights give 0, 0.5, 0.866, 1 at the origin"):
+with check("the four lights give cos(80°), cos(60°), cos(30°), cos(0°) at the origin"):
     l = np.asarray(diffuse.point_light_vector(LIGHTS, np.zeros((4, 3))))
     got = np.asarray(diffuse.lambert(N, l))
-    want = [0.0, 0.5, np.sqrt(3) / 2, 1.0]
+    want = np.cos(np.radians(ANGLES))  # 0.174, 0.5, 0.866, 1
     assert got.shape == (4,) and np.allclose(got, want, atol=1e-9), f"got {got}"
 with check("a light below the plane gives 0, not a negative value"):
     got = float(diffuse.lambert(N, (0.0, 0.0, -1.0)))
