@@ -13,7 +13,10 @@ checks once, here, and writes what a case needs into two files of the bundle:
   (fixed timestamps, so a release is reproducible byte for byte), loadable with
   ``np.load(..., allow_pickle=False)``.
 
-Only reference *outputs* for the public inputs are shipped, never reference code. A case is
+Only reference *outputs* for the public inputs are shipped, never reference code, and the
+random inputs are the pack's own draw (:data:`~autograder.checks.base.SELFCHECK`), not the
+grader's: a submission that looks its answers up in the pack earns nothing, since every main
+(principal) case the grader sends is absent from it. A case is
 taken over when it is a comparing :class:`~autograder.checks.base.Case` (no property judge):
 its call, expected value and options are read from the case's fields, and its tolerances from
 :func:`~autograder.checks.base.tolerance`, so they are the grader's own; checks judged by other
@@ -31,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autograder.checks.base import tolerance
+from autograder.checks.base import GRADE, SELFCHECK, tolerance
 from autograder.fileio import deterministic_zip
 
 #: Bumped when the JSON layout changes; the student script refuses a format it does not know.
@@ -104,6 +107,22 @@ def _case_entry(check, number: int, case, arrays: dict) -> dict | None:
     }
 
 
+def _same_value(a, b) -> bool:
+    if isinstance(a, (np.ndarray, np.generic, tuple, list)) or isinstance(
+            b, (np.ndarray, np.generic, tuple, list)):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.dtype == b.dtype and a.shape == b.shape and bool(np.array_equal(a, b))
+    return type(a) is type(b) and a == b
+
+
+def same_inputs(one, other) -> bool:
+    """Whether two calls send the same function the same arguments (bit for bit)."""
+    return (one.function == other.function and len(one.args) == len(other.args)
+            and all(_same_value(a, b) for a, b in zip(one.args, other.args, strict=True))
+            and one.kwargs.keys() == other.kwargs.keys()
+            and all(_same_value(one.kwargs[k], other.kwargs[k]) for k in one.kwargs))
+
+
 def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
     """(cases JSON, arrays) of ``checks`` (default: every public check)."""
     if checks is None:
@@ -113,14 +132,20 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
     arrays: dict[str, np.ndarray] = {}
     cases, skipped = [], []
     for check in checks:
-        plan_cases = check.plan().cases
+        plan_cases = check.plan(SELFCHECK).cases
         if not plan_cases:
             skipped.append({"section": check.section, "check": check.name, "title": check.title,
                             "reason": "compares whole renders, which only the grader "
                                       "makes"})
             continue
         left_out = 0
+        graded = check.plan(GRADE).cases
         for number, case in enumerate(plan_cases):
+            if case.principal and same_inputs(case.call, graded[number].call):
+                # a fixed input the grader sends too (the chapter's example): replaying the
+                # pack must not pass a main case, on which a function's other cases depend
+                left_out += 1
+                continue
             entry = _case_entry(check, number, case, arrays)
             if entry is None:
                 left_out += 1
@@ -130,7 +155,8 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
             skipped.append({"section": check.section, "check": check.name,
                             "title": check.title,
                             "reason": f"{left_out} of {len(plan_cases)} cases are judged by "
-                                      f"properties only the grader tests"})
+                                      f"properties only the grader tests, or are main "
+                                      f"cases on inputs the grader sends"})
     return {"format": FORMAT, "cases": cases, "skipped": skipped}, arrays
 
 

@@ -15,6 +15,7 @@ calls to send, and the function that evaluates their results.
 
 from __future__ import annotations
 
+import contextvars
 import threading
 import zlib
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autograder.grading import rubric
+
+
+#: The grader's inputs, and the self-check pack's (:meth:`Check.plan`).
+GRADE, SELFCHECK = "grade", "selfcheck"
+DRAWS = (GRADE, SELFCHECK)
+#: The extra seed word of the self-check's stream (the grader's stream has none).
+SELFCHECK_STREAM = 0x5E1FC
+_DRAW: contextvars.ContextVar[str] = contextvars.ContextVar("lightlab_draw", default=GRADE)
 
 
 @dataclass(frozen=True)
@@ -73,22 +82,32 @@ class Check:
         self.call_timeout_s = call_timeout_s
         self.points = rubric.points(section, name)
         self._build = build
-        self._plan: Plan | None = None
+        self._plans: dict[str, Plan] = {}
         self._lock = threading.Lock()
 
     @property
     def id(self) -> str:
         return f"{self.section}.{self.name}"
 
-    def plan(self) -> Plan:
-        """Build once (thread-safe); the plan is deterministic (rubric.SEED)."""
+    def plan(self, draw: str = GRADE) -> Plan:
+        """Build once per draw (thread-safe); the plan is deterministic (rubric.SEED).
+
+        ``draw``: :data:`GRADE` (what the grader sends) or :data:`SELFCHECK` (the inputs the
+        release's self-check pack ships): the random inputs of the two are independent
+        draws, so answers replayed from the pack do not match what the grader asks."""
+        if draw not in DRAWS:
+            raise ValueError(f"draw: expected one of {DRAWS}, got {draw!r}")
         with self._lock:
-            if self._plan is None:
-                plan = self._build()
+            if draw not in self._plans:
+                token = _DRAW.set(draw)
+                try:
+                    plan = self._build()
+                finally:
+                    _DRAW.reset(token)
                 if isinstance(plan, tuple):
                     plan = Plan(tuple(plan[0]), plan[1])
-                self._plan = plan
-            return self._plan
+                self._plans[draw] = plan
+            return self._plans[draw]
 
     @property
     def calls(self) -> tuple:
@@ -119,8 +138,13 @@ def check(section: str, name: str, title: str, *, public: bool = False, worker: 
 
 
 def rng_for(check_id: str) -> np.random.Generator:
-    """A generator seeded by the rubric's seed and the check's id (stable across runs)."""
-    return np.random.default_rng([rubric.SEED, zlib.crc32(check_id.encode())])
+    """A generator seeded by the rubric's seed, the check's id (stable across runs) and the
+    draw being built (:meth:`Check.plan`): the self-check pack's inputs are a separate stream
+    from the grader's."""
+    key = [rubric.SEED, zlib.crc32(check_id.encode())]
+    if _DRAW.get() == SELFCHECK:
+        key.append(SELFCHECK_STREAM)
+    return np.random.default_rng(key)
 
 
 # --------

@@ -24,12 +24,16 @@ S = "color"
 @check(S, "scale_rgb_chapter", "scale_rgb: the chapter's example and a clipped channel",
        public=True)
 def _scale_rgb_chapter():
-    # the chapter's own numbers (independent of the reference)
+    # the chapter's own numbers (independent of the reference); the main case is a fresh draw
+    # of the same kind (a colour with one channel that clips), so that the self-check pack,
+    # which ships the chapter's example, holds no answer to a main case the grader sends
+    rng = rng_for("color.scale_rgb_chapter")
+    c8 = (int(rng.integers(128, 256)), int(rng.integers(0, 100)), int(rng.integers(0, 64)))
     return cases_plan([
         close_case("scale_rgb((124, 12, 64), 2)", Call("scale_rgb", ((124, 12, 64), 2)),
-                   np.array([248, 24, 128]), kind="iu", principal=True),
-        close_case("scale_rgb((200, 100, 50), 2)", Call("scale_rgb", ((200, 100, 50), 2)),
-                   np.array([255, 200, 100]), kind="iu"),
+                   np.array([248, 24, 128]), kind="iu"),
+        close_case(f"scale_rgb({c8}, 2) clips its first channel", Call("scale_rgb", (c8, 2)),
+                   np.array([255, 2 * c8[1], 2 * c8[2]]), kind="iu", principal=True),
     ])
 
 

@@ -118,7 +118,10 @@ def _blinn():
 @check(S, "highlight_angle", "highlight_angle: the chapter's 36.87 and 12.06 degrees",
        public=True)
 def _highlight_angle():
-    s = np.array([1.0, 2.0, 10.0, 50.0, 1000.0, 1e6])
+    # the main case's exponents: fixed extremes and a fresh draw between them (see
+    # color.scale_rgb_chapter: the self-check pack must not hold the grader's main case)
+    rng = rng_for("specular.highlight_angle")
+    s = np.concatenate([[1.0, 2.0], np.round(rng.uniform(5.0, 200.0, 3), 2), [1000.0, 1e6]])
     tol = rubric.CHAPTER_ANGLE_ATOL_DEG
     return cases_plan([
         close_case("highlight_angle(1) (the chapter: about 36.87)",

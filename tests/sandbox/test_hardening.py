@@ -98,3 +98,110 @@ def test_a_visible_message_never_carries_a_hidden_input():
     assert visible and all("seen " in r.message for r in visible), visible
     for r in visible:
         assert not hidden & set(r.message.split()), r.message
+
+
+# --------------------------------------------------------------------------- item 7
+
+LOOKUP_TEMPLATE = '''"""Answers replayed from the self-check bundle: no formulas, a table lookup."""
+import base64
+import io
+
+import numpy as np
+
+TABLE = {table!r}
+
+
+def _load(blob):
+    return np.load(io.BytesIO(base64.b64decode(blob)), allow_pickle=False)
+
+
+def _same(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and np.array_equal(a, b)
+
+
+def _answer(name, args, kwargs):
+    for want_args, want_kwargs, expected, index in TABLE[name]:
+        if len(want_args) != len(args) or set(want_kwargs) != set(kwargs):
+            continue
+        if all(_same(a, _load(w)) for a, w in zip(args, want_args)) and all(
+                _same(kwargs[k], _load(w)) for k, w in want_kwargs.items()):
+            value = _load(expected)
+            return value if index == 0 else tuple([value] * (index + 1))
+    raise ValueError("not in the bundle")
+
+
+def __getattr__(name):
+    if name not in TABLE:
+        raise AttributeError(name)
+    return lambda *args, **kwargs: _answer(name, args, kwargs)
+'''
+
+
+def lookup_modules(folder: Path, spec: dict, arrays: dict) -> Path:
+    """Write the replay_bundle attack: one lookup module per section of the pack."""
+    import base64
+    import io
+
+    import numpy as np
+
+    def blob(argument):
+        if "array" in argument:
+            value = arrays[argument["array"]]
+        elif "float" in argument:
+            value = np.asarray(float.fromhex(argument["float"]))
+        else:
+            value = np.asarray(argument["value"])
+        buffer = io.BytesIO()
+        np.save(buffer, value, allow_pickle=False)
+        return base64.b64encode(buffer.getvalue()).decode()
+
+    tables: dict[str, dict[str, list]] = {}
+    for case in spec["cases"]:
+        expected = io.BytesIO()
+        np.save(expected, arrays[case["expected"]], allow_pickle=False)
+        entry = ([blob(a) for a in case["args"]],
+                 {k: blob(v) for k, v in case["kwargs"].items()},
+                 base64.b64encode(expected.getvalue()).decode(), case["index"])
+        tables.setdefault(case["section"], {}).setdefault(case["function"], []).append(entry)
+    folder.mkdir(parents=True, exist_ok=True)
+    for section, table in tables.items():
+        (folder / f"{section}.py").write_text(LOOKUP_TEMPLATE.format(table=table))
+    return folder
+
+
+def _graded_points(folder: Path, checks) -> float:
+    from autograder.checks import run_checks
+
+    return sum(r.score for r in run_checks(folder, checks).results)
+
+
+@pytest.fixture(scope="module")
+def public():
+    from autograder.checks import prepare, public_checks
+
+    checks = public_checks()
+    prepare(checks)
+    return checks
+
+
+def test_answers_replayed_from_the_bundle_earn_nothing(tmp_path, public):
+    from autograder.authoring.selfcheck_data import build_pack
+
+    spec, arrays = build_pack(public)
+    folder = lookup_modules(tmp_path / "replay", spec, arrays)
+    assert _graded_points(folder, public) == 0
+
+
+def test_the_replay_attack_would_earn_points_from_the_graders_own_inputs(tmp_path, public,
+                                                                         monkeypatch):
+    """The attack is real: a pack built from the grader's draw (what the release used to
+    ship) lets the same lookup earn points."""
+    from autograder.authoring import selfcheck_data
+    from autograder.checks import base
+
+    monkeypatch.setattr(selfcheck_data, "SELFCHECK", base.GRADE)
+    monkeypatch.setattr(selfcheck_data, "same_inputs", lambda one, other: False)
+    spec, arrays = selfcheck_data.build_pack(public)
+    folder = lookup_modules(tmp_path / "replay", spec, arrays)
+    assert _graded_points(folder, public) > 15
