@@ -521,3 +521,139 @@ def test_self_check_catches_a_wrong_answer(tmp_path, kernel_env):
     assert error is not None, "the self-check should end the run with an error"
     assert "FAILED  brighten((124, 12, 64), 2) is (170, 21, 90): got [248  24 128]" in text, text
     assert "1 self-check(s) failed" in text or "2 self-check(s) failed" in text, text
+
+
+# ======================================================== what the notebooks say to a student
+
+
+def _task_functions(module: str) -> list[str]:
+    """The functions a student writes: those with a solution region in the reference."""
+    from autograder.authoring.stubs import _DEF
+
+    names, current = [], None
+    for line in (SOLUTIONS_DIR / f"{module}.py").read_text(encoding="utf-8").splitlines():
+        m = _DEF.match(line)
+        if m and not m.group("indent"):
+            current = m.group("name")
+        elif line.strip().startswith(BEGIN) and line.startswith(" ") and current not in names:
+            names.append(current)
+    return names
+
+
+def _cells_of(stem: str):
+    (path,) = [p for p in notebooks.sources() if p.stem == stem]
+    return notebooks.parse_percent(path.read_text(encoding="utf-8"), str(path))
+
+
+def check_names_every_task(stem: str, cells) -> None:
+    """Every function the student writes is named in the notebook's prose and exercised by its
+    self-check."""
+    module = SECTION_OF[stem]
+    prose = "\n".join(c.source for c in cells if c.kind == "markdown")
+    (selfcheck,) = [c.source for c in cells if c.kind == "code" and "SelfCheck(" in c.source]
+    for name in _task_functions(module):
+        named = re.search(rf"`{name}[`(]", prose)  # `name` or `name(args)`
+        assert named, f"{stem}: the text never names `{name}`"
+        assert f"{module}.{name}(" in selfcheck, f"{stem}: no self-check calls {name}"
+
+
+@pytest.mark.parametrize("stem", NOTEBOOK_NAMES)
+def test_notebook_names_every_function_the_student_writes(stem):
+    check_names_every_task(stem, _cells_of(stem))
+
+
+def test_task_check_rejects_a_notebook_silent_on_clip_near():
+    """The 7.6 notebook as it was: clip_near, perspective_divide and viewport never named."""
+    assert "clip_near" in _task_functions("pipeline")
+    cells = [Cell(c.kind, c.source.replace("clip_near", "clipping"), c.line)
+             for c in _cells_of("7.6_pipeline")]
+    with pytest.raises(AssertionError, match="clip_near"):
+        check_names_every_task("7.6_pipeline", cells)
+
+
+def _run_self_check(stem: str, **modules) -> str:
+    """The notebook's self-check cell, run here on ``modules``; what it prints."""
+    import numpy as np
+
+    (source,) = [c.source for c in _cells_of(stem)
+                 if c.kind == "code" and "SelfCheck(" in c.source]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        try:
+            exec(compile(source, f"<{stem} self-check>", "exec"),  # noqa: S102 - our own cell
+                 {"np": np, "SelfCheck": NBH.SelfCheck, **modules})
+        except AssertionError:
+            pass  # done() raises when a check failed; the printed lines say which
+    return out.getvalue()
+
+
+def _failed_line(text: str, description_part: str) -> str:
+    lines = [line for line in text.splitlines()
+             if line.strip().startswith(("FAILED", "ERROR")) and description_part in line]
+    assert lines, f"no failed check mentioning {description_part!r} in:\n{text}"
+    return lines[0]
+
+
+def _load_module(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(f"_{name}_{uuid.uuid4().hex}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_self_checks_pass_on_the_reference():
+    import solutions.color
+    import solutions.pipeline
+
+    for stem, modules in (("7.1_color", {"color": solutions.color}),
+                          ("7.6_pipeline", {"pipeline": solutions.pipeline})):
+        text = _run_self_check(stem, **modules)
+        assert "self-checks passed." in text and "FAILED" not in text, text
+
+
+def test_gamma_mistake_is_sent_to_the_srgb_curve():
+    """The sample student with ``x ** 2.2``: brighten's failure points at srgb_to_linear."""
+    gamma = _load_module(Path("examples/class/gamma_shortcuts/color.py").resolve(), "color")
+    text = _run_self_check("7.1_color", color=gamma)
+    curve = _failed_line(text, "srgb_to_linear(0.5)")
+    assert "2.2" in curve and "2.4" in curve, curve
+    line = _failed_line(text, "brighten((124, 12, 64), 2)")
+    assert "srgb_to_linear" in line and "fix the sRGB curve first" in line, line
+
+
+def test_naive_brighten_is_told_to_decode_first():
+    import solutions.color
+
+    naive = SimpleNamespace(**{**vars(solutions.color), "brighten": solutions.color.scale_rgb})
+    line = _failed_line(_run_self_check("7.1_color", color=naive), "brighten((124, 12, 64), 2)")
+    assert "decode to linear light first" in line, line
+
+
+def test_viewport_without_the_flip_is_told_about_rows():
+    import numpy as np
+
+    import solutions.pipeline as ref
+
+    def viewport_unflipped(ndc, width, height):
+        xy, depth = ref.viewport(ndc, width, height)
+        return np.stack([xy[..., 0], height - xy[..., 1]], axis=-1), depth
+
+    wrong = SimpleNamespace(**{**vars(ref), "viewport": viewport_unflipped})
+    line = _failed_line(_run_self_check("7.6_pipeline", pipeline=wrong), "viewport")
+    assert "rows count down" in line, line
+
+
+def test_clip_near_that_keeps_everything_fails_its_check():
+    import numpy as np
+
+    import solutions.pipeline as ref
+
+    def no_clipping(clip_vertices):
+        tri = np.asarray(clip_vertices, dtype=np.float64)
+        n = len(tri)
+        return tri, np.arange(n), np.broadcast_to(np.eye(3), (n, 3, 3))
+
+    wrong = SimpleNamespace(**{**vars(ref), "clip_near": no_clipping})
+    text = _run_self_check("7.6_pipeline", pipeline=wrong)
+    _failed_line(text, "drops one behind")
+    _failed_line(text, "cuts a triangle")

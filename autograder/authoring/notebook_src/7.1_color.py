@@ -103,6 +103,23 @@ with stub_guard():
 
 # %%
 check = SelfCheck("7.1 colour")
+
+
+def brighten_hint(got):
+    """What a wrong ``brighten`` most likely misses: the function under it, or a step of it."""
+    if np.array_equal(got, [248, 24, 128]):
+        return "that is 2 * c in sRGB (scale_rgb's answer): decode to linear light first"
+    try:
+        curve_ok = abs(float(color.srgb_to_linear(0.5)) - 0.21404) < 1e-4
+    except Exception:  # noqa: BLE001 - a stub or a crash: the curve is not ready either way
+        curve_ok = False
+    if not curve_ok:
+        return ("brighten is built on srgb_to_linear and linear_to_srgb, and srgb_to_linear "
+                "fails its check above: fix the sRGB curve first")
+    return ("decode with srgb_to_linear, multiply by k, divide all three channels by the "
+            "largest when it passes 1, encode with linear_to_srgb")
+
+
 with check("scale_rgb((124, 12, 64), 2) is (248, 24, 128)"):
     got = np.asarray(color.scale_rgb((124, 12, 64), 2))
     assert np.array_equal(got, [248, 24, 128]), f"got {got}"
@@ -111,7 +128,9 @@ with check("scale_rgb clips: (200, 100, 50) doubled is (255, 200, 100)"):
     assert np.array_equal(got, [255, 200, 100]), f"got {got}; remember to clip at 255"
 with check("srgb_to_linear(0.5) is about 0.2140"):
     got = float(color.srgb_to_linear(0.5))
-    assert abs(got - 0.21404) < 1e-4, f"got {got:.5f}; is the 2.4 power applied?"
+    assert abs(got - 0.21404) < 1e-4, (
+        f"got {got:.5f}; the sRGB curve is a straight segment near black and then a 2.4 power "
+        f"of (x + 0.055) / 1.055, not a plain power such as x ** 2.2 (which gives 0.21764)")
 with check("linear_to_srgb undoes srgb_to_linear"):
     x = np.linspace(0.0, 1.0, 11)
     back = np.asarray(color.linear_to_srgb(color.srgb_to_linear(x)))
@@ -125,7 +144,7 @@ with check("luminance of white is 1, of pure green 0.7152"):
     assert abs(float(color.luminance((0.0, 1.0, 0.0))) - 0.7152) < 1e-9, "green weight"
 with check("brighten((124, 12, 64), 2) is (170, 21, 90)"):
     got = np.asarray(color.brighten((124, 12, 64), 2))
-    assert np.array_equal(got, [170, 21, 90]), f"got {got}; scale in linear light"
+    assert np.array_equal(got, [170, 21, 90]), f"got {got}; {brighten_hint(got)}"
 with check("brighten keeps the tint when a channel saturates"):
     got = np.asarray(color.brighten((200, 100, 50), 2))
     before = np.asarray(color.decode_srgb8((200, 100, 50)))

@@ -9,8 +9,9 @@
 #
 # 1. **transform** the vertices from world space to the camera's view (`look_at`) and then to
 #    clip space (`perspective`);
-# 2. **clip** the triangles against the near plane, divide by $w$ and map to pixel
-#    coordinates (`project`);
+# 2. **clip** the triangles against the near plane (`clip_near`), divide by $w$
+#    (`perspective_divide`) and map to pixel coordinates (`viewport`); `project` runs the
+#    divide and the viewport for a list of vertices;
 # 3. **rasterize**: find the pixels whose centres lie inside each triangle, keep the nearest
 #    (`edge_function`, `rasterize`);
 # 4. **interpolate** the vertex attributes (normals, positions) across the triangle, correctly
@@ -18,8 +19,12 @@
 # 5. **shade** every pixel with the functions of 7.3 to 7.5, and encode the result to 8-bit sRGB
 #    (7.1).
 #
-# **Your task** is in `pipeline.py`. This notebook looks at the heart of it, the rasterizer,
-# on a screen small enough to see every pixel.
+# **Your task** is in `pipeline.py`: `look_at`, `perspective`, `perspective_divide`,
+# `viewport`, `project`, `edge_function`, `clip_near`, `rasterize` and `perspective_correct`.
+# Each is graded on its own, with inputs you have not seen, and then all of them together
+# render whole scenes that are compared with the reference's. This notebook walks through the
+# stages in order and looks closely at the heart of it, the rasterizer, on a screen small
+# enough to see every pixel.
 
 # %%
 # %load_ext autoreload
@@ -48,6 +53,52 @@ with stub_guard():
                                     proj @ view, 16, 12)
     print("pixel coordinates:\n", np.round(xy, 3))
     print("depth:", np.round(depth, 4), " w:", np.round(w, 4))
+
+# %% [markdown]
+# ## From clip space to pixels: `perspective_divide` and `viewport`
+#
+# `perspective` leaves every vertex as four numbers $(x, y, z, w)$, with $w$ the distance in
+# front of the eye. `perspective_divide` divides $x$, $y$ and $z$ by $w$: this is where far
+# things shrink, and what is visible ends up in $[-1, 1]$ on every axis (*normalised device
+# coordinates*, NDC). It returns $w$ as well, because interpolation needs it later.
+#
+# `viewport` maps NDC to the image: $x = -1$ is the left border of column 0 and $x = +1$ the
+# right border of the last column. NDC $y$ points **up** but image rows count **down**, so
+# $y = +1$ is the top border of row 0: the viewport is the one place where $y$ flips. The NDC
+# $z$ becomes a depth in $[0, 1]$. `project` is just `perspective_divide` followed by `viewport`.
+
+# %%
+with stub_guard():
+    ndc, w = pipeline.perspective_divide(np.array([[2.0, 4.0, 1.0, 2.0]]))
+    print("perspective_divide of (2, 4, 1, 2):", np.round(ndc, 3), " w:", np.round(w, 3))
+    corners = np.array([[-1.0, 1.0, -1.0], [1.0, -1.0, 1.0], [0.0, 0.0, 0.0]])
+    xy, depth = pipeline.viewport(corners, 16, 12)
+    for c, p, d in zip(corners, xy, depth, strict=True):
+        print(f"NDC {c} -> pixel {np.round(p, 3)}, depth {float(d):.3f}")
+
+# %% [markdown]
+# ## Cutting at the near plane: `clip_near`
+#
+# A vertex behind the eye has $w \le 0$, and dividing by it would throw it to the other side
+# of the screen. So triangles are cut against the near plane *before* the divide, while they
+# are still in clip space, where the near plane is simply $z = -w$. For every vertex,
+# $d = z + w$ says on which side it is ($d \ge 0$: in front, keep it). A triangle with all
+# three vertices in front stays as it is, one with none is dropped, one with one vertex in
+# front becomes one smaller triangle, and one with two in front becomes a quadrilateral,
+# returned as two triangles. A cut point on the edge from an inside vertex $I$ to an outside
+# vertex $O$ is $I + t\,(O - I)$ with $t = d_I / (d_I - d_O)$.
+#
+# Besides the pieces, `clip_near` returns which triangle each piece came from and the weights
+# that write each new vertex as a mix of its source triangle's three vertices: with them the
+# renderer carries normals and positions through the cut.
+
+# %%
+with stub_guard():
+    tri = np.array([[[0.0, 0.0, 0.5, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, -3.0, 1.0]]])
+    pieces, source, weights = pipeline.clip_near(tri)
+    pieces = np.asarray(pieces)
+    print(f"one triangle with one vertex behind the near plane -> {len(pieces)} triangles")
+    print("d = z + w of their vertices (all >= 0):\n", np.round(pieces[..., 2] + pieces[..., 3], 3))
 
 # %% [markdown]
 # ## Inside or outside: the edge function
@@ -121,6 +172,29 @@ with check("two triangles of a square: every pixel drawn exactly once"):
         fid, _, _ = pipeline.rasterize(square, np.zeros(4), f[None, :], 4, 4)
         counts += np.asarray(fid) == 0
     assert np.all(counts == 1), f"times each pixel is drawn:\n{counts} (the top-left rule)"
+with check("perspective_divide((2, 4, 1, 2)) is (1, 2, 0.5) with w = 2"):
+    ndc, w = pipeline.perspective_divide(np.array([2.0, 4.0, 1.0, 2.0]))
+    assert np.allclose(ndc, [1.0, 2.0, 0.5]) and np.allclose(w, 2.0), f"got {ndc}, w {w}"
+with check("viewport: NDC (-1, 1) is the image's top-left corner, (1, -1) its bottom-right"):
+    xy, depth = pipeline.viewport(np.array([[-1.0, 1.0, -1.0], [1.0, -1.0, 1.0]]), 16, 12)
+    want = [[0.0, 0.0], [16.0, 12.0]]
+    assert np.allclose(xy, want), (
+        f"got {np.asarray(xy).tolist()}, want {want}; NDC y points up, image rows count down")
+    assert np.allclose(depth, [0.0, 1.0]), f"depth {depth}: near plane 0, far plane 1"
+with check("clip_near keeps a triangle in front and drops one behind"):
+    front = np.array([[[0.0, 0.0, 0.5, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, 0.5, 1.0]]])
+    pieces, source, weights = pipeline.clip_near(front)
+    assert np.allclose(pieces, front) and list(source) == [0], "a triangle in front is kept"
+    assert np.allclose(weights, np.eye(3)), f"its weights should be the identity: {weights}"
+    pieces, source, weights = pipeline.clip_near(front - [0.0, 0.0, 3.0, 0.0])
+    assert len(pieces) == 0, f"a triangle behind the near plane should go, got {len(pieces)}"
+with check("clip_near cuts a triangle with one vertex behind into two, all in front"):
+    tri = np.array([[[0.0, 0.0, 0.5, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, -3.0, 1.0]]])
+    pieces, source, weights = (np.asarray(a) for a in pipeline.clip_near(tri))
+    assert pieces.shape == (2, 3, 4), f"got {pieces.shape[0]} triangles; two in front -> 2"
+    d = pieces[..., 2] + pieces[..., 3]
+    assert np.all(d >= -1e-12), f"d = z + w of the pieces: {d}; cut where d = 0"
+    assert np.allclose(weights @ tri[0], pieces), "each vertex is weights @ source vertices"
 with check("perspective_correct leaves equal w alone"):
     bary = np.array([0.2, 0.3, 0.5])
     got = np.asarray(pipeline.perspective_correct(bary, np.array([2.0, 2.0, 2.0])))
