@@ -83,8 +83,9 @@ def _grade(p):
     p.add_argument("--out", type=Path, default=None, metavar="OUT_DIR",
                    help="where grades.csv and one folder per student are written (required, "
                         "except with --nbgrader: then COURSE_DIR/lightlab/ASSIGNMENT)")
-    p.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help="submissions graded at the same time (default 1)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="submissions graded at the same time (default: the usable CPUs, "
+                        "fewer when memory is short)")
     p.add_argument("--force", action="store_true",
                    help="grade again students that already have a complete results.json")
     p.add_argument("--nbgrader", type=Path, default=None, metavar="COURSE_DIR",

@@ -75,7 +75,8 @@ def main(argv=None) -> int:
         print(f"one-time preparation (inputs, reference values and renders of {len(checks)} "
               f"checks): {prep:.2f} s")
         t0 = time.perf_counter()
-        counts = grade_class(subs, tmp / "out", jobs=args.jobs, progress=True, checks=checks)
+        run = grade_class(subs, tmp / "out", jobs=args.jobs, progress=True, checks=checks)
+        counts = {"graded": run.graded, "not graded": len(run.not_graded)}
         wall = time.perf_counter() - t0
         end_to_end = time.perf_counter() - start
         print(f"class of {args.class_size} = {len(sample)} distinct sample submissions "

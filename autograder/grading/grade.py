@@ -29,10 +29,13 @@ Properties:
 
 from __future__ import annotations
 
+import json
+import os
+import signal
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor, as_completed
-import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from autograder.checks import CheckResult, SubmissionRun, all_checks, prepare, run_checks
@@ -49,6 +52,8 @@ from autograder.sandbox import (
     keep_private,
     require_strong_isolation,
 )
+from autograder.sandbox import process as sandbox_process
+from autograder.sandbox.limits import Limits
 from autograder.sandbox.policy import weakness
 
 #: Entries of the submissions folder that were not graded, one ``name: reason`` line each.
@@ -76,7 +81,7 @@ def _check_arguments(submissions, out, jobs):
     if ro == rs or rs in ro.parents:
         raise LightlabError(f"--out {out} lies inside the submissions folder {subs}; choose a "
                            f"folder outside it")
-    if jobs is None or jobs < 1:
+    if jobs is not None and jobs < 1:
         raise LightlabError(f"--jobs: expected a whole number >= 1, got {jobs}")
     return subs, out
 
@@ -144,10 +149,14 @@ def write_student(out_dir: Path, student: str, run, *, error: str | None = None,
     return results
 
 
+class Interrupted(Exception):
+    """Grading was interrupted (Ctrl-C or SIGTERM); nothing partial was written."""
+
+
 def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
               run_module=None) -> dict:
     """Take in, grade and write one student; return its results object (never raises for a
-    student's sake)."""
+    student's sake; raises :class:`Interrupted` without writing when grading was stopped)."""
 
     error = None
     digest = intake.fingerprint(path)
@@ -159,64 +168,180 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
             run = zero_run(checks, f"not graded: {error}")
         else:
             run = run_checks(folder, checks, limits=limits, run_module=run_module)
+    if sandbox_process.interrupted():
+        # the workers were killed under this run: its zeros are not the student's
+        raise Interrupted(student)
     return write_student(out_dir, student, run, error=error, fingerprint=digest)
 
 
-def grade_class(subs: Path, out: Path, *, jobs: int = 1, force: bool = False, checks=None,
-                limits=None, progress: bool = True, warn=None, students=None) -> dict:
-    """Grade every submission in ``subs`` into ``out``; returns counts for the summary line.
+#: Memory a grading job may need at most: its worker's address-space cap plus the grader's own
+#: share (reference images, ΔE maps); ``--jobs`` defaults to no more than fit in free memory.
+JOB_MEMORY_BYTES = Limits().memory_bytes + (512 << 20)
+
+
+def default_jobs(cpus: int | None = None, available_bytes: int | None = None) -> int:
+    """Submissions graded at once by default: the CPUs this process may use, capped by the
+    memory available for :data:`JOB_MEMORY_BYTES` each (never below 1). The arguments
+    default to this machine's (CPU affinity, ``MemAvailable``)."""
+    if cpus is None:
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+            os.cpu_count() or 1)
+    if available_bytes is None:
+        try:
+            info = dict(line.split(":", 1) for line in Path("/proc/meminfo").read_text()
+                        .splitlines() if ":" in line)
+            available_bytes = int(info["MemAvailable"].split()[0]) * 1024
+        except (OSError, KeyError, ValueError):
+            return max(1, cpus)
+    return max(1, min(cpus, available_bytes // JOB_MEMORY_BYTES))
+
+
+@dataclass
+class ClassRun:
+    """What one ``grade`` run did, for its summary line and exit status."""
+
+    #: accepted student ids, sorted
+    students: list[str]
+    #: entries of the submissions folder that looked like submissions
+    entries: int = 0
+    graded: int = 0
+    #: complete results of the same files were kept (resume)
+    skipped: int = 0
+    #: (entry or student, one-line reason): entries refused at intake, submissions taken in
+    #: with nothing to grade, and grader failures; none of them is in grades.csv
+    not_graded: list[tuple[str, str]] = field(default_factory=list)
+    #: plain files of the submissions folder that are not submissions
+    ignored: list[str] = field(default_factory=list)
+    #: student folders in OUT from another class, left as they were and not in grades.csv
+    stale: list[str] = field(default_factory=list)
+    interrupted: bool = False
+
+
+def _folder_problem(subs: Path, accepted, rejected) -> str | None:
+    """Why ``subs`` is not a folder of submissions (None when it is)."""
+    if accepted or rejected:
+        return None
+    loose = sorted(p.name for p in subs.iterdir() if not p.name.startswith("."))
+    modules = [n for n in loose if n in intake.MODULE_FILES]
+    expected = "expected one sub-folder or .zip per student"
+    if modules:
+        return (f"{subs} holds module files ({', '.join(modules)}) but no student folders: it "
+                f"looks like one student's submission; {expected}, so pass the folder that "
+                f"holds it")
+    found = f"found {len(loose)} other file(s)" if loose else "it is empty"
+    return f"{subs} holds no submissions ({expected}); {found}"
+
+
+def _stale_students(out: Path, ids) -> list[str]:
+    root = out / results_mod.STUDENTS
+    if not root.is_dir():
+        return []
+    keep = set(ids)
+    return sorted(p.name for p in root.iterdir() if p.is_dir() and p.name not in keep
+                  and (p / results_mod.RESULTS).exists())
+
+
+def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool = False,
+                checks=None, limits=None, progress: bool = True, warn=None,
+                students=None) -> ClassRun:
+    """Grade every submission in ``subs`` into ``out``.
 
     ``students``: ``(accepted, rejected)`` as :func:`autograder.grading.intake.discover` returns
-    them, for a layout other than one entry per student (nbgrader's ``submitted/``)."""
+    them, for a layout other than one entry per student (nbgrader's ``submitted/``).
 
+    Raises :class:`LightlabError` before writing anything when ``subs`` holds no submission
+    at all. On Ctrl-C (KeyboardInterrupt) the workers are killed, ``grades.csv`` is rebuilt
+    from the complete results on disk, and the returned run says ``interrupted``.
+    """
     from tqdm import tqdm
 
     warn = warn or (lambda msg: print(f"lightlab grade: warning: {msg}", file=sys.stderr))
+    jobs = default_jobs() if jobs is None else jobs
+    students, rejected = intake.discover(subs) if students is None else students
+    problem = _folder_problem(subs, students, rejected)
+    if problem:
+        raise LightlabError(problem)
     out.mkdir(parents=True, exist_ok=True)
     keep_private(subs, out)  # the uid-drop level makes these unreadable to student code
-    students, rejected = intake.discover(subs) if students is None else students
+    ids = [sid for sid, _ in students]
+    run = ClassRun(students=ids, entries=len(ids) + len(rejected), not_graded=list(rejected))
+    run.ignored = sorted(p.name for p in subs.iterdir() if not p.name.startswith(".")
+                         and p.is_file() and p.suffix.lower() != ".zip")
+    if run.ignored:
+        warn(f"ignored (not a folder or .zip): {intake.shown(', '.join(run.ignored))}")
+    run.stale = _stale_students(out, ids)
+    if run.stale:
+        warn(f"{len(run.stale)} student folder(s) in {out / results_mod.STUDENTS} are not in "
+             f"this class; left as they are and not in grades.csv: "
+             f"{intake.shown(', '.join(run.stale))}")
     for name, reason in rejected:
         warn(f"rejected {intake.shown(repr(name))}: {intake.shown(reason)}")
-    write_rejected(out, rejected)
-    ids = [sid for sid, _ in students]
     # a complete results.json of the same files is kept; changed files are graded again
     todo = [(sid, p) for sid, p in students
             if force or not is_complete(out, sid, intake.fingerprint(p))]
+    skipped = {sid for sid, _ in students} - {sid for sid, _ in todo}
     checks = all_checks() if checks is None else checks
     prepare(checks)  # reference values and renders once, before the threads start
-    failed = 0
     write_grades_csv(out, ids)
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    failed: list[tuple[str, str]] = []
+    sandbox_process.reset_interrupt()
+    # pool threads start workers: they never take SIGINT/SIGTERM (the main thread does, and
+    # a signal between fork and exec would print a traceback from the child)
+    pool = ThreadPoolExecutor(max_workers=jobs, initializer=_block_signals)
+    bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
+               file=sys.stderr, desc="grading")
+    try:
         futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits): sid
                    for sid, p in todo}
-        bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
-                   file=sys.stderr, desc="grading")
         for fut in as_completed(futures):
             sid = futures[fut]
             try:
-                fut.result()
+                if not fut.result()["extra_data"]["lightlab"]["error"]:
+                    run.graded += 1
+            except Interrupted:
+                continue
             except Exception as exc:  # noqa: BLE001 - a grader failure on one student
-                failed += 1
+                failed.append((sid, f"the grader failed ({type(exc).__name__}: {exc})"))
                 warn(f"{sid}: could not be graded ({type(exc).__name__}: {exc})")
             write_grades_csv(out, ids)
             bar.update(1)
+    except KeyboardInterrupt:
+        run.interrupted = True
+        sandbox_process.interrupt()  # kill every live worker; new ones are refused
+        pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        pool.shutdown(wait=True)
         bar.close()
     write_grades_csv(out, ids)
-    return {"students": len(ids), "graded": len(todo) - failed, "skipped": len(ids) - len(todo),
-            "failed": failed, "rejected": len(rejected)}
+    taken_in = results_mod.not_graded(out, ids)
+    run.skipped = len(skipped - {sid for sid, _ in taken_in})
+    run.not_graded = sorted(set(run.not_graded) | set(taken_in) | set(failed))
+    write_rejected(out, run.not_graded)
+    return run
+
+
+def _block_signals() -> None:
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _warn(msg: str) -> None:
     print(f"lightlab grade: warning: {msg}", file=sys.stderr)
 
 
-def main(*, submissions: Path, out: Path | None = None, jobs: int = 1, force: bool = False,
-         allow_weak_isolation: bool = False, nbgrader: Path | None = None,
+def main(*, submissions: Path, out: Path | None = None, jobs: int | None = None,
+         force: bool = False, allow_weak_isolation: bool = False, nbgrader: Path | None = None,
          assignment: str | None = None) -> int:
     """``lightlab grade``: grade every submission in ``submissions`` into ``out``; with
     ``nbgrader`` (a course folder) ``submissions`` is its ``submitted/<student>/<assignment>/``
     layout and the scores and feedback also go to the course (:mod:`autograder.grading.nbgrader`).
-    """
+
+    Exit status: 0 when every submission was graded; 1 when some entries were not graded
+    (listed in ``OUT/rejected.txt`` with the reason) or grading was interrupted (130 then);
+    2, with one line, on bad arguments."""
     course = None
     if nbgrader is None:
         if out is None:
@@ -231,16 +356,28 @@ def main(*, submissions: Path, out: Path | None = None, jobs: int = 1, force: bo
     subs, out = _check_arguments(submissions, out, jobs)
     level = require_isolation(allow_weak_isolation, _warn)
     students = None if course is None else (course.students, course.rejected)
-    counts = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students)
-    done = None if course is None else nbgrader_course.export(course, out)
-    rejected = (f"{counts['rejected']} rejected (listed in {out / REJECTED}), "
-                if counts["rejected"] else "")
-    print(f"lightlab grade: {counts['graded']} graded, {counts['skipped']} already graded "
-          f"(--force to redo), {counts['failed']} failed, {rejected}of {counts['students']} "
-          f"accepted submissions; isolation {level}; grades in {out / 'grades.csv'}")
-    if done is not None:
+    previous = signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        run = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    csv_path = out / results_mod.GRADES
+    if run.interrupted:
+        print(f"lightlab grade: interrupted: {run.graded} graded in this run, {run.skipped} "
+              f"earlier, of {len(run.students)}; {csv_path} holds the complete ones; run the "
+              f"same command again to grade the rest", file=sys.stderr)
+        return 130
+    not_graded = (f"{len(run.not_graded)} not graded (listed with the reason in "
+                  f"{out / REJECTED}), " if run.not_graded else "")
+    print(f"lightlab grade: {run.graded} graded, {run.skipped} already graded (--force to "
+          f"redo), {not_graded}of {run.entries} "
+          f"submissions; isolation {level}; grades in {csv_path}")
+    if course is not None:
+        done = nbgrader_course.export(course, out)
         for student in done["missing"]:
             _warn(f"{student}: not written to the gradebook (no complete results.json)")
-        print(f"lightlab grade: {len(done['students'])} students of {course.assignment!r} written "
-              f"to {course.root}'s gradebook, {done['feedback']} feedback files to its feedback/")
-    return 0
+        print(f"lightlab grade: {len(done['students'])} students of {course.assignment!r} "
+              f"written to {course.root}'s gradebook, {done['feedback']} feedback files to its "
+              f"feedback/")
+    return 1 if run.not_graded else 0
+

@@ -14,6 +14,7 @@ import errno
 import hashlib
 import os
 import re
+import unicodedata
 import stat
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -56,12 +57,26 @@ class IntakeError(ValueError):
         super().__init__(shown(" ".join(str(message).split())))
 
 
+def suggested_id(name: str) -> str:
+    """A valid id close to ``name``, the same every time: accents dropped (NFKD), every run of
+    other characters one ``_``, leading dots and dashes removed, at most 64 characters.
+    ``"Alice Smith_12345"`` -> ``"Alice_Smith_12345"``; empty when nothing is left."""
+    ascii_name = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode()
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", ascii_name).lstrip(".-")
+    return cleaned[:64]
+
+
 def _id_problem(name: str) -> str | None:
-    """Why ``name`` is not an acceptable student id (None when it is)."""
+    """Why ``name`` is not an acceptable student id (None when it is): the rule, and the name
+    to rename it to."""
     if STUDENT_ID.match(name):
         return None
-    return (f"student id must be 1-64 of A-Z a-z 0-9 . _ - (not starting with '.' or '-'), "
-            f"got {name!r}")
+    rule = ("a student id is 1-64 letters, digits, '.', '_' or '-', not starting with '.' or "
+            f"'-'; got {name!r}")
+    better = suggested_id(name)
+    if better and STUDENT_ID.match(better):
+        return f"{rule}: rename it, e.g. to {better!r}"
+    return rule
 
 
 def _id_of(path: Path) -> str:
@@ -209,8 +224,24 @@ def _module_files(path: Path, *, named: bool = False) -> dict[str, bytes]:
         raise IntakeError(f"{where}: could not be read ({type(exc).__name__}: {exc})") from None
     if not files:
         expected = ", ".join(MODULE_FILES)
-        raise IntakeError(f"{where}: no module file found (expected {expected})")
+        notebooks = " (it holds notebooks only: the .py modules are what is graded)" if (
+            _has_notebooks(path)) else ""
+        raise IntakeError(f"{where}: no module file found (expected {expected}){notebooks}")
     return files
+
+
+def _has_notebooks(path: Path) -> bool:
+    """Whether a submission without modules holds ``.ipynb`` files (top level or one folder
+    deep), so the refusal can say what is graded. Never raises."""
+    try:
+        if path.is_dir():
+            return any(p.suffix == ".ipynb" for p in path.iterdir()) or any(
+                q.suffix == ".ipynb" for p in path.iterdir()
+                if p.is_dir() and not p.is_symlink() for q in p.iterdir())
+        with zipfile.ZipFile(path) as archive:
+            return any(n.endswith(".ipynb") for n in archive.namelist()[:MAX_ARCHIVE_ENTRIES])
+    except Exception:  # noqa: BLE001 - only a nicer message is at stake
+        return False
 
 
 def _read_submission(path: Path, where: str) -> dict[str, bytes]:

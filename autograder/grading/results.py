@@ -137,11 +137,23 @@ def is_complete(out_dir: Path, student: str, fingerprint: str | None = None) -> 
         fingerprint)
 
 
+def not_graded(out_dir: Path, students) -> list[tuple[str, str]]:
+    """``(student, reason)`` for each of ``students`` whose results.json says the submission
+    could not be graded at all (it was taken in with nothing to grade)."""
+    out = []
+    for student in sorted(set(students)):
+        data = load_results(student_dir(out_dir, student) / RESULTS)
+        if data is not None and data["extra_data"]["lightlab"].get("error"):
+            out.append((student, f"not graded: {data['extra_data']['lightlab']['error']}"))
+    return out
+
+
 def grades_rows(out_dir: Path, students) -> list[list[str]]:
+    """One row per graded student (those not graded at all are listed in rejected.txt)."""
     rows = []
     for student in sorted(set(students)):
         data = load_results(student_dir(out_dir, student) / RESULTS)
-        if data is None:
+        if data is None or data["extra_data"]["lightlab"].get("error"):
             continue
         sec = data["extra_data"]["lightlab"]["sections"]
         vals = [float(sec[s]) for _, s in SECTIONS]

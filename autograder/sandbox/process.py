@@ -11,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -34,6 +35,34 @@ from autograder.sandbox.protocol import ReplyReader
 STARTUP_TIMEOUT_S = 30.0
 
 
+#: Every worker started and not yet killed (with its run token), so that an interrupted grader
+#: can end them all at once; and whether grading was interrupted (then no worker starts).
+_LIVE: dict[Worker, str] = {}
+_LIVE_LOCK = threading.Lock()
+_INTERRUPTED = threading.Event()
+
+
+def interrupt() -> None:
+    """Stop grading now: refuse new workers, then kill every live worker's process tree.
+
+    The flag is set before anything is killed, so a run that saw a worker die under it can
+    tell (:func:`interrupted`) that its results are not the student's."""
+    _INTERRUPTED.set()
+    with _LIVE_LOCK:
+        live = list(_LIVE.items())
+    for worker, token in live:
+        worker.kill(token)
+
+
+def interrupted() -> bool:
+    """Whether :func:`interrupt` was called since the last :func:`reset_interrupt`."""
+    return _INTERRUPTED.is_set()
+
+
+def reset_interrupt() -> None:
+    _INTERRUPTED.clear()
+
+
 def _signal_name(number: int) -> str:
     try:
         return signal.Signals(number).name
@@ -54,6 +83,8 @@ class Worker:
 
     def __init__(self, mode: str, run_dir: Path, sub_dir: Path, limits: Limits,
                  uid: int | None, token: str) -> None:
+        if _INTERRUPTED.is_set():
+            raise SandboxError("grading was interrupted")
         self.mode = mode
         self.uid = uid
         self.inner_pid: int | None = None
@@ -97,6 +128,9 @@ class Worker:
         def set_limits() -> None:  # runs in the child between fork and exec
             if group is not None:
                 group.enter()  # before exec: every process of the worker is counted
+            # the grader's pool threads block SIGINT/SIGTERM; the student's code gets the
+            # default mask back (the child is in its own session already: no terminal signal)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
             resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
             resource.setrlimit(resource.RLIMIT_CPU, (limits.cpu_s, limits.cpu_s + 1))
             resource.setrlimit(resource.RLIMIT_AS, (limits.memory_bytes, limits.memory_bytes))
@@ -123,6 +157,11 @@ class Worker:
                     except OSError:
                         pass
         self.sampler = TreeSampler(self.proc.pid)
+        with _LIVE_LOCK:
+            _LIVE[self] = token
+        if _INTERRUPTED.is_set():  # interrupted while this one was starting
+            self.kill(token)
+            raise SandboxError("grading was interrupted")
         for fd in (self.req_w, self.res_r, self.out_r):
             os.set_blocking(fd, False)
         if info_r is not None:
@@ -217,6 +256,8 @@ class Worker:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        with _LIVE_LOCK:
+            _LIVE.pop(self, None)
 
     def cpu_seconds(self) -> float:
         """CPU seconds used so far by every process of this worker: its cgroup's ``cpu.stat``

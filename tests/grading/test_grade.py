@@ -142,9 +142,11 @@ def graded(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_sample_class_grades_and_exits_zero(graded):
+def test_sample_class_grades_and_exits_one_for_the_refused_entry(graded):
     subs, out, p = graded
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr  # graded the class; one entry was not graded
+    assert "6 graded" in p.stdout and "1 not graded" in p.stdout, p.stdout
+    assert "ignored (not a folder or .zip): README.md, notes.txt" in p.stderr
     assert "Traceback" not in p.stderr
     table = read_csv(out / "grades.csv")
     rows = {r[0]: dict(zip(table[0], r, strict=True)) for r in table[1:]}
@@ -156,7 +158,7 @@ def test_sample_class_grades_and_exits_zero(graded):
     assert float(rows["partial"]["normals"]) == 0 and float(rows["partial"]["color"]) == 15
     assert float(rows["crashy"]["color"]) == 0 and float(rows["crashy"]["cel"]) == 0
     rejected = (out / "rejected.txt").read_text().splitlines()
-    assert len(rejected) == 1 and rejected[0].startswith("bad name!: student id"), rejected
+    assert len(rejected) == 1 and rejected[0].startswith("bad name!: a student id"), rejected
     assert "rejected 'bad name!'" in p.stderr
     for r in rows.values():
         parts = sum(float(r[s]) for s in rubric.SECTION_MAX)
@@ -174,7 +176,7 @@ def test_regrading_is_identical_and_resume_skips_complete_students(graded, tmp_p
     os.remove(again / "students" / "sign_slips" / "results.json")  # killed while writing
     (again / "grades.csv").write_text("garbage\n")
     p = lightlab("grade", subs, "--out", again, *WEAK_OK)
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr  # 'bad name!' is not graded
     assert "1 graded, 5 already graded" in p.stdout
     assert (again / "grades.csv").read_text() == (out / "grades.csv").read_text()
     assert (again / "students" / "sign_slips" / "results.json").read_text() == \
@@ -285,10 +287,11 @@ def test_rejected_entries_are_listed_and_the_rest_graded(tmp_path, capsys):
     (subs / "bad id!").mkdir()
     (subs / "ann.zip").write_bytes(b"PK\x05\x06" + bytes(18))  # ann twice: both rejected
     (subs / "bob").mkdir()
+    shutil.copy(EXAMPLES_DIR / "class" / "perfect" / "color.py", subs / "bob" / "color.py")
     (subs / "link").symlink_to(tmp_path)
     out = tmp_path / "out"
-    counts = grade.grade_class(subs, out, progress=False, warn=lambda m: print(m))
-    assert counts["rejected"] == 4 and counts["students"] == 1
+    run = grade.grade_class(subs, out, progress=False, warn=lambda m: print(m))
+    assert len(run.not_graded) == 4 and run.students == ["bob"]
     lines = (out / "rejected.txt").read_text().splitlines()
     assert [line.split(":")[0] for line in lines] == ["ann", "ann.zip", "bad id!", "link"]
     printed = capsys.readouterr().out.splitlines()
@@ -299,8 +302,8 @@ def test_rejected_entries_are_listed_and_the_rest_graded(tmp_path, capsys):
     for name in ("bad id!", "ann.zip", "link"):
         p = subs / name
         p.rmdir() if p.is_dir() and not p.is_symlink() else p.unlink()
-    counts = grade.grade_class(subs, out, progress=False, warn=lambda m: None)
-    assert counts["rejected"] == 0 and counts["students"] == 2
+    run = grade.grade_class(subs, out, progress=False, warn=lambda m: None)
+    assert run.not_graded == [] and run.students == ["ann", "bob"]
     assert not (out / "rejected.txt").exists()
 
 
@@ -408,7 +411,7 @@ def test_kill_9_mid_run_loses_and_duplicates_nothing(graded, tmp_path):
     done_before = len(list(out.glob("students/*/results.json")))
     assert 2 <= done_before < 6, f"the kill came too late or too early ({done_before} graded)"
     p = lightlab("grade", subs, "--out", out, *WEAK_OK)
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr  # 'bad name!' is not graded
     assert f"{6 - done_before} graded, {done_before} already graded" in p.stdout
     assert (out / "grades.csv").read_text() == (clean_out / "grades.csv").read_text()
     assert not [q for q in out.rglob("*") if q.name.endswith(".tmp")]
@@ -426,7 +429,7 @@ def test_check_takes_the_folder_in_like_grade(tmp_path):
         "import numpy as np\nfrom vecutil import dot\n\ndef lambert(n, l):\n"
         "    return np.maximum(dot(n, l), 0.0)\n")
     checked = lightlab("check", sub, "--section", "diffuse", *WEAK_OK)
-    assert checked.returncode == 0, checked.stderr
+    assert checked.returncode == 1, checked.stderr  # not everything passed
     assert "No module named 'vecutil'" in checked.stdout
     graded = lightlab("grade", tmp_path / "subs", "--out", tmp_path / "out", *WEAK_OK)
     assert graded.returncode == 0, graded.stderr

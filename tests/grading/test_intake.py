@@ -505,20 +505,25 @@ def test_a_hostile_class_still_gets_grades_csv(tmp_path, capsys):
     checks = [c for c in all_checks() if c.section == "color"]
     out = tmp_path / "out"
     for _ in range(2):
-        counts = grade.grade_class(subs, out, checks=checks, progress=False,
-                                   warn=lambda m: print(m))
+        run = grade.grade_class(subs, out, checks=checks, progress=False,
+                                warn=lambda m: print(m))
         with open(out / "grades.csv", newline="") as fh:
             rows = {r[0]: r for r in list(csv.reader(fh))[1:]}
         full = max(float(r[1]) for r in rows.values())
         assert full > 0
         for sid in ("ann", "amy", "rejected.txt", "grades.csv", "students"):
             assert float(rows[sid][1]) == full, (sid, rows[sid])
-        for sid in (*hostile, "loopy"):
-            assert float(rows[sid][-1]) == 0, (sid, rows[sid])
+        listed = {line.split(": ")[0] for line in
+                  (out / "rejected.txt").read_text().splitlines()}
+        for sid in (*hostile, "loopy"):  # not graded: not in grades.csv, listed with a reason
+            assert sid not in rows, (sid, rows[sid])
+            assert sid in listed, (sid, listed)
             data = (out / "students" / sid / "results.json").read_text()
-            assert "not graded" in data
+            assert "not graded" in data  # the student's feedback says why
         lines = (out / "rejected.txt").read_text().splitlines()
-        assert len(lines) == counts["rejected"] == 2, lines
-        assert lines[0].startswith("amy.zip: ") and lines[1].startswith("x\\nann: 15 points\\x1b")
+        assert len(lines) == len(run.not_graded) == 2 + len(hostile) + 1, lines
+        assert run.graded + run.skipped == 5
+        assert lines[0].startswith("amy.zip: ")
+        assert any(line.startswith("x\\nann: 15 points\\x1b") for line in lines)
         printed = capsys.readouterr().out
         assert "\x1b" not in printed and "\nann: 15" not in printed
