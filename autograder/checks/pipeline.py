@@ -156,6 +156,18 @@ def _clip_inputs(rng):
     return groups
 
 
+#: One plane cuts a triangle into at most two pieces (a quad split in two).
+MAX_CLIP_PIECES = 2
+
+
+def clip_reply_bytes(n_src: int) -> int:
+    """The largest reply a correct clip_near of ``n_src`` triangles sends: at most two
+    (3, 4) triangles, one source index and one (3, 3) weight block per triangle, as 8-byte
+    numbers (twice that, for a student's own dtype choices and the .npy headers, plus 4 KiB)."""
+    per_piece = (3 * 4 + 1 + 3 * 3) * 8
+    return 2 * MAX_CLIP_PIECES * n_src * per_piece + 4096
+
+
 def _clip_judge(label, src_tris, rng):
     """Judge clip_near's pieces by what they cover, not by their order or split: per source
     triangle, random interior points (in its barycentric plane) must be covered exactly once
@@ -177,6 +189,9 @@ def _clip_judge(label, src_tris, rng):
         if tris.ndim != 3 or tris.shape[1:] != (3, 4):
             raise Fail(f"{label}: triangles should have shape (M, 3, 4), got {tris.shape}")
         m = len(tris)
+        if m > MAX_CLIP_PIECES * n_src:  # before any per-piece work: the grader's time is bounded
+            raise Fail(f"{label}: {m} triangles back from {n_src}; clipping against one plane "
+                       f"gives at most {MAX_CLIP_PIECES} pieces per triangle")
         if source.shape != (m,) or source.dtype.kind not in "iu":
             raise Fail(f"{label}: source should be {m} integers (one per triangle), got "
                        f"{source.dtype} {source.shape}")
@@ -248,7 +263,8 @@ def _clip_near():
     cases = []
     for what, tris in _clip_inputs(rng).items():
         label = f"clip_near of triangles {what}"
-        cases.append(Case(label, Call("clip_near", (tris,)), judge=_clip_judge(label, tris, rng),
+        call = Call("clip_near", (tris,), max_reply_bytes=clip_reply_bytes(len(tris)))
+        cases.append(Case(label, call, judge=_clip_judge(label, tris, rng),
                           principal=what.startswith("a mix")))
     return cases_plan(cases)
 

@@ -104,6 +104,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     if limits is None:
         limits = grading_limits()
     start = time.perf_counter()
+    cpu_start = time.thread_time()  # the grader's own work on this submission (this thread)
     submission_dir = Path(submission_dir)
     outcomes: dict[str, Outcome] = {}
     outputs: dict[str, str] = {}
@@ -159,6 +160,12 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
             for c, cs, evaluate in pending:
                 part = got[pos:pos + len(cs)]
                 pos += len(cs)
+                spent = time.thread_time() - cpu_start
+                if spent > rubric.GRADER_CPU_S:
+                    outcomes[c.id] = Outcome(0.0, f"not graded: checking this submission's "
+                                                  f"values took the grader more than "
+                                                  f"{rubric.GRADER_CPU_S:g} s of CPU time")
+                    continue
                 out = _safe(evaluate, part)
                 if isinstance(out, More):
                     nxt.append((c, tuple(out.calls), out.evaluate))

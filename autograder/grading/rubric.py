@@ -275,6 +275,12 @@ RASTER_CALL_TIMEOUT_S = wall_stop_s(RASTER_CALL_CPU_S)
 #: all its calls.
 MODULE_TIMEOUT_S = 60.0
 
+#: CPU seconds the grader itself (its thread, comparing the returned values) may spend on one
+#: submission; checks still to be evaluated past it score zero with one line. Each check
+#: bounds its own work by what its inputs allow (clip_near: at most two pieces per triangle),
+#: so a correct submission needs a few seconds; this caps what any reply can make it cost.
+GRADER_CPU_S = 120.0
+
 #: Characters of a student's captured output kept in results.json and the HTML report.
 OUTPUT_CHARS = 4000
 

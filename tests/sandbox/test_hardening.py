@@ -205,3 +205,58 @@ def test_the_replay_attack_would_earn_points_from_the_graders_own_inputs(tmp_pat
     spec, arrays = selfcheck_data.build_pack(public)
     folder = lookup_modules(tmp_path / "replay", spec, arrays)
     assert _graded_points(folder, public) > 15
+
+
+# --------------------------------------------------------------------------- item 11
+
+
+def _clip_check():
+    from autograder.checks import all_checks
+
+    (check,) = [c for c in all_checks() if c.id == "pipeline.clip_near"]
+    return check
+
+
+def test_an_amplifying_reply_is_refused_before_the_grader_checks_it():
+    from autograder.checks import run_checks
+
+    run = run_checks(ATTACKS / "clip_amplifier", [_clip_check()])
+    (result,) = run.results
+    assert result.score == 0
+    assert "the return value holds at least" in result.message, result.message
+
+
+def test_every_clip_call_caps_its_reply_by_what_its_input_can_produce():
+    from autograder.checks.pipeline import MAX_CLIP_PIECES
+
+    for call in _clip_check().calls:
+        n = len(call.args[0])
+        assert call.max_reply_bytes is not None
+        assert call.max_reply_bytes <= 2 * MAX_CLIP_PIECES * n * 22 * 8 + 4096
+
+
+def test_pieces_beyond_what_clipping_makes_are_refused_before_any_per_piece_work():
+    """The judge's own bound, for a reply within the byte cap (40 duplicates per triangle):
+    refused by count, in one line, before the per-piece loop."""
+    from autograder.checks.base import Fail
+    from autograder.sandbox import run_module
+
+    check = _clip_check()
+    plan = check.plan()
+    calls = [Call("clip_near_few", call.args) for call in plan.calls]
+    rr = run_module(ATTACKS / "clip_amplifier", "pipeline", calls,
+                    limits=Limits(call_timeout_s=30.0, total_timeout_s=60.0))
+    for case, res in zip(plan.cases, rr.calls, strict=True):
+        with pytest.raises(Fail, match="at most 2 pieces per triangle"):
+            case.run(res)
+
+
+def test_the_graders_cpu_budget_per_submission(monkeypatch):
+    from autograder import EXAMPLES_DIR
+    from autograder.checks import all_checks, run_checks
+    from autograder.grading import rubric
+
+    checks = [c for c in all_checks() if c.section == "color"]
+    monkeypatch.setattr(rubric, "GRADER_CPU_S", 0.0)
+    run = run_checks(EXAMPLES_DIR / "class" / "perfect", checks)
+    assert all(r.score == 0 and "more than 0 s of CPU time" in r.message for r in run.results)
