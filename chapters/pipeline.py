@@ -493,9 +493,37 @@ def _check_shading(shading):
     return shading
 
 
+def _finite(value, name):
+    """``value`` as float64, or a ``ValueError`` naming the field when it holds NaN or inf
+    (a render would otherwise drop those triangles or paint those pixels black, silently)."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: expected numbers, got {type(value).__name__}") from exc
+    if not np.all(np.isfinite(a)):
+        bad = "NaN" if np.isnan(a).any() else "inf"
+        raise ValueError(f"{name}: expected finite numbers, got {bad}")
+    return a
+
+
+def _check_shading_inputs(scene):
+    """Materials, lights and background free of NaN and inf (the message names the field)."""
+    _finite(scene.background, "background")
+    for i, obj in enumerate(scene.objects):
+        for field in ("albedo", "ambient", "ks", "shininess", "outline_width", "line_color"):
+            if hasattr(obj.material, field):
+                _finite(getattr(obj.material, field), f"objects[{i}].material.{field}")
+    for q, light in enumerate(scene.lights):
+        for field in ("direction", "position", "color", "intensity", "inner_deg", "outer_deg"):
+            if hasattr(light, field):
+                _finite(getattr(light, field), f"lights[{q}].{field}")
+
+
 def camera_matrix(camera):
     """``perspective @ look_at`` of a scene camera (duck-typed: eye, target, up, fov_y_deg,
     near, far, width, height)."""
+    for field in ("eye", "target", "up", "fov_y_deg", "near", "far"):
+        _finite(getattr(camera, field), f"camera.{field}")
     view = look_at(camera.eye, camera.target, camera.up)
     proj = perspective(camera.fov_y_deg, camera.width / camera.height, camera.near, camera.far)
     return proj @ view
@@ -554,6 +582,7 @@ def plan(scene, *, samples=1, shading="pixel", full=False):
     """
     k = _samples_factor(samples)
     _check_shading(shading)
+    _check_shading_inputs(scene)
     groups = _material_groups(scene)
     models = [m.model for m, _ in groups]
     kinds = [getattr(light, "kind", None) for light in scene.lights]
@@ -601,7 +630,7 @@ def scene_geometry(scene, mvp):
     n_clip = n_world = n_faces = 0
     any_clipped = False
     for index, obj in enumerate(scene.objects):
-        vertices = np.asarray(obj.vertices, dtype=np.float64).reshape(-1, 3)
+        vertices = _finite(obj.vertices, f"objects[{index}].vertices").reshape(-1, 3)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
         clip = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1) @ mvp.T
         behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
@@ -631,7 +660,7 @@ def scene_geometry(scene, mvp):
             normals.append(np.zeros_like(vertices))
             face_normal.append(_face_normals(vertices, faces))
         else:
-            normals.append(np.asarray(obj.normals, dtype=np.float64).reshape(-1, 3))
+            normals.append(_finite(obj.normals, f"objects[{index}].normals").reshape(-1, 3))
             face_normal.append(np.zeros((len(faces), 3)))
         n_clip += len(clip)
         n_world += len(vertices)

@@ -211,23 +211,28 @@ def _unit(v):
         return np.divide(scaled, length, out=out, where=nonzero)
 
 
-def _signed_volumes(vertices, faces, component, n_components):
-    """Signed volume of each component, measured from the component's centroid."""
+def _signed_volumes(vertices, faces, component, n_components, centre=None, n_centres=0):
+    """Signed volume of each component, measured from the component's centroid (or, given
+    ``centre``, from the centroid of each face's ``centre`` group)."""
     corners = vertices[faces]  # (F, 3, 3)
-    centroid = np.zeros((n_components, 3))
-    np.add.at(centroid, component, corners.mean(axis=1))  # mean of the face centres
-    centroid /= np.maximum(np.bincount(component, minlength=n_components), 1)[:, np.newaxis]
-    rel = corners - centroid[component][:, np.newaxis, :]
+    if centre is None:
+        centre, n_centres = component, n_components
+    centroid = np.zeros((n_centres, 3))
+    np.add.at(centroid, centre, corners.mean(axis=1))  # mean of the face centres
+    centroid /= np.maximum(np.bincount(centre, minlength=n_centres), 1)[:, np.newaxis]
+    rel = corners - centroid[centre][:, np.newaxis, :]
     # (r0 . (r1 x r2)) / 6 is the signed volume of the tetrahedron (centroid, p0, p1, p2).
     tet = np.sum(rel[:, 0] * np.cross(rel[:, 1], rel[:, 2]), axis=-1) / 6.0
     return np.bincount(component, weights=tet, minlength=n_components)
 
 
 def _face_adjacency(faces):
-    """Faces sharing an edge: ``(face, other, same_direction)`` pairs, each listed both ways.
+    """Faces sharing an edge: ``(face, other, same_direction, manifold)`` pairs, each listed
+    both ways, and per face whether it touches an edge not shared by exactly two faces.
 
     ``same_direction`` is True where both faces run along the shared edge the same way, which
-    means their windings disagree and one of them must be flipped.
+    means their windings disagree and one of them must be flipped; ``manifold`` where exactly
+    two faces share the edge.
     """
     n_faces = len(faces)
     start = faces.reshape(-1)
@@ -243,18 +248,23 @@ def _face_adjacency(faces):
     new_group = np.ones(len(lo), dtype=bool)
     new_group[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
     first = np.maximum.accumulate(np.where(new_group, np.arange(len(lo)), 0))
+    size = np.bincount(np.cumsum(new_group) - 1)[np.cumsum(new_group) - 1]
+    open_face = np.zeros(n_faces, dtype=bool)
+    open_face[owner[size != 2]] = True  # a hole's rim or a non-manifold edge
     linked = ~new_group
     f, g = owner[first[linked]], owner[linked]
     same = forward[first[linked]] == forward[linked]
-    return np.concatenate([f, g]), np.concatenate([g, f]), np.concatenate([same, same])
+    manifold = size[linked] == 2
+    return (np.concatenate([f, g]), np.concatenate([g, f]), np.concatenate([same, same]),
+            np.concatenate([manifold, manifold]), open_face)
 
 
-def _consistent_flips(faces):
-    """Per face, whether to flip it so windings agree; and each face's connected component."""
-    n_faces = len(faces)
-    face, other, same = _face_adjacency(faces)
+def _walk(n_faces, face, other, same=None):
+    """Connected parts of the graph of faces ``face -- other``; with ``same``, also per face
+    whether to flip it so that every edge walked across is run in opposite directions."""
     order = np.argsort(face, kind="stable")
-    other, same = other[order].tolist(), same[order].tolist()
+    other = other[order].tolist()
+    same = same[order].tolist() if same is not None else [False] * len(other)
     bounds = np.searchsorted(face[order], np.arange(n_faces + 1)).tolist()
     flip = [False] * n_faces
     component = [-1] * n_faces
@@ -274,6 +284,15 @@ def _consistent_flips(faces):
                     stack.append(g)
         n_components += 1
     return np.array(flip, dtype=bool), np.array(component, dtype=np.int64), n_components
+
+
+def _same_direction_pairs(faces):
+    """How many pairs of faces run along a shared edge in the same direction."""
+    start, end = faces.reshape(-1), faces[:, [1, 2, 0]].reshape(-1)
+    keep = start != end
+    _, count = np.unique(np.stack([start[keep], end[keep]], axis=1), axis=0,
+                         return_counts=True)
+    return int(np.sum(count * (count - 1) // 2))
 
 
 ### END SOLUTION
@@ -400,6 +419,13 @@ def orient_outward(vertices, faces):
         for any closed mesh, convex or not (a torus, a U shape), because it never looks at
         directions from a centre point.
 
+        Outside that contract (open meshes such as scans with holes, edges shared by more than
+        two faces, several bodies in one file) it still guarantees two things: windings agree
+        across every edge that exactly two faces share, and the result never has more pairs
+        of faces running the same way along a shared edge than the input had (where it would,
+        the input comes back unchanged). Which side of an open patch is "out" is then a guess:
+        the side facing away from the centre of the body the patch belongs to.
+
     Raises
     ------
     ValueError, TypeError
@@ -407,14 +433,27 @@ def orient_outward(vertices, faces):
     """
     ### BEGIN SOLUTION agree windings over shared edges, then fix volume
     vertices, faces = _as_mesh(vertices, faces)
-    # 1. Walk each connected part across shared edges; a neighbour that runs along the shared
-    #    edge in the same direction as the current face is wound the other way: flip it.
-    flip, component, n_components = _consistent_flips(faces)
+    n_faces = len(faces)
+    face, other, same, manifold, open_face = _face_adjacency(faces)
+    # 1. Walk each patch (faces joined by edges that exactly two faces share); a neighbour that
+    #    runs along the shared edge in the same direction as the current face is wound the
+    #    other way: flip it.
+    flip, patch, n_patches = _walk(n_faces, face[manifold], other[manifold], same[manifold])
     out = faces.copy()
     out[flip] = out[flip][:, [0, 2, 1]]
-    # 2. Consistent winding leaves two choices per part; pick the one with positive volume.
-    volume = _signed_volumes(vertices.astype(np.float64), out, component, n_components)
-    inside_out = (volume < 0)[component]
+    # 2. Consistent winding leaves two choices per patch. A closed patch takes the one with
+    #    positive volume; an open one (a scan with holes, a part at a non-manifold edge) the
+    #    one facing away from the centre of its whole body (all the faces it touches).
+    _, body, n_bodies = _walk(n_faces, face, other)
+    points = vertices.astype(np.float64)
+    own = _signed_volumes(points, out, patch, n_patches)
+    from_body = _signed_volumes(points, out, patch, n_patches, body, n_bodies)
+    is_open = np.bincount(patch, weights=open_face, minlength=n_patches) > 0
+    inside_out = np.where(is_open, from_body < 0, own < 0)[patch]
     out[inside_out] = out[inside_out][:, [0, 2, 1]]
+    # 3. Never worse than the input: at edges shared by more than two faces, or on a mesh no
+    #    orientation fits, keep the input if it has fewer disagreeing pairs.
+    if _same_direction_pairs(out) > _same_direction_pairs(faces):
+        return faces.copy()
     return out
     ### END SOLUTION

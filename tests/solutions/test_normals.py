@@ -12,6 +12,7 @@ import math
 import types
 import warnings
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -754,3 +755,124 @@ def test_infinite_corners_give_zero_without_warning(corners):
         warnings.simplefilter("error")
         got = ref.triangle_normal(*(np.array(c, float) for c in corners))
     np.testing.assert_array_equal(got, np.zeros(3))
+
+
+# --------------------------------------------------------------------------- real meshes
+# Meshes no one here made, loaded as a course author would (tests/data/meshes/README.md):
+# outside orient_outward's closed-manifold contract it must never do worse than its input.
+
+MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
+
+
+def _load(name, file_type):
+    import gzip
+
+    with gzip.open(MESHES / f"{name}.gz") as f:
+        return trimesh.load(f, file_type=file_type, force="mesh")
+
+
+def _same_direction_pairs(faces):
+    """Pairs of faces running along a shared edge the same way (written here, not the
+    reference's helper): directed edges counted with Python's Counter."""
+    from collections import Counter
+
+    count = Counter((int(a), int(b)) for f in faces for a, b in ((f[0], f[1]), (f[1], f[2]),
+                                                                (f[2], f[0])) if a != b)
+    return sum(n * (n - 1) // 2 for n in count.values())
+
+
+def _cyclic(faces):
+    """Each row rotated to start at its smallest index (the winding kept)."""
+    k = np.argmin(faces, axis=1)
+    rows = np.arange(len(faces))
+    return np.stack([faces[rows, k], faces[rows, (k + 1) % 3], faces[rows, (k + 2) % 3]], 1)
+
+
+def _scrambled(faces, seed):
+    flip = np.random.default_rng(seed).random(len(faces)) < 0.5
+    out = faces.copy()
+    out[flip] = out[flip][:, [0, 2, 1]]
+    return out
+
+
+REAL = [("bunny.ply", "ply"), ("featuretype.STL", "stl"), ("multibody.stl", "stl"),
+        ("not_convex.obj", "obj")]
+
+
+@pytest.mark.parametrize("name,file_type", REAL, ids=[r[0] for r in REAL])
+def test_orient_outward_never_worse_than_its_input_on_real_meshes(name, file_type):
+    """Scanned (open, non-manifold), CAD and multi-body files, as they come and with their
+    windings scrambled: the result never has more same-direction edge pairs than the input,
+    and it is the same triangles, only rewound."""
+    mesh = _load(name, file_type)
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    for faces in (f, _scrambled(f, 1), _scrambled(f, 2)):
+        out = np.asarray(ref.orient_outward(v, faces))
+        np.testing.assert_array_equal(np.sort(out, axis=1), np.sort(faces, axis=1))
+        assert _same_direction_pairs(out) <= _same_direction_pairs(faces)
+
+
+def test_orient_outward_repairs_a_scrambled_scanned_bunny():
+    """The Stanford bunny (16 301 faces, open, 150 non-manifold edges; the file itself has 302
+    same-direction pairs), windings scrambled at random: orient_outward brings it back to
+    within 10 % of the file's pairs, and at least 99 % of the faces get the file's own
+    (outward) winding."""
+    mesh = _load("bunny.ply", "ply")
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    assert len(f) == 16301 and _same_direction_pairs(f) == 302
+    scrambled = _scrambled(f, 3)
+    assert _same_direction_pairs(scrambled) > 10000
+    out = np.asarray(ref.orient_outward(v, scrambled))
+    assert _same_direction_pairs(out) <= 1.1 * 302
+    assert np.mean(np.all(_cyclic(out) == _cyclic(f), axis=1)) >= 0.99
+
+
+def test_orient_outward_closed_real_meshes_become_consistent_and_outward():
+    """The CAD part and the two bodies of the multi-body file are closed: afterwards every
+    edge is run both ways and every body has positive volume (trimesh measures it)."""
+    for name in ("featuretype.STL", "multibody.stl"):
+        mesh = _load(name, "stl")
+        v = np.asarray(mesh.vertices)
+        out = np.asarray(ref.orient_outward(v, _scrambled(np.asarray(mesh.faces), 4)))
+        assert _same_direction_pairs(out) == 0, name
+        oriented = trimesh.Trimesh(v, out, process=False)
+        assert oriented.is_winding_consistent, name
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        pairs = oriented.face_adjacency
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
+                           shape=(len(out), len(out)))
+        n_bodies, body = connected_components(graph, directed=False)
+        assert n_bodies == (2 if name == "multibody.stl" else 1), name
+        for b in range(n_bodies):
+            part = trimesh.Trimesh(v, out[body == b], process=False)
+            assert part.volume > 0, (name, b)
+
+
+def test_scrambled_bunny_renders_without_artefacts_once_oriented():
+    """Smooth shading with area-weighted vertex normals: scrambled windings make normals cancel
+    (dark blotches: many pixels change); after orient_outward the image is the file's but for
+    a few pixels."""
+    from autograder.render import scene as sc
+    from solutions import color, pipeline
+
+    mesh = _load("bunny.ply", "ply")
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    centre = (v.min(0) + v.max(0)) / 2
+    camera = sc.Camera(eye=tuple(centre + [0.0, 0.02, 0.25]), target=tuple(centre), width=96,
+                       height=96, near=0.01, far=10.0, fov_y_deg=45.0)
+    m = sc.Material(albedo=(0.8, 0.7, 0.6), ks=0.3, shininess=20.0, model="blinn")
+    light = (sc.DirectionalLight(direction=(-0.5, -1.0, -0.8)),)
+
+    def image(faces):
+        obj = sc.Object.from_trimesh(types.SimpleNamespace(vertices=v, faces=faces), m)
+        return color.encode_srgb8(pipeline.render(sc.Scene(camera, (obj,), light)))
+
+    def changed(a, b):
+        return np.mean(np.any(np.abs(a.astype(int) - b) > 2, axis=-1))
+
+    file_image = image(f)
+    scrambled = _scrambled(f, 5)
+    assert changed(image(scrambled), file_image) > 0.05
+    assert changed(image(ref.orient_outward(v, scrambled)), file_image) < 0.01
