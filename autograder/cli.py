@@ -143,8 +143,9 @@ def _nbgrader(p):
                    help="the assignment's name (default: lighting)")
 
 
-def _nothing(p):
-    pass
+def _gradescope_probe(p):
+    p.add_argument("--allow-weak-isolation", action="store_true",
+                   help="succeed even when only weak isolation works here")
 
 
 class Command(NamedTuple):
@@ -182,7 +183,7 @@ COMMANDS: dict[str, Command] = {
                               "ROOT/results/results.json",
                               "autograder.grading.gradescope:run_main", _gradescope_run),
     "gradescope-probe": Command("(inside a Gradescope image) print the isolation level here",
-                                "autograder.grading.gradescope:probe_main", _nothing),
+                                "autograder.grading.gradescope:probe_main", _gradescope_probe),
 }
 
 

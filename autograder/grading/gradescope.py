@@ -11,20 +11,26 @@ available, network on); for every submission Gradescope puts the student's files
 The bundle built here:
 
 ``setup.sh``
-    installs python3 (3.11 or newer; ``python3.11`` from apt where the image's is older),
-    ``bubblewrap``, and lightlab with its ``grader`` extra into ``/autograder/lightlab-venv``,
-    from the source copy ``lightlab/`` in the bundle. The install is *editable* on purpose: the
-    sandbox binds NumPy's site-packages into the student's sandbox and masks editable finders,
-    so the reference ``solutions`` package stays in ``/autograder/source``, outside the sandbox;
-    a regular install would put it into that site-packages. It ends by printing the isolation
-    level the image offers.
+    installs the image's python3 when it is 3.11 or newer (Ubuntu 24.04), else ``python3.11``
+    from apt (Ubuntu 22.04's universe), plus ``bubblewrap`` and ``libseccomp2``; creates the
+    venv ``/autograder/lightlab-venv`` and installs lightlab with its ``grader`` extra from the
+    source copy ``lightlab/`` (a regular install: bubblewrap shows student code nothing of that
+    site-packages but NumPy, and uid-drop closes lightlab's packages in it). Any unmet
+    requirement (no Python 3.11 in apt on Ubuntu 20.04/18.04, apt or pip failing, no isolation
+    strong enough) stops the image build with one ``FAILED:`` line; deadsnakes and other
+    third-party sources are not used.
 ``run_autograder``
-    ``lightlab gradescope-run --root /autograder``: :func:`run_autograder` takes in
-    the submission, grades it with every check through :func:`autograder.grading.grade.grade_one`
-    (the per-student function of ``lightlab grade``) and writes ``results/results.json`` in exactly
-    the format of ``lightlab grade``. Under weaker isolation than bubblewrap it refuses (one line on
-    stdout, exit 2, no results file: Gradescope then reports a failed autograder), unless the bundle
-    was built with ``--allow-weak-isolation``.
+    ``python -m autograder.cli gradescope-run --root /autograder`` under ``timeout``
+    (:data:`RUN_TIMEOUT_S`, below Gradescope's default 10 minutes): :func:`run_autograder` grades
+    the submission with every check through :func:`autograder.grading.grade.grade_one` (the
+    per-student function of ``lightlab grade``, same scores) and :func:`for_gradescope` adapts
+    its results: hidden checks ``after_published`` (and the summary says so), render checks'
+    reference / render / ΔE images inline (HTML, small, after the plain text), the isolation
+    level and what it guarantees in the summary. ``results.json`` is ALWAYS written: without
+    strong isolation (and without ``--allow-weak-isolation``), for a missing submission or an
+    internal error, :func:`run_main` writes score 0 and one visible failed test saying why;
+    when lightlab is not installed, crashes or runs out of time, the script writes the same
+    shape itself.
 ``lightlab/``
     ``pyproject.toml``, ``README.md``, ``autograder/`` and ``solutions/`` of this checkout
     (caches left out). Gradescope keeps the zip private to the course staff, so the solutions
@@ -37,17 +43,28 @@ deterministic (see :func:`autograder.authoring.release.deterministic_zip`).
 
 from __future__ import annotations
 
+import base64
+import html
 import json
 import sys
 import tempfile
+import traceback
 from pathlib import Path
+
+import numpy as np
 
 from autograder import ROOT
 from autograder.checks import all_checks, prepare
 from autograder.errors import LightlabError
-from autograder.fileio import deterministic_zip, write_bytes_atomic, write_text_atomic
+from autograder.fileio import deterministic_zip, png_bytes, write_bytes_atomic, write_text_atomic
+from autograder.grading import rubric
 from autograder.grading.grade import grade_one, require_isolation
-from autograder.sandbox import BUBBLEWRAP, isolation_available
+from autograder.grading.report import IMAGE_ORDER
+from autograder.grading.results import fmt_points, student_dir
+from autograder.sandbox import STRONG, keep_private
+from autograder.sandbox import isolation as iso
+from autograder.sandbox.policy import INSTALL_HINT, weakness
+from autograder.sandbox.seccomp import unavailable_reason as seccomp_unavailable
 
 #: Where the scripts live inside the zip, and where the lightlab source copy goes.
 SOURCE_COPY = "lightlab"
@@ -61,44 +78,132 @@ SKIP_DIRS = ("__pycache__",)
 #: pyproject.toml names a readme; the copy needs one even where the checkout has none yet.
 FALLBACK_README = "# lightlab\n\nLighting exercises and a sandboxed autograder.\n"
 
+#: Whole-run time limit of run_autograder (seconds): below Gradescope's default limit of 10
+#: minutes, so that a run out of time still writes its results.json (override in the image with
+#: LIGHTLAB_RUN_TIMEOUT, e.g. after raising the assignment's limit).
+RUN_TIMEOUT_S = 540
+#: Visibility of the hidden checks on Gradescope: until the course staff publishes the grades.
+HIDDEN_ON_GRADESCOPE = "after_published"
+#: Largest side of the images inlined into a test's output (pixels, nearest neighbour).
+INLINE_IMAGE_PX = 128
+#: Ubuntu images Gradescope offers, and what setup.sh does on each (the README repeats it).
+IMAGES = {
+    "Ubuntu 24.04": "python3 is 3.12: used as is",
+    "Ubuntu 22.04": "python3 is 3.10: python3.11 and python3.11-venv come from apt (universe)",
+    "Ubuntu 20.04 / 18.04": "no Python 3.11 in apt: setup.sh stops with a message naming "
+                            "the images that work",
+}
+
 SETUP_SH = """\
 #!/usr/bin/env bash
 # lightlab's Gradescope setup: run once, as root, while Gradescope builds the image.
+# It installs the image's python3 (3.11 or newer; python3.11 from apt on Ubuntu 22.04),
+# bubblewrap and libseccomp2 (the sandbox), and lightlab into a venv; it ends by checking that
+# student code can be isolated here. Any unmet requirement stops the build with one message.
+# Knobs (for testing the bundle outside Gradescope): LIGHTLAB_AUTOGRADER_ROOT, LIGHTLAB_APT=0,
+# LIGHTLAB_PYTHON, LIGHTLAB_PIP_OPTIONS.
 set -euo pipefail
 ROOT="${{LIGHTLAB_AUTOGRADER_ROOT:-/autograder}}"
-export DEBIAN_FRONTEND=noninteractive
-apt-get update
-apt-get install -y --no-install-recommends bubblewrap python3 python3-venv python3-pip
-PY=python3
-if ! python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
-    # lightlab needs Python 3.11 or newer (older Ubuntu images ship 3.8-3.10)
-    apt-get install -y --no-install-recommends python3.11 python3.11-venv
-    PY=python3.11
+VENV="$ROOT/{venv}"
+fail() {{ echo "lightlab setup.sh: FAILED: $*" >&2; exit 1; }}
+new_enough() {{ "$1" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; }}
+if [ "${{LIGHTLAB_APT:-1}}" != 0 ]; then
+    command -v apt-get >/dev/null 2>&1 \\
+        || fail "no apt-get: choose one of Gradescope's Ubuntu images"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -q || fail "apt-get update failed (is the network on while the image builds?)"
+    apt-get install -y -q --no-install-recommends python3 python3-venv python3-pip \\
+        bubblewrap libseccomp2 ca-certificates \\
+        || fail "apt-get install of python3, bubblewrap and libseccomp2 failed"
 fi
-"$PY" -m venv "$ROOT/{venv}"
-"$ROOT/{venv}/bin/python" -m pip install --upgrade pip
-# editable: the reference solutions stay in $ROOT/source, outside the student's sandbox
-"$ROOT/{venv}/bin/python" -m pip install -e "$ROOT/source/{copy}[grader]"
-"$ROOT/{venv}/bin/python" -m autograder.cli gradescope-probe
+PY="${{LIGHTLAB_PYTHON:-python3}}"
+if ! new_enough "$PY" && [ -z "${{LIGHTLAB_PYTHON:-}}" ]; then
+    # Ubuntu 22.04 ships 3.10; its universe component has 3.11
+    if [ "${{LIGHTLAB_APT:-1}}" != 0 ] && apt-get install -y -q --no-install-recommends \\
+            python3.11 python3.11-venv; then
+        PY=python3.11
+    fi
+fi
+new_enough "$PY" || fail "lightlab needs Python 3.11 or newer and this image offers \\
+$("$PY" -V 2>&1 || echo no python3) with no python3.11 in apt: choose the Ubuntu 24.04 \\
+(or 22.04) base image in the assignment's autograder settings"
+"$PY" -m venv "$VENV" || fail "could not create a venv with $PY (python3-venv missing?)"
+# a regular install: the uid-drop level closes its packages to student code; bubblewrap never
+# shows this venv's site-packages to it beyond NumPy
+# shellcheck disable=SC2086
+"$VENV/bin/python" -m pip install -q ${{LIGHTLAB_PIP_OPTIONS:-}} "$ROOT/source/{copy}[grader]" \\
+    || fail "pip could not install lightlab and its dependencies (network? disk space?)"
+"$VENV/bin/python" -m autograder.cli gradescope-probe{probe_flags} \\
+    || fail "student code cannot be isolated in this image (see the line above)"
 """
 
 RUN_AUTOGRADER = """\
 #!/usr/bin/env bash
-# lightlab's Gradescope entry point: grades /autograder/submission into
-# /autograder/results/results.json (the format of `lightlab grade`).
-set -euo pipefail
+# lightlab's Gradescope entry point: grades $ROOT/submission into $ROOT/results/results.json.
+# It always leaves a results.json: lightlab writes one for every failure it can see (no
+# isolation, an internal error), and this script writes one when lightlab itself did not
+# (not installed, crashed, or still running after LIGHTLAB_RUN_TIMEOUT seconds).
+set -uo pipefail
 ROOT="${{LIGHTLAB_AUTOGRADER_ROOT:-/autograder}}"
-exec "$ROOT/{venv}/bin/python" -m autograder.cli gradescope-run --root "$ROOT"{flags}
+RESULTS="$ROOT/results/results.json"
+LIMIT="${{LIGHTLAB_RUN_TIMEOUT:-{timeout}}}"
+mkdir -p "$ROOT/results"
+rm -f "$RESULTS"
+status=0
+if [ -x "$ROOT/{venv}/bin/python" ]; then
+    timeout --kill-after=10 "$LIMIT" "$ROOT/{venv}/bin/python" -m autograder.cli \\
+        gradescope-run --root "$ROOT"{flags} || status=$?
+else
+    status=127
+fi
+if [ ! -s "$RESULTS" ]; then
+    case "$status" in
+        124|137) why="the autograder ran out of time ($LIMIT s) before writing its results" ;;
+        127) why="lightlab is not installed in this autograder image (setup.sh did not finish)" ;;
+        *) why="the autograder stopped unexpectedly (exit status $status)" ;;
+    esac
+    fallback='{fallback}'
+    printf '%s\\n' "${{fallback//@WHY@/$why}}" > "$RESULTS"
+    echo "lightlab run_autograder: $why; wrote a score-0 results.json" >&2
+fi
+exit 0
 """
 
 
-def setup_sh() -> str:
-    return SETUP_SH.format(venv=VENV, copy=SOURCE_COPY)
+def _total_points() -> float:
+    return float(sum(rubric.SECTION_MAX.values()))
+
+
+def failure_results(title: str, student_text: str, *, kind: str, staff_text: str = "") -> dict:
+    """A results.json for a submission that could not be graded: score 0 and one visible test
+    saying why (``kind``: "isolation", "internal", "timeout", "submission", "setup")."""
+    output = (f"lightlab could not grade this submission: {student_text} Nothing of it was "
+              "graded, so the score is 0; submit again once the course staff has fixed it.")
+    return {
+        "score": 0.0,
+        "output": output,
+        "output_format": "text",
+        "visibility": "visible",
+        "stdout_visibility": "hidden",
+        "tests": [{"name": f"lightlab: {title}", "score": 0.0, "max_score": _total_points(),
+                   "status": "failed", "output": output, "output_format": "text",
+                   "visibility": "visible"}],
+        "extra_data": {"lightlab": {"error": kind, "detail": staff_text or student_text}},
+    }
+
+
+def setup_sh(*, allow_weak_isolation: bool = False) -> str:
+    flags = " --allow-weak-isolation" if allow_weak_isolation else ""
+    return SETUP_SH.format(venv=VENV, copy=SOURCE_COPY, probe_flags=flags)
 
 
 def run_autograder_sh(*, allow_weak_isolation: bool = False) -> str:
     flags = " --allow-weak-isolation" if allow_weak_isolation else ""
-    return RUN_AUTOGRADER.format(venv=VENV, flags=flags)
+    fallback = failure_results("the autograder did not finish", "@WHY@.", kind="setup")
+    text = json.dumps(fallback, ensure_ascii=True)
+    assert "'" not in text and "\\" not in text  # safe inside single quotes and ${//}
+    return RUN_AUTOGRADER.format(venv=VENV, flags=flags, timeout=RUN_TIMEOUT_S,
+                                 fallback=text)
 
 
 def source_files(root: Path) -> list[tuple[str, bytes]]:
@@ -129,7 +234,7 @@ def source_files(root: Path) -> list[tuple[str, bytes]]:
 def bundle_bytes(root: Path, *, allow_weak_isolation: bool = False) -> bytes:
     """The autograder zip: setup.sh and run_autograder (mode 0755) plus the source copy."""
 
-    files = [("setup.sh", setup_sh().encode("utf-8")),
+    files = [("setup.sh", setup_sh(allow_weak_isolation=allow_weak_isolation).encode("utf-8")),
              ("run_autograder",
               run_autograder_sh(allow_weak_isolation=allow_weak_isolation).encode("utf-8"))]
     files += [(f"{SOURCE_COPY}/{name}", data) for name, data in source_files(root)]
@@ -144,48 +249,151 @@ def _warn(msg: str) -> None:
     print(f"lightlab gradescope: warning: {msg}", file=sys.stderr)
 
 
+class NotGraded(LightlabError):
+    """The submission cannot be graded here (isolation, no submission): one line, and a
+    results.json that says so."""
+
+    def __init__(self, title: str, student_text: str, staff_text: str, kind: str):
+        super().__init__(staff_text)
+        self.title, self.student_text, self.kind = title, student_text, kind
+
+
+def _results_path(root: Path) -> Path:
+    return Path(root) / "results" / "results.json"
+
+
+def write_results(root: Path, data: dict) -> Path:
+    path = _results_path(root)
+    write_text_atomic(path, json.dumps(data, indent=1, sort_keys=False) + "\n")
+    return path
+
+
+def _small_png(path: Path) -> bytes | None:
+    """The PNG at ``path`` scaled down (nearest neighbour) to at most INLINE_IMAGE_PX a side."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as img:
+            pixels = np.asarray(img.convert("RGB"))
+    except (OSError, ValueError):
+        return None
+    step = max(1, -(-max(pixels.shape[:2]) // INLINE_IMAGE_PX))
+    return png_bytes(pixels[::step, ::step])
+
+
+def _html_output(text: str, images: dict[str, str], sdir: Path) -> str | None:
+    """A test's output as Gradescope HTML: the plain text first, then the images inline (data
+    URIs), small; None when no image could be read."""
+    figures = []
+    for kind, caption in IMAGE_ORDER:
+        rel = images.get(kind)
+        data = _small_png(sdir / rel) if rel else None
+        if data is None:
+            continue
+        uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+        figures.append(f'<figure style="display:inline-block;margin:0 1em 0 0">'
+                       f'<img src="{uri}" alt="{html.escape(caption)}" width="{INLINE_IMAGE_PX}"'
+                       f' style="image-rendering:pixelated">'
+                       f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    if not figures:
+        return None
+    return f"<pre>{html.escape(text)}</pre>\n<div>{''.join(figures)}</div>"
+
+
+def for_gradescope(data: dict, sdir: Path, *, isolation: str) -> dict:
+    """``lightlab grade``'s results object as Gradescope shows it: hidden checks wait for the
+    staff to publish (``after_published``, said at the top), render checks carry their
+    reference / render / ΔE images inline in HTML, and the isolation's guarantees are named."""
+    data = json.loads(json.dumps(data))  # a deep copy of plain JSON
+    checks = data["extra_data"]["lightlab"]["checks"]
+    hidden_points, hidden = 0.0, 0
+    for test, check in zip(data["tests"], checks, strict=True):
+        if not check["public"]:
+            test["visibility"] = HIDDEN_ON_GRADESCOPE
+            hidden += 1
+            hidden_points += test["max_score"]
+        test["output_format"] = "text"
+        rich = _html_output(test["output"], check.get("images") or {}, sdir)
+        if rich is not None:
+            test["output_format"] = "html"
+            test["output"] = rich
+    lines = [data["output"]]
+    if hidden:
+        lines.append(f"{hidden} hidden checks ({fmt_points(hidden_points)} points) are shown "
+                     "once the course staff publishes the grades; until then Gradescope hides "
+                     "them and your total score. The score above already counts them.")
+    lines.append(f"isolation {isolation}: {weakness(isolation)}")
+    data["output"] = "\n".join(lines)
+    data["output_format"] = "text"
+    data["extra_data"]["lightlab"]["seccomp"] = iso.seccomp_filter() is not None
+    return data
+
+
 def run_autograder(root: Path, *, allow_weak_isolation: bool = False, checks=None,
                    warn=_warn) -> dict:
     """Grade ``root/submission`` into ``root/results/results.json``; return the results.
 
     Raises
     ------
-    autograder.cli.LightlabError
-        Isolation weaker than bubblewrap without ``allow_weak_isolation``, or no submission
-        folder (nothing is written then).
+    NotGraded
+        No strong isolation here (without ``allow_weak_isolation``) or no submission folder;
+        :func:`run_main` turns it into a results.json that says so.
     """
-
     root = Path(root)
     submission = root / "submission"
     if not submission.is_dir():
-        raise LightlabError(f"{submission}: no submission folder")
-    require_isolation(allow_weak_isolation, warn)
+        raise NotGraded("no submission", "the submission folder was missing.",
+                        f"{submission}: no submission folder", "submission")
+    try:
+        level = require_isolation(allow_weak_isolation, warn)
+    except LightlabError as exc:
+        raise NotGraded("no safe isolation for your code",
+                        "this autograder image cannot isolate student code safely, so your "
+                        "code was not run.", str(exc), "isolation") from None
+    keep_private(root)  # uid-drop: /autograder (source, submission, results) closed to it
     checks = all_checks() if checks is None else checks
     prepare(checks)
     with tempfile.TemporaryDirectory(prefix="lightlab-gradescope-") as tmp:
         data = grade_one(submission.name, submission, checks, Path(tmp))
-    write_text_atomic(root / "results" / "results.json",
-                      json.dumps(data, indent=1, sort_keys=False) + "\n")
+        data = for_gradescope(data, student_dir(Path(tmp), submission.name), isolation=level)
+    write_results(root, data)
     return data
 
 
-def probe_main() -> int:
-    """``lightlab gradescope-probe``: print the isolation level this image offers."""
-
-    level = isolation_available()
-    note = "" if level == BUBBLEWRAP else (
-        " (weaker than bubblewrap: run_autograder will refuse unless the bundle was built "
-        "with --allow-weak-isolation)")
-    print(f"lightlab: isolation available here: {level}{note}")
-    return 0
+def probe_main(*, allow_weak_isolation: bool = False) -> int:
+    """``lightlab gradescope-probe``: print the isolation level this image offers; exit 1 when
+    it is too weak to grade with (setup.sh then stops the image build)."""
+    level = iso.isolation_available()
+    filt = "on" if iso.seccomp_filter() is not None else f"off ({seccomp_unavailable()})"
+    print(f"lightlab: isolation available here: {level} (seccomp filter {filt}): "
+          f"{weakness(level)}")
+    if level in STRONG or allow_weak_isolation:
+        return 0
+    print(f"lightlab: {level!r} is too weak to grade with: {INSTALL_HINT}; or rebuild the "
+          "bundle with `lightlab gradescope --allow-weak-isolation` to grade anyway")
+    return 1
 
 
 def run_main(*, root: Path = Path("/autograder"), allow_weak_isolation: bool = False) -> int:
-    """``lightlab gradescope-run --root ROOT``: grade ROOT/submission (the bundle's entry)."""
+    """``lightlab gradescope-run --root ROOT``: grade ROOT/submission (the bundle's entry).
+
+    Always writes ``ROOT/results/results.json``: the grades, or score 0 with a visible test
+    saying why nothing was graded. Exit 0 when graded, 2 when not (the log says why)."""
+    root = Path(root)
     try:
         data = run_autograder(root, allow_weak_isolation=allow_weak_isolation)
-    except LightlabError as exc:
-        print(f"lightlab gradescope: error: {exc}")
+    except NotGraded as exc:
+        print(f"lightlab gradescope: not graded: {exc}")
+        write_results(root, failure_results(exc.title, exc.student_text, kind=exc.kind,
+                                            staff_text=str(exc)))
+        return 2
+    except Exception as exc:  # noqa: BLE001 - a grader bug still owes the student an answer
+        traceback.print_exc()
+        line = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+        write_results(root, failure_results(
+            "internal error", "the autograder itself failed (an internal error, not your "
+            "code's fault).", kind="internal", staff_text=line))
+        print(f"lightlab gradescope: internal error: {line}")
         return 2
     print(data["output"])
     return 0

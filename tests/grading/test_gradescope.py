@@ -8,7 +8,9 @@ import shutil
 import stat
 import subprocess
 import sys
+import tempfile
 import zipfile
+from pathlib import Path
 
 import pytest
 from helpers import options
@@ -29,24 +31,6 @@ def bundle(tmp_path_factory):
     out = tmp_path_factory.mktemp("gs") / "autograder.zip"
     assert build(out, "--allow-weak-isolation") == 0
     return out
-
-
-def mock_autograder(tmp_path, archive, submission):
-    """/autograder as Gradescope lays it out, with a stand-in for setup.sh's venv: a python
-    that imports lightlab from the bundle's source copy (not from this checkout)."""
-    root = tmp_path / "autograder"
-    (root / "source").mkdir(parents=True)
-    (root / "results").mkdir()
-    with zipfile.ZipFile(archive) as z:
-        z.extractall(root / "source")
-    shutil.copytree(submission, root / "submission")
-    venv_bin = root / gradescope.VENV / "bin"
-    venv_bin.mkdir(parents=True)
-    python = venv_bin / "python"
-    python.write_text(f"#!/bin/sh\nPYTHONPATH='{root / 'source' / gradescope.SOURCE_COPY}' "
-                      f"exec '{sys.executable}' \"$@\"\n")
-    python.chmod(0o755)
-    return root
 
 
 def test_bundle_layout(bundle):
@@ -73,10 +57,14 @@ def test_scripts_install_and_run_as_gradescope_expects(bundle):
     with zipfile.ZipFile(bundle) as z:
         setup = z.read("setup.sh").decode()
         run = z.read("run_autograder").decode()
-    assert "apt-get install" in setup and "bubblewrap" in setup and "python3" in setup
-    assert f'pip install -e "$ROOT/source/{gradescope.SOURCE_COPY}[grader]"' in setup
-    assert "-m autograder.cli gradescope-run --root" in run and "--allow-weak-isolation" in run
+    assert "apt-get install" in setup and "bubblewrap" in setup and "libseccomp2" in setup
+    assert "python3.11-venv" in setup and "sys.version_info < (3, 11)" in setup
+    assert f'pip install -q ${{LIGHTLAB_PIP_OPTIONS:-}} "$ROOT/source/{gradescope.SOURCE_COPY}' \
+        f'[grader]"' in setup  # a regular install: uid-drop closes its packages
+    assert "gradescope-probe --allow-weak-isolation" in setup  # the bundle was built weak
+    assert "gradescope-run --root" in run and "--allow-weak-isolation" in run
     assert "--allow-weak-isolation" not in gradescope.run_autograder_sh()
+    assert "--allow-weak-isolation" not in gradescope.setup_sh()
     for text in (setup, run):
         assert text.startswith("#!/usr/bin/env bash\n")
         assert subprocess.run(["bash", "-n"], input=text, text=True).returncode == 0
@@ -92,67 +80,164 @@ def test_bad_out_is_one_line(tmp_path):
         build(tmp_path / "autograder.tar")
 
 
+# --------------------------------------------------------------------------- results.json schema
+
+#: Gradescope's autograder specification (gradescope-autograders.readthedocs.io/en/latest/specs/,
+#: "Output format", "Controlling Test Case Visibility", "Output String Formatting", "Test case
+#: status"): the keys it documents, and the values of its enumerations.
+TOP_KEYS = {"score", "execution_time", "output", "output_format", "test_output_format",
+            "test_name_format", "visibility", "stdout_visibility", "extra_data", "tests",
+            "leaderboard"}
+TEST_KEYS = {"score", "max_score", "status", "name", "name_format", "number", "output",
+             "output_format", "tags", "visibility", "extra_data"}
+FORMATS = {"text", "html", "simple_format", "md", "ansi"}
+STATUSES = {"passed", "failed"}
+
+
 def validate_gradescope_results(data):
-    """The parts of Gradescope's results.json specification lightlab relies on."""
+    """results.json as Gradescope's specification documents it (types, keys, enumerations)."""
+    assert isinstance(data, dict) and set(data) <= TOP_KEYS, set(data) - TOP_KEYS
+    assert isinstance(data["score"], (int, float)) and not isinstance(data["score"], bool)
+    for key in ("visibility", "stdout_visibility"):
+        assert data.get(key, "visible") in GRADESCOPE_VISIBILITY
+    for key in ("output_format", "test_output_format", "test_name_format"):
+        assert data.get(key, "text") in FORMATS
+    assert isinstance(data.get("output", ""), str)
+    assert isinstance(data.get("extra_data", {}), dict)
     assert isinstance(data["tests"], list) and data["tests"]
     for t in data["tests"]:
+        assert set(t) <= TEST_KEYS, set(t) - TEST_KEYS
         assert isinstance(t["name"], str) and t["name"]
         assert isinstance(t["output"], str)
         assert 0 <= t["score"] <= t["max_score"], t
         assert t.get("visibility", "visible") in GRADESCOPE_VISIBILITY
+        assert t.get("output_format", "text") in FORMATS
+        assert t.get("status", "passed") in STATUSES
+        assert all(isinstance(tag, str) for tag in t.get("tags", []))
     assert data["score"] == pytest.approx(sum(t["score"] for t in data["tests"]), abs=1e-3)
-    assert data["visibility"] in GRADESCOPE_VISIBILITY
-    assert data["stdout_visibility"] in GRADESCOPE_VISIBILITY
     assert sum(t["max_score"] for t in data["tests"]) == pytest.approx(
         sum(rubric.SECTION_MAX.values()))
+    json.dumps(data, allow_nan=False)  # strict JSON: no NaN or Infinity
 
 
-@pytest.mark.slow
-def test_run_autograder_grades_the_submission_like_lightlab_grade(bundle, tmp_path):
-    submission = EXAMPLES_DIR / "class" / "partial"  # color.py and diffuse.py only
-    root = mock_autograder(tmp_path, bundle, submission)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    where = subprocess.run([root / gradescope.VENV / "bin" / "python", "-c",
-                            "import autograder, solutions; print(autograder.__file__); "
-                            "print(solutions.__file__)"],
-                           cwd=tmp_path, env=env, capture_output=True, text=True, check=True)
-    for line in where.stdout.splitlines():  # the bundle's copy is what runs, not this checkout
-        assert line.startswith(str(root / "source" / gradescope.SOURCE_COPY)), line
-    env["LIGHTLAB_AUTOGRADER_ROOT"] = str(root)
-    p = subprocess.run(["bash", str(root / "source" / "run_autograder")], cwd=tmp_path,
-                       env=env, capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stdout + p.stderr
-    data = json.loads((root / "results" / "results.json").read_text())
+def failed_run(data, *words):
+    """A results.json for an ungraded submission: score 0, one visible failed test saying so."""
     validate_gradescope_results(data)
-    by_section = {}
-    for t in data["tests"]:
-        by_section.setdefault(t["tags"][0], []).append(t["score"])
-    for missing in ("normals", "specular", "cel", "pipeline"):
-        assert sum(by_section[missing]) == 0
-    assert sum(by_section["color"]) == rubric.SECTION_MAX["color"]
-    # the same grading as `lightlab grade` (grade.grade_one) on the same folder
-    from autograder.checks import all_checks
-    from autograder.grading.grade import grade_one
-
-    local = grade_one("submission", root / "submission", all_checks(), tmp_path / "local")
-    assert data == local
-    assert data["extra_data"]["lightlab"]["isolation"] in p.stdout
+    assert data["score"] == 0 and len(data["tests"]) == 1
+    (test,) = data["tests"]
+    assert test["visibility"] == "visible" and test["status"] == "failed"
+    assert data["visibility"] == "visible"
+    for word in words:
+        assert word in test["output"] and word in data["output"], (word, test["output"])
 
 
-def test_run_autograder_refuses_weak_isolation(tmp_path, monkeypatch):
+def test_the_validator_rejects_what_gradescope_would():
+    good = gradescope.failure_results("x", "because.", kind="internal")
+    validate_gradescope_results(good)
+    for bad in ({**good, "visibility": "after_publish"}, {**good, "score": "0"},
+                {**good, "tests": [{**good["tests"][0], "status": "ok"}]},
+                {**good, "tests": [{**good["tests"][0], "output_format": "markdown"}]},
+                {**good, "tests": [{**good["tests"][0], "score": 101.0}]},
+                {**good, "result": 1}):
+        with pytest.raises(AssertionError):
+            validate_gradescope_results(bad)
+
+
+# --------------------------------------------------------------------------- always an answer
+
+
+def test_no_isolation_still_writes_results(tmp_path, monkeypatch):
     from autograder.sandbox import UNSHARE, isolation
 
     monkeypatch.setattr(isolation, "isolation_available", lambda: UNSHARE)
     root = tmp_path / "autograder"
     shutil.copytree(EXAMPLES_DIR / "class" / "partial", root / "submission")
-    with pytest.raises(LightlabError, match="apt-get install bubblewrap"):
+    with pytest.raises(gradescope.NotGraded, match="apt-get install bubblewrap"):
         gradescope.run_autograder(root)
-    assert not (root / "results").exists()
     assert gradescope.run_main(root=root) == 2
-    assert not (root / "results").exists()
+    data = json.loads((root / "results" / "results.json").read_text())
+    failed_run(data, "cannot isolate student code", "score is 0")
+    assert data["extra_data"]["lightlab"]["error"] == "isolation"
+    assert "apt-get install bubblewrap" in data["extra_data"]["lightlab"]["detail"]
 
 
-def test_run_autograder_with_weak_isolation_allowed_records_it(tmp_path, monkeypatch, capsys):
+def test_missing_submission_and_internal_errors_write_results(tmp_path, monkeypatch, capsys):
+    root = tmp_path / "autograder"
+    root.mkdir()
+    assert gradescope.run_main(root=root) == 2
+    failed_run(json.loads((root / "results" / "results.json").read_text()), "missing")
+    shutil.copytree(EXAMPLES_DIR / "class" / "partial", root / "submission")
+
+    def broken(*a, **k):
+        raise KeyError("a grader bug")
+
+    monkeypatch.setattr(gradescope, "grade_one", broken)
+    assert gradescope.run_main(root=root) == 2
+    data = json.loads((root / "results" / "results.json").read_text())
+    failed_run(data, "internal error")
+    assert "KeyError" in data["extra_data"]["lightlab"]["detail"]
+    assert "Traceback" in capsys.readouterr().err  # the staff's log has the whole story
+
+
+def _fake_venv(root, body):
+    python = root / gradescope.VENV / "bin" / "python"
+    python.parent.mkdir(parents=True)
+    python.write_text(f"#!/bin/sh\n{body}\n")
+    python.chmod(0o755)
+
+
+@pytest.mark.parametrize("case", ["not installed", "crash", "timeout"])
+def test_run_autograder_script_answers_when_lightlab_cannot(bundle, tmp_path, case):
+    root = tmp_path / "autograder"
+    (root / "source").mkdir(parents=True)
+    with zipfile.ZipFile(bundle) as z:
+        z.extractall(root / "source")
+    if case == "crash":
+        _fake_venv(root, "kill -SEGV $$")
+    elif case == "timeout":
+        _fake_venv(root, "exec sleep 30")
+    env = {"PATH": os.environ["PATH"], "LIGHTLAB_AUTOGRADER_ROOT": str(root),
+           "LIGHTLAB_RUN_TIMEOUT": "1"}
+    script = root / "source" / "run_autograder"
+    p = subprocess.run(["bash", str(script)], env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 0, p.stderr
+    data = json.loads((root / "results" / "results.json").read_text())
+    words = {"not installed": "not installed", "crash": "exit status 139",
+             "timeout": "ran out of time (1 s)"}[case]
+    failed_run(data, words)
+
+
+def test_setup_stops_with_a_message_on_an_old_python(bundle, tmp_path):
+    root = tmp_path / "autograder"
+    with zipfile.ZipFile(bundle) as z:
+        z.extractall(root / "source")
+    old = tmp_path / "python3"
+    old.write_text("#!/bin/sh\n[ \"$1\" = -V ] && echo 'Python 3.8.10' && exit 0\nexit 1\n")
+    old.chmod(0o755)
+    env = {"PATH": os.environ["PATH"], "LIGHTLAB_AUTOGRADER_ROOT": str(root),
+           "LIGHTLAB_APT": "0", "LIGHTLAB_PYTHON": str(old)}
+    p = subprocess.run(["bash", str(root / "source" / "setup.sh")], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1
+    assert "FAILED: lightlab needs Python 3.11 or newer" in p.stderr
+    assert "Python 3.8.10" in p.stderr and "Ubuntu 24.04" in p.stderr
+    assert not (root / gradescope.VENV).exists()
+
+
+def test_probe_fails_the_build_on_weak_isolation(monkeypatch, capsys):
+    from autograder.sandbox import RLIMITS, isolation, isolation_available
+
+    level = isolation_available()
+    assert gradescope.probe_main() == (0 if level in gradescope.STRONG else 1)
+    assert level in capsys.readouterr().out
+    monkeypatch.setattr(isolation, "isolation_available", lambda: RLIMITS)
+    assert gradescope.probe_main() == 1
+    assert "too weak" in capsys.readouterr().out
+    assert gradescope.probe_main(allow_weak_isolation=True) == 0
+
+
+def test_weak_isolation_allowed_records_it(tmp_path, monkeypatch, capsys):
     from autograder.checks import public_checks
     from autograder.sandbox import RLIMITS, isolation
 
@@ -162,17 +247,177 @@ def test_run_autograder_with_weak_isolation_allowed_records_it(tmp_path, monkeyp
     data = gradescope.run_autograder(root, allow_weak_isolation=True,
                                      checks=public_checks(["color"]))
     assert "weak isolation" in capsys.readouterr().err
-    on_disk = json.loads((root / "results" / "results.json").read_text())
-    assert on_disk == data
+    assert json.loads((root / "results" / "results.json").read_text()) == data
     assert data["extra_data"]["lightlab"]["isolation"] == RLIMITS
+    assert f"isolation {RLIMITS}" in data["output"]
     assert data["score"] == sum(t["max_score"] for t in data["tests"]) > 0
 
 
-def test_probe_prints_the_level(capsys):
-    from autograder.sandbox import isolation_available
+# --------------------------------------------------------------------------- the real bundle
 
-    assert gradescope.probe_main() == 0
-    assert isolation_available() in capsys.readouterr().out
+
+def _world_python():
+    """An interpreter of this version that other users can run (for uid-drop), or None."""
+    from autograder.sandbox import isolation
+
+    real = os.path.realpath(sys.executable)
+    if isolation.readable_by_others(os.path.dirname(real)):
+        return real
+    system = f"/usr/bin/python{sys.version_info.major}.{sys.version_info.minor}"
+    return system if os.path.exists(system) else None
+
+
+def _site():
+    import numpy
+
+    return os.path.dirname(os.path.dirname(os.path.realpath(numpy.__file__)))
+
+
+@pytest.fixture(scope="module")
+def installed(bundle, tmp_path_factory):
+    """The bundle unpacked into a fake /autograder and setup.sh run on it: its own venv made
+    with an interpreter other users can run, lightlab installed into it (a regular install of
+    the bundle's copy); apt is skipped and pip is offline (dependencies come from this
+    environment on PYTHONPATH)."""
+    python = _world_python()
+    if python is None:
+        pytest.skip("no interpreter of this version that other users can run")
+    # a folder every user can traverse (pytest's tmp root is private to root), so that an
+    # attack that works without the protections would really succeed
+    base = Path(tempfile.mkdtemp(prefix="lightlab-gradescope-"))
+    base.chmod(0o755)
+    root = base / "autograder"
+    with zipfile.ZipFile(bundle) as z:
+        z.extractall(root / "source")
+    env = {"PATH": "/usr/bin:/bin", "LIGHTLAB_AUTOGRADER_ROOT": str(root), "LIGHTLAB_APT": "0",
+           "LIGHTLAB_PYTHON": python, "PYTHONPATH": _site(),
+           "LIGHTLAB_PIP_OPTIONS": "--no-deps --no-build-isolation --no-index"}
+    p = subprocess.run(["bash", str(root / "source" / "setup.sh")], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "isolation available here" in p.stdout
+    yield root, env
+    shutil.rmtree(base, ignore_errors=True)
+
+
+def _run_bundle(installed, submission, level, tmp_path):
+    root, env = installed
+    if (root / "submission").exists():
+        shutil.rmtree(root / "submission")
+    shutil.copytree(submission, root / "submission")
+    run_env = {**env, "LIGHTLAB_ISOLATION": level}
+    p = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=run_env,
+                       cwd=root, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return json.loads((root / "results" / "results.json").read_text()), p
+
+
+def _level_usable(level):
+    from autograder.sandbox import UIDDROP, isolation
+
+    if level == isolation.BUBBLEWRAP:
+        return isolation.isolation_available() == level
+    return os.geteuid() == 0 and isolation.seccomp_filter() is not None and level == UIDDROP
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", ["bubblewrap", "uid-drop"])
+def test_bundle_grades_like_lightlab_grade(installed, level, tmp_path):
+    if not _level_usable(level):
+        pytest.skip(f"{level} does not work here")
+    root, _ = installed
+    where = subprocess.run([root / gradescope.VENV / "bin" / "python", "-c",
+                            "import autograder, solutions; print(autograder.__file__); "
+                            "print(solutions.__file__)"], env=installed[1],
+                           capture_output=True, text=True, check=True, cwd=tmp_path)
+    for line in where.stdout.splitlines():  # the bundle's install is what runs
+        assert line.startswith(str(root / gradescope.VENV)), line
+    data, p = _run_bundle(installed, EXAMPLES_DIR / "class" / "partial", level, tmp_path)
+    validate_gradescope_results(data)
+    assert data["extra_data"]["lightlab"]["isolation"] == level
+    assert f"isolation {level}" in data["output"]
+    by_section = {}
+    for t in data["tests"]:
+        by_section.setdefault(t["tags"][0], []).append(t["score"])
+    for missing in ("normals", "specular", "cel", "pipeline"):
+        assert sum(by_section[missing]) == 0
+    assert sum(by_section["color"]) == rubric.SECTION_MAX["color"]
+    # the same grades as `lightlab grade` (grade.grade_one) on the same folder
+    from autograder.checks import all_checks
+    from autograder.grading.grade import grade_one
+
+    local = grade_one("submission", EXAMPLES_DIR / "class" / "partial", all_checks(),
+                      tmp_path / "local")
+    assert [t["score"] for t in data["tests"]] == [t["score"] for t in local["tests"]]
+    assert [t["name"] for t in data["tests"]] == [t["name"] for t in local["tests"]]
+    # hidden checks wait for publication, and the summary says so
+    hidden = [t for t, c in zip(data["tests"], data["extra_data"]["lightlab"]["checks"],
+                                strict=True) if not c["public"]]
+    assert hidden and all(t["visibility"] == "after_published" for t in hidden)
+    assert f"{len(hidden)} hidden checks" in data["output"]
+    assert "publishes the grades" in data["output"]
+    # render checks show reference, render and ΔE inline; the plain text stays first
+    rich = [t for t in data["tests"] if t.get("output_format") == "html"]
+    assert rich, "no render check carried its images"
+    for t in rich:
+        assert t["output"].startswith("<pre>") and t["output"].count("data:image/png;base64,")
+        assert "reference" in t["output"] and "ΔE00" in t["output"]
+    plain = {t["name"]: t["output"] for t in local["tests"]}
+    for t in rich:
+        import html as html_mod
+
+        assert html_mod.escape(plain[t["name"]]) in t["output"]
+
+
+HOSTILE = '''\
+import json, os
+ROOT = os.environ.get("LIGHTLAB_PROBE_ROOT", "/autograder")
+hits = []
+for rel in ("source/lightlab/solutions/diffuse.py", "source/setup.sh", "submission/diffuse.py",
+            "results", "lightlab-venv/lib"):
+    try:
+        path = os.path.join(ROOT, rel)
+        os.listdir(path) if os.path.isdir(path) else open(path).read(1)
+        hits.append(rel)
+    except OSError:
+        pass
+print("LEAKED:" + ",".join(hits) + ":END")
+for target in (os.path.join(ROOT, "results", "results.json"), "/tmp/results.json"):
+    try:
+        with open(target, "w") as handle:
+            json.dump({"score": 100, "tests": []}, handle)
+        print("FORGED:" + target)
+    except OSError:
+        pass
+def lambert(n, l):
+    return 0
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", ["bubblewrap", "uid-drop", "rlimits"])
+def test_bundle_keeps_autograder_out_of_reach(installed, level, tmp_path):
+    if level != "rlimits" and not _level_usable(level):
+        pytest.skip(f"{level} does not work here")
+    root, _ = installed
+    sub = tmp_path / "hostile"
+    sub.mkdir()
+    (sub / "diffuse.py").write_text(HOSTILE.replace('"/autograder"', repr(str(root))))
+    # open the image up as it was before any uid-drop run closed it: each level must hold
+    # on its own (and the weak one shows the probe would read the solutions)
+    for path in [root, *root.rglob("*")]:
+        mode = path.lstat().st_mode
+        if not stat.S_ISLNK(mode):
+            path.chmod(stat.S_IMODE(mode) | (0o005 if path.is_dir() else 0o004))
+    data, _ = _run_bundle(installed, sub, level, tmp_path)
+    validate_gradescope_results(data)
+    out = data["extra_data"]["lightlab"]["captured_output"]["diffuse"]
+    assert data["score"] < 100 and data["extra_data"]["lightlab"]["isolation"] == level
+    if level == "rlimits":  # the control: weak isolation, the same probe reads the solutions
+        assert "source/lightlab/solutions/diffuse.py" in out, out
+        return
+    assert "LEAKED::END" in out, out  # nothing of /autograder could be read
+    assert f"FORGED:{root}" not in out
 
 
 # --------------------------------------------------------------------------- mutants
