@@ -1,5 +1,10 @@
-# Generated from solutions/cel.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# cel.py: your code for section 7.5.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/cel.py by `lightlab stubs`.)
 """7.5 Cel ("cell" or toon) shading: silhouette lines and a few flat tones.
 
 A pixel lies on the line where the surface turns away from the eye, i.e. where the normal is
@@ -77,7 +82,7 @@ def outline_mask(n, v, width=0.2):
         (front or back face) count alike.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('outline_mask: the normal is nearly perpendicular to the view vector')
+    raise NotImplementedError('outline_mask: |n . v| below the width: the normal nearly perpendicular to the view')
 
 
 def tone_index(intensity, n_tones):
@@ -106,7 +111,7 @@ def tone_index(intensity, n_tones):
         If ``n_tones`` is not an integer in range, or ``intensity`` is not real.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('tone_index: scale to [0, n_tones], round down, cap the top')
+    raise NotImplementedError('tone_index: clip to [0, 1], times n_tones, round down (not to nearest), cap the top')
 
 
 def cel_shade(n, l, v, *, albedo, n_tones=3, width=0.2, line_color=(1, 1, 1)):

@@ -1,5 +1,10 @@
-# Generated from solutions/color.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# color.py: your code for section 7.1.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/color.py by `lightlab stubs`.)
 """7.1 Colour: 8-bit sRGB, linear light, and brightening a colour without changing its tint.
 
 Three encodings of a colour appear in the course (every docstring says which one it takes):
@@ -15,7 +20,7 @@ Light adds up in linear light, so lighting is computed there and the result is e
 ``srgb8`` only at the very end. The sRGB curve (IEC 61966-2-1) is a short straight segment near
 black followed by a power curve with exponent 2.4; it is *not* the same as a plain 2.2 gamma.
 
-Choices the contract leaves open, made here:
+Details beyond the formulas, which your functions follow too:
 
 - :func:`srgb_to_linear` clips its input to [0, 1] first, like :func:`linear_to_srgb` does, so
   both transfer curves are total (no NaN for a slightly negative value) and each is the inverse
@@ -116,7 +121,7 @@ def scale_rgb(c8, k):
         not finite.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('scale_rgb: multiply, round half up, clip to 0..255')
+    raise NotImplementedError('scale_rgb: per channel on the 8-bit codes: multiply, round half up, clip to 0..255')
 
 
 def srgb_to_linear(c):
@@ -134,7 +139,7 @@ def srgb_to_linear(c):
         float32 input gives float32 output.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('srgb_to_linear: straight segment near black, then a 2.4 power')
+    raise NotImplementedError('srgb_to_linear: the sRGB curve, not a 2.2 gamma: x / 12.92 near black, then a 2.4 power')
 
 
 def linear_to_srgb(c):
@@ -152,7 +157,7 @@ def linear_to_srgb(c):
         float32 input gives float32 output.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('linear_to_srgb: clip; straight segment, then the 1/2.4 power')
+    raise NotImplementedError('linear_to_srgb: clip to [0, 1]; the inverse sRGB curve: 12.92 x near black, then 1/2.4')
 
 
 def encode_srgb8(linear):
@@ -174,7 +179,7 @@ def encode_srgb8(linear):
         If ``linear`` contains NaN (no 8-bit value stands for it).
     """
     # YOUR CODE HERE
-    raise NotImplementedError('encode_srgb8: encode to sRGB, scale to 0..255, round half up')
+    raise NotImplementedError('encode_srgb8: linear_to_srgb, then scale to 0..255 and round half up (not down)')
 
 
 def decode_srgb8(c8):
@@ -197,7 +202,7 @@ def decode_srgb8(c8):
         If a value is not a whole number in 0..255.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('decode_srgb8: scale to [0, 1], then decode the sRGB curve')
+    raise NotImplementedError('decode_srgb8: codes to [0, 1], then srgb_to_linear: codes are encoded, light is not')
 
 
 def luminance(linear):
@@ -214,7 +219,7 @@ def luminance(linear):
         ``0.2126 R + 0.7152 G + 0.0722 B`` (white 1, black 0); float32 input gives float32.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('luminance: a weighted sum of the channels; green counts most')
+    raise NotImplementedError('luminance: weights 0.2126, 0.7152, 0.0722 on the linear channels')
 
 
 def brighten(c8, k):
@@ -247,4 +252,4 @@ def brighten(c8, k):
         not finite.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('brighten: scale in linear light; cap the largest channel at 1')
+    raise NotImplementedError('brighten: k times the linear colour (decode, multiply, encode); cap by the largest')

@@ -1,5 +1,10 @@
-# Generated from solutions/diffuse.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# diffuse.py: your code for section 7.3.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/diffuse.py by `lightlab stubs`.)
 """7.3 Diffuse lighting: light vectors and Lambert's cosine law.
 
 Every function takes array-likes whose last axis has length 3 and broadcasts over any leading
@@ -65,7 +70,7 @@ def normalize(v):
         float32 input gives float32 output.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('normalize: divide by the length; guard the zero vector; mind huge and tiny values')
+    raise NotImplementedError('normalize: divide by the length; the zero vector stays zero; mind huge and tiny values')
 
 
 def directional_light_vector(direction, points):
@@ -85,7 +90,7 @@ def directional_light_vector(direction, points):
         ``direction`` gives zero vectors.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('directional_light_vector: the light vector points back against the travel direction')
+    raise NotImplementedError('directional_light_vector: l points towards the light: minus the direction it travels, unit length')
 
 
 def point_light_vector(light_position, points):
@@ -105,7 +110,7 @@ def point_light_vector(light_position, points):
         the zero vector at the light's own position.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('point_light_vector: from the point towards the light, normalised')
+    raise NotImplementedError('point_light_vector: from the point towards the light (L - P), unit length')
 
 
 def lambert(n, l):
@@ -126,7 +131,7 @@ def lambert(n, l):
         or ``l`` gives 0.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('lambert: the cosine law, clamped at zero')
+    raise NotImplementedError('lambert: the cosine law, clamped at zero (light from behind adds nothing)')
 
 
 def spot_light_factor(l, spot_direction, inner_deg, outer_deg):

@@ -1,5 +1,10 @@
-# Generated from solutions/normals.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# normals.py: your code for section 7.2.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/normals.py by `lightlab stubs`.)
 """7.2 Normals: of a triangle, of every face of a mesh, smooth per-vertex normals, and outward
 winding.
 
@@ -101,7 +106,7 @@ def triangle_normal(p0, p1, p2):
         with an infinite or NaN corner has no defined normal: zero, without a warning.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('triangle_normal: cross two edges (carefully), then normalise')
+    raise NotImplementedError('triangle_normal: (p1 - p0) x (p2 - p0), in this order (the winding picks the side); normalise')
 
 
 def face_normals(vertices, faces):
@@ -152,7 +157,7 @@ def vertex_normals(vertices, faces):
         For arrays of the wrong shape or dtype, or an index outside ``0..V-1``.
     """
     # YOUR CODE HERE
-    raise NotImplementedError("vertex_normals: sum faces' cross products per vertex, normalise")
+    raise NotImplementedError('vertex_normals: sum the unnormalised face cross products (area weights) per vertex, normalise')
 
 
 def orient_outward(vertices, faces):

@@ -1,5 +1,10 @@
-# Generated from solutions/pipeline.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# pipeline.py: your code for section 7.6.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/pipeline.py by `lightlab stubs`.)
 """7.6 The render pipeline: from triangles in the world to a lit image.
 
 The stages, in the order an image is made:
@@ -37,8 +42,8 @@ Conventions
 - Colours are linear RGB floats; encoding to sRGB8 is the output stage's job
   (:func:`color.encode_srgb8`), not the renderer's.
 
-Where the course's contract left a choice
------------------------------------------------------
+Details beyond the formulas
+---------------------------
 - ``rasterize`` snaps pixel coordinates to 1/256 pixel before testing coverage, as graphics
   hardware does (8 bits of sub-pixel precision). With snapped vertices and pixel centres on the
   half-pixel grid, every edge function below 2**18 pixels is computed exactly in float64, so
@@ -212,7 +217,7 @@ def viewport(ndc, width, height):
         ``(ndc_z + 1) / 2``: 0 on the near plane, 1 on the far plane.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('viewport: map [-1, 1] onto the image; remember that rows count downwards')
+    raise NotImplementedError('viewport: map [-1, 1] onto the image; NDC y points up, image rows count down')
 
 
 def project(vertices, mvp, width, height):
@@ -372,7 +377,7 @@ def perspective_correct(bary, w):
         Weights that sum to 1; zero where all the weights are zero (background).
     """
     # YOUR CODE HERE
-    raise NotImplementedError("perspective_correct: divide each weight by its vertex's w, then renormalise to sum 1")
+    raise NotImplementedError('perspective_correct: screen weights are not surface weights: divide each by its w, renormalise')
 
 
 # --------------------------------------------------------------------------- 4. the renderer
@@ -704,7 +709,7 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
     samples : {1, 4, 16}
         Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
     rasterizer : callable, optional
-        A function with the signature and contract of :func:`rasterize` (default: it).
+        A function with the arguments and results of :func:`rasterize` (default: it).
     buffers : iterable of str, optional
         The channels to compute (names in :data:`CHANNELS`); all of them by default.
 
@@ -961,7 +966,7 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
         "pixel": lighting evaluated at every pixel (deferred); "gouraud": at the vertices, the
         colours interpolated across the triangles.
     rasterizer : callable, optional
-        Replacement for :func:`rasterize` with the same contract.
+        Replacement for :func:`rasterize`, with its arguments and results.
     full : bool
         Compute every buffer and every vector per pixel (the same image, more work).
 

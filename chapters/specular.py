@@ -1,5 +1,10 @@
-# Generated from solutions/specular.py by `lightlab stubs`. Do not edit it in the lightlab
-# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.
+# specular.py: your code for section 7.4.
+# Write the body of every function that still raises NotImplementedError; the message in
+# the raise says what the function must do, and its docstring what it takes and returns.
+# Keep the names, arguments and docstrings: the grader imports this file, calls each
+# function on inputs of its own and compares the results with the reference's.
+# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.
+# (Made from solutions/specular.py by `lightlab stubs`.)
 """7.4 Specular lighting: the reflection vector, Phong, the half vector and Blinn-Phong.
 
 Conventions as in :mod:`diffuse`: array-likes with a last axis of length 3, broadcasting over
@@ -70,7 +75,7 @@ def reflect(l, n):
         and ``reflect(reflect(l, n), n) == l``.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('reflect: project l on n, go there twice, come back by l')
+    raise NotImplementedError('reflect: mirror l about n: 2 (n . l) n - l (it leaves the surface, never enters it)')
 
 
 def phong(n, l, v, shininess):
@@ -95,7 +100,7 @@ def phong(n, l, v, shininess):
         If ``shininess`` is negative or not finite.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('phong: cos(v, reflected l), clamped, to the power; 0 where n.l <= 0')
+    raise NotImplementedError('phong: (r . v) clamped at 0, to the power shininess; 0 where n . l <= 0')
 
 
 def half_vector(l, v):
@@ -113,7 +118,7 @@ def half_vector(l, v):
         direction lies halfway), without NaN or warning.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('half_vector: add the two, then normalise (diffuse.normalize); check for the zero sum first')
+    raise NotImplementedError('half_vector: normalise l + v (its length is not 1); a zero sum stays zero')
 
 
 def blinn_phong(n, l, v, shininess):
@@ -139,7 +144,7 @@ def blinn_phong(n, l, v, shininess):
         If ``shininess`` is negative or not finite.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('blinn_phong: cos(n, half vector), clamped, to the power; 0 where n.l <= 0')
+    raise NotImplementedError('blinn_phong: (n . h) clamped at 0, to the power shininess; 0 where n . l <= 0')
 
 
 def highlight_angle(shininess, threshold=0.8):
@@ -172,7 +177,7 @@ def highlight_angle(shininess, threshold=0.8):
         If ``shininess`` is negative or not finite, or ``threshold`` is not in (0, 1).
     """
     # YOUR CODE HERE
-    raise NotImplementedError('highlight_angle: invert cos(a) ** s = threshold for a; treat s = 0 on its own')
+    raise NotImplementedError('highlight_angle: solve cos(a) ** s = threshold for a, in degrees; s = 0 on its own')
 
 
 
@@ -214,4 +219,4 @@ def shade(n, l, v, *, albedo, light_color=(1, 1, 1), ambient=0.0, ks=1.0, shinin
         ``ambient``, ``ks`` or ``shininess``, or vectors whose last axis is not 3.
     """
     # YOUR CODE HERE
-    raise NotImplementedError('shade: ambient plus light colour times (diffuse.lambert + specular)')
+    raise NotImplementedError('shade: ambient * albedo + light colour * (albedo * lambert + ks * specular)')

@@ -81,7 +81,7 @@ def outline_mask(n, v, width=0.2):
         True on the line. The absolute value makes a surface seen edge-on from either side
         (front or back face) count alike.
     """
-    ### BEGIN SOLUTION the normal is nearly perpendicular to the view vector
+    ### BEGIN SOLUTION |n . v| below the width: the normal nearly perpendicular to the view
     n = _as_vectors(n, "n")
     v = _as_vectors(v, "v")
     width = _as_width(width)
@@ -114,7 +114,7 @@ def tone_index(intensity, n_tones):
     TypeError, ValueError
         If ``n_tones`` is not an integer in range, or ``intensity`` is not real.
     """
-    ### BEGIN SOLUTION scale to [0, n_tones], round down, cap the top
+    ### BEGIN SOLUTION clip to [0, 1], times n_tones, round down (not to nearest), cap the top
     n_tones = _as_tones(n_tones)
     x = np.asarray(intensity)
     if x.dtype.kind not in "biuf":

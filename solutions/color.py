@@ -13,7 +13,7 @@ Light adds up in linear light, so lighting is computed there and the result is e
 ``srgb8`` only at the very end. The sRGB curve (IEC 61966-2-1) is a short straight segment near
 black followed by a power curve with exponent 2.4; it is *not* the same as a plain 2.2 gamma.
 
-Choices the contract leaves open, made here:
+Details beyond the formulas, which your functions follow too:
 
 - :func:`srgb_to_linear` clips its input to [0, 1] first, like :func:`linear_to_srgb` does, so
   both transfer curves are total (no NaN for a slightly negative value) and each is the inverse
@@ -129,7 +129,7 @@ def scale_rgb(c8, k):
         If ``c8`` is not whole numbers in 0..255 of shape (..., 3), or ``k`` is negative or
         not finite.
     """
-    ### BEGIN SOLUTION multiply, round half up, clip to 0..255
+    ### BEGIN SOLUTION per channel on the 8-bit codes: multiply, round half up, clip to 0..255
     c8 = _need_rgb(_as_srgb8(c8, "c8"), "c8")
     k = _as_factor(k, "k")
     k = np.minimum(k, _SATURATING_FACTOR)[..., np.newaxis]  # one factor for the three channels
@@ -152,7 +152,7 @@ def srgb_to_linear(c):
         ``c / 12.92`` for ``c <= 0.04045``, else ``((c + 0.055) / 1.055) ** 2.4``.
         float32 input gives float32 output.
     """
-    ### BEGIN SOLUTION straight segment near black, then a 2.4 power
+    ### BEGIN SOLUTION the sRGB curve, not a 2.2 gamma: x / 12.92 near black, then a 2.4 power
     c = _as_float(c, "c")
     c = np.clip(c, 0.0, 1.0)
     straight = c / _SLOPE
@@ -175,7 +175,7 @@ def linear_to_srgb(c):
         ``12.92 * c`` for ``c <= 0.0031308``, else ``1.055 * c ** (1 / 2.4) - 0.055``.
         float32 input gives float32 output.
     """
-    ### BEGIN SOLUTION clip; straight segment, then the 1/2.4 power
+    ### BEGIN SOLUTION clip to [0, 1]; the inverse sRGB curve: 12.92 x near black, then 1/2.4
     c = _as_float(c, "c")
     c = np.clip(c, 0.0, 1.0)
     straight = _SLOPE * c
@@ -202,7 +202,7 @@ def encode_srgb8(linear):
     ValueError
         If ``linear`` contains NaN (no 8-bit value stands for it).
     """
-    ### BEGIN SOLUTION encode to sRGB, scale to 0..255, round half up
+    ### BEGIN SOLUTION linear_to_srgb, then scale to 0..255 and round half up (not down)
     linear = _as_float(linear, "linear")
     if np.any(np.isnan(linear)):
         raise ValueError("linear: expected numbers, got NaN (it has no srgb8 code)")
@@ -231,7 +231,7 @@ def decode_srgb8(c8):
     ValueError
         If a value is not a whole number in 0..255.
     """
-    ### BEGIN SOLUTION scale to [0, 1], then decode the sRGB curve
+    ### BEGIN SOLUTION codes to [0, 1], then srgb_to_linear: codes are encoded, light is not
     c8 = _as_srgb8(c8, "c8")
     return srgb_to_linear(c8 / SRGB8_MAX)
     ### END SOLUTION
@@ -250,7 +250,7 @@ def luminance(linear):
     ndarray of shape (...), float
         ``0.2126 R + 0.7152 G + 0.0722 B`` (white 1, black 0); float32 input gives float32.
     """
-    ### BEGIN SOLUTION a weighted sum of the channels; green counts most
+    ### BEGIN SOLUTION weights 0.2126, 0.7152, 0.0722 on the linear channels
     linear = _need_rgb(_as_float(linear, "linear"), "linear")
     wr, wg, wb = _LUMA_WEIGHTS
     return wr * linear[..., 0] + wg * linear[..., 1] + wb * linear[..., 2]
@@ -286,7 +286,7 @@ def brighten(c8, k):
         If ``c8`` is not whole numbers in 0..255 of shape (..., 3), or ``k`` is negative or
         not finite.
     """
-    ### BEGIN SOLUTION scale in linear light; cap the largest channel at 1
+    ### BEGIN SOLUTION k times the linear colour (decode, multiply, encode); cap by the largest
     c8 = _need_rgb(_as_srgb8(c8, "c8"), "c8")
     k = _as_factor(k, "k")
     linear = decode_srgb8(c8)

@@ -69,7 +69,7 @@ def normalize(v):
         ``v / |v|``, and exactly ``(0, 0, 0)`` where ``v`` is the zero vector (no warning).
         float32 input gives float32 output.
     """
-    ### BEGIN SOLUTION divide by the length; guard the zero vector; mind huge and tiny values
+    ### BEGIN SOLUTION divide by the length; the zero vector stays zero; mind huge and tiny values
     v = _as_vectors(v, "v")
     # Squaring 1e200 overflows and squaring 1e-200 underflows to zero, so first divide by the
     # largest absolute component: the scaled vector has its largest component at +-1 and a
@@ -102,7 +102,7 @@ def directional_light_vector(direction, points):
         ``-normalize(direction)`` repeated over the points (a writable array). A zero
         ``direction`` gives zero vectors.
     """
-    ### BEGIN SOLUTION the light vector points back against the travel direction
+    ### BEGIN SOLUTION l points towards the light: minus the direction it travels, unit length
     direction = _as_vectors(direction, "direction")
     points = _as_vectors(points, "points")
     shape = np.broadcast_shapes(direction.shape, points.shape)
@@ -127,7 +127,7 @@ def point_light_vector(light_position, points):
         ``normalize(light_position - points)``: unit vectors from each point towards the light;
         the zero vector at the light's own position.
     """
-    ### BEGIN SOLUTION from the point towards the light, normalised
+    ### BEGIN SOLUTION from the point towards the light (L - P), unit length
     light_position = _as_vectors(light_position, "light_position")
     points = _as_vectors(points, "points")
     return normalize(light_position - points)
@@ -151,7 +151,7 @@ def lambert(n, l):
         along the normal, 0 at 90 degrees and for light from behind the surface. A zero ``n``
         or ``l`` gives 0.
     """
-    ### BEGIN SOLUTION the cosine law, clamped at zero
+    ### BEGIN SOLUTION the cosine law, clamped at zero (light from behind adds nothing)
     n = _as_vectors(n, "n")
     l = _as_vectors(l, "l")
     # Light arriving from behind the surface does not make it darker than unlit: clamp.

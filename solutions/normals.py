@@ -315,7 +315,7 @@ def triangle_normal(p0, p1, p2):
         nearly collinear corners and far from the origin (see the module docstring). A triangle
         with an infinite or NaN corner has no defined normal: zero, without a warning.
     """
-    ### BEGIN SOLUTION cross two edges (carefully), then normalise
+    ### BEGIN SOLUTION (p1 - p0) x (p2 - p0), in this order (the winding picks the side); normalise
     p0, p1, p2 = (_as_points(p, name) for p, name in ((p0, "p0"), (p1, "p1"), (p2, "p2")))
     dtype = _result_dtype(p0, p1, p2)
     p = np.broadcast_arrays(*(q.astype(np.float64) for q in (p0, p1, p2)))
@@ -386,7 +386,7 @@ def vertex_normals(vertices, faces):
     ValueError, TypeError
         For arrays of the wrong shape or dtype, or an index outside ``0..V-1``.
     """
-    ### BEGIN SOLUTION sum faces' cross products per vertex, normalise
+    ### BEGIN SOLUTION sum the unnormalised face cross products (area weights) per vertex, normalise
     vertices, faces = _as_mesh(vertices, faces)
     dtype = _result_dtype(vertices)
     corners = vertices[faces]

@@ -35,8 +35,8 @@ Conventions
 - Colours are linear RGB floats; encoding to sRGB8 is the output stage's job
   (:func:`color.encode_srgb8`), not the renderer's.
 
-Where the course's contract left a choice
------------------------------------------------------
+Details beyond the formulas
+---------------------------
 - ``rasterize`` snaps pixel coordinates to 1/256 pixel before testing coverage, as graphics
   hardware does (8 bits of sub-pixel precision). With snapped vertices and pixel centres on the
   half-pixel grid, every edge function below 2**18 pixels is computed exactly in float64, so
@@ -247,7 +247,7 @@ def viewport(ndc, width, height):
     depth : ndarray of shape (...), float
         ``(ndc_z + 1) / 2``: 0 on the near plane, 1 on the far plane.
     """
-    ### BEGIN SOLUTION map [-1, 1] onto the image; remember that rows count downwards
+    ### BEGIN SOLUTION map [-1, 1] onto the image; NDC y points up, image rows count down
     ndc = _as_array(ndc, "ndc", last=3)
     width = _as_size(width, "width")
     height = _as_size(height, "height")
@@ -727,7 +727,7 @@ def perspective_correct(bary, w):
     ndarray of shape (..., 3), float
         Weights that sum to 1; zero where all the weights are zero (background).
     """
-    ### BEGIN SOLUTION divide each weight by its vertex's w, then renormalise to sum 1
+    ### BEGIN SOLUTION screen weights are not surface weights: divide each by its w, renormalise
     bary = _as_array(bary, "bary", last=3)
     w = _as_array(w, "w", last=3)
     scaled = np.divide(bary, w, out=np.zeros(np.broadcast_shapes(bary.shape, w.shape),
@@ -1066,7 +1066,7 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
     samples : {1, 4, 16}
         Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
     rasterizer : callable, optional
-        A function with the signature and contract of :func:`rasterize` (default: it).
+        A function with the arguments and results of :func:`rasterize` (default: it).
     buffers : iterable of str, optional
         The channels to compute (names in :data:`CHANNELS`); all of them by default.
 
@@ -1323,7 +1323,7 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
         "pixel": lighting evaluated at every pixel (deferred); "gouraud": at the vertices, the
         colours interpolated across the triangles.
     rasterizer : callable, optional
-        Replacement for :func:`rasterize` with the same contract.
+        Replacement for :func:`rasterize`, with its arguments and results.
     full : bool
         Compute every buffer and every vector per pixel (the same image, more work).
 

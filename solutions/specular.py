@@ -89,7 +89,7 @@ def reflect(l, n):
         (for ``n . l > 0``); unit length when ``l`` and ``n`` are. ``n . reflect(l, n) == n . l``
         and ``reflect(reflect(l, n), n) == l``.
     """
-    ### BEGIN SOLUTION project l on n, go there twice, come back by l
+    ### BEGIN SOLUTION mirror l about n: 2 (n . l) n - l (it leaves the surface, never enters it)
     l = _as_vectors(l, "l")
     n = _as_vectors(n, "n")
     return 2.0 * _dot(n, l)[..., np.newaxis] * n - l
@@ -117,7 +117,7 @@ def phong(n, l, v, shininess):
     ValueError
         If ``shininess`` is negative or not finite.
     """
-    ### BEGIN SOLUTION cos(v, reflected l), clamped, to the power; 0 where n.l <= 0
+    ### BEGIN SOLUTION (r . v) clamped at 0, to the power shininess; 0 where n . l <= 0
     n = _as_vectors(n, "n")
     l = _as_vectors(l, "l")
     v = _as_vectors(v, "v")
@@ -140,7 +140,7 @@ def half_vector(l, v):
         The half vector; exactly zero where ``l + v`` is the zero vector (``l = -v``, when no
         direction lies halfway), without NaN or warning.
     """
-    ### BEGIN SOLUTION add the two, then normalise (diffuse.normalize); check for the zero sum first
+    ### BEGIN SOLUTION normalise l + v (its length is not 1); a zero sum stays zero
     from .diffuse import normalize
 
     l = _as_vectors(l, "l")
@@ -175,7 +175,7 @@ def blinn_phong(n, l, v, shininess):
     ValueError
         If ``shininess`` is negative or not finite.
     """
-    ### BEGIN SOLUTION cos(n, half vector), clamped, to the power; 0 where n.l <= 0
+    ### BEGIN SOLUTION (n . h) clamped at 0, to the power shininess; 0 where n . l <= 0
     n = _as_vectors(n, "n")
     l = _as_vectors(l, "l")
     v = _as_vectors(v, "v")
@@ -213,7 +213,7 @@ def highlight_angle(shininess, threshold=0.8):
     ValueError
         If ``shininess`` is negative or not finite, or ``threshold`` is not in (0, 1).
     """
-    ### BEGIN SOLUTION invert cos(a) ** s = threshold for a; treat s = 0 on its own
+    ### BEGIN SOLUTION solve cos(a) ** s = threshold for a, in degrees; s = 0 on its own
     shininess = _as_nonnegative(shininess, "shininess")
     try:
         t = float(threshold)
@@ -282,7 +282,7 @@ def shade(n, l, v, *, albedo, light_color=(1, 1, 1), ambient=0.0, ks=1.0, shinin
         For an unknown ``model`` (the message lists the valid ones), a negative or non-finite
         ``ambient``, ``ks`` or ``shininess``, or vectors whose last axis is not 3.
     """
-    ### BEGIN SOLUTION ambient plus light colour times (diffuse.lambert + specular)
+    ### BEGIN SOLUTION ambient * albedo + light colour * (albedo * lambert + ks * specular)
     from .diffuse import lambert
 
     if not isinstance(model, str) or model not in _SPECULAR_MODELS:

@@ -36,7 +36,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder import CHAPTERS_DIR, MODULES, SECTIONS, SOLUTIONS_DIR
 from autograder.errors import LightlabError
 
 BEGIN = "### BEGIN SOLUTION"
@@ -46,10 +46,26 @@ _REL_IMPORT = re.compile(r"^(?P<indent>\s*)from \.(?P<mod>[A-Za-z_]\w*) import "
 _BARE_REL_IMPORT = re.compile(r"^\s*from \.+\s+import |^\s*from \.\.")
 _DEF = re.compile(r"^(?P<indent>\s*)(?:async\s+)?def\s+(?P<name>[A-Za-z_]\w*)\s*\(")
 
+#: The comment block every stub opens with: what the student writes here and how it is
+#: checked. The last line is for the course's maintainers (the file is regenerated from the
+#: reference, and ``lightlab stubs --check`` fails when it drifts).
 HEADER = (
-    "# Generated from solutions/{name} by `lightlab stubs`. Do not edit it in the lightlab\n"
-    "# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.\n"
+    "# {module}.py: your code for section {section}.\n"
+    "# Write the body of every function that still raises NotImplementedError; the message in\n"
+    "# the raise says what the function must do, and its docstring what it takes and returns.\n"
+    "# Keep the names, arguments and docstrings: the grader imports this file, calls each\n"
+    "# function on inputs of its own and compares the results with the reference's.\n"
+    "# `python selfcheck.py` and the notebook's self-check run a public sample of those checks.\n"
+    "# (Made from solutions/{name} by `lightlab stubs`.)\n"
 )
+
+
+def header(filename: str) -> str:
+    """The stub's opening comment for the reference module ``filename``."""
+    name = Path(filename).name
+    module = Path(name).stem
+    section = dict((m, s) for s, m in SECTIONS).get(module, "?")
+    return HEADER.format(name=name, module=module, section=section)
 
 
 class MarkerError(ValueError):
@@ -148,7 +164,7 @@ def make_stub(source: str, filename: str = "<solution>") -> str:
         hint = region.hint or "not implemented yet"
         emitted.append(f"{region.indent}# YOUR CODE HERE\n")
         emitted.append(f"{region.indent}raise NotImplementedError({f'{func}: {hint}'!r})\n")
-    stub = HEADER.format(name=Path(filename).name) + "".join(emitted)
+    stub = header(filename) + "".join(emitted)
     _validate(source, stub, filename)
     return stub
 

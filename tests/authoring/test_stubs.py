@@ -12,10 +12,11 @@ import textwrap
 
 import pytest
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder import CHAPTERS_DIR, MODULES, SECTIONS, SOLUTIONS_DIR
 from autograder.authoring.stubs import (
     BEGIN,
     END,
+    HEADER,
     MarkerError,
     flat_solution,
     generate,
@@ -288,7 +289,85 @@ def test_function_regions_match_nbgrader_clear_solutions(name):
             kept.append(line)
     expected = _nbgrader_clear("".join(kept))
     expected = re.sub(r"^(\s*)from \.(\w+) import ", r"\1from \2 import ", expected, flags=re.M)
-    ours = make_stub(source, f"{name}.py").split("\n", 2)[2]  # drop the two header lines
+    lines = HEADER.count("\n")
+    ours = make_stub(source, f"{name}.py").split("\n", lines)[lines]  # drop the header
     ours = re.sub(r"raise NotImplementedError\(.*\)$", "raise NotImplementedError()", ours,
                   flags=re.M)
     assert ours.rstrip("\n") == expected.rstrip("\n")
+
+
+# --------------------------------------------------------------- what a stub says to a student
+
+
+def _opening_comment(stub: str) -> str:
+    return "".join(line for line in stub.splitlines(keepends=True)[:12] if line.startswith("#"))
+
+
+def check_speaks_to_the_student(stub: str, module: str, section: str) -> None:
+    """The stub opens with what to write and how it is checked, not with a maintainer's note."""
+    opening = _opening_comment(stub)
+    first = stub.splitlines()[0]
+    assert first.startswith(f"# {module}.py: your code for section {section}"), first
+    for phrase in ("NotImplementedError", "grader", "selfcheck.py", "Keep the names"):
+        assert phrase in opening, f"{module}.py: the opening does not mention {phrase!r}"
+    assert "do not edit" not in stub.lower(), f"{module}.py tells the student not to edit it"
+    assert "contract" not in stub.lower(), f"{module}.py speaks of a contract"
+
+
+@pytest.mark.parametrize("section, module", SECTIONS)
+def test_stub_speaks_to_the_student(section, module):
+    check_speaks_to_the_student((CHAPTERS_DIR / f"{module}.py").read_text(), module, section)
+
+
+OLD_HEADER = (
+    "# Generated from solutions/color.py by `lightlab stubs`. Do not edit it in the lightlab\n"
+    "# repository (`lightlab stubs --check` fails when it drifts); students edit their own copy.\n"
+)
+
+
+def test_student_check_rejects_the_old_header():
+    stub = (CHAPTERS_DIR / "color.py").read_text()
+    old = OLD_HEADER + stub[len(_opening_comment(stub)):]
+    with pytest.raises(AssertionError):
+        check_speaks_to_the_student(old, "color", "7.1")
+
+
+#: Mistakes of the sample class (examples/class/README.md) and the words the hint of the
+#: function they are in must contain: the concept the mistake misses, not only a recipe.
+HINT_CONCEPTS = {
+    ("color", "srgb_to_linear"): ("sRGB curve", "not a 2.2 gamma"),  # gamma_shortcuts
+    ("color", "linear_to_srgb"): ("inverse sRGB curve",),  # gamma_shortcuts
+    ("color", "brighten"): ("linear", "decode"),  # scaling the codes
+    ("diffuse", "lambert"): ("clamped at zero",),  # gamma_shortcuts: unclamped lambert
+    ("specular", "half_vector"): ("normalise", "length is not 1"),  # unnormalised half vector
+    ("normals", "triangle_normal"): ("in this order", "winding"),  # sign_slips: flipped cross
+    ("normals", "vertex_normals"): ("unnormalised", "area"),  # sign_slips: no area weighting
+    ("cel", "outline_mask"): ("|n . v|",),  # sign_slips: outline without abs
+    ("cel", "tone_index"): ("round down", "not to nearest"),  # sign_slips: tones off by one
+    ("pipeline", "viewport"): ("y points up", "rows count down"),  # sign_slips: no y flip
+    ("pipeline", "rasterize"): ("top-left rule",),  # raster_trouble: inclusive edges
+    ("pipeline", "perspective_correct"): ("not surface weights", "w"),  # affine interpolation
+    ("specular", "reflect"): ("never enters",),  # raster_trouble: reflect into the surface
+}
+
+
+def _hints(module: str) -> dict[str, str]:
+    """function -> the message of its stub's NotImplementedError."""
+    out = {}
+    for m in re.finditer(r'raise NotImplementedError\((["\'])(\w+): (.*)\1\)',
+                         (CHAPTERS_DIR / f"{module}.py").read_text()):
+        out[m.group(2)] = m.group(3)
+    return out
+
+
+@pytest.mark.parametrize("module, function", sorted(HINT_CONCEPTS))
+def test_hint_names_the_concept_a_mistake_misses(module, function):
+    hint = _hints(module)[function]
+    for words in HINT_CONCEPTS[module, function]:
+        assert words in hint, f"{module}.{function}: hint {hint!r} lacks {words!r}"
+
+
+def test_every_stub_has_a_hint():
+    for module in MODULES:
+        for function, hint in _hints(module).items():
+            assert hint and hint != "not implemented yet", f"{module}.{function}"
