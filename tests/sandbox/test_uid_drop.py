@@ -41,10 +41,11 @@ FAST = Limits(call_timeout_s=3.0, total_timeout_s=60.0)
 N = np.array([[0.0, 0.0, 1.0], [0.0, 0.6, 0.8]])
 L = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
 #: Every attack folder this file runs (a new attack must be added here too).
-COVERED = {"cpu_time", "exit_at_import", "fake_results", "flood", "forge_frames",
-           "frame_snooping", "infinite_loop", "kernel_surface", "lying_objects", "memory_hog",
-           "missing_import", "monkeypatch", "network", "os_exit_at_import", "other_students",
-           "processes", "read_solutions", "reply_hog", "segfault", "shadow_numpy",
+COVERED = {"clip_amplifier", "cpu_time", "exit_at_import", "fake_results", "flood",
+           "forge_frames", "frame_snooping", "hidden_echo", "infinite_loop", "kernel_surface",
+           "lying_objects", "memory_hog", "missing_import", "monkeypatch", "network",
+           "os_exit_at_import", "other_students", "processes", "read_solutions",
+           "replay_bundle", "reply_hog", "segfault", "shadow_numpy", "unwaited_children",
            "wrong_types"}
 
 
@@ -389,3 +390,61 @@ def test_snooping_finds_no_expected_values():
 def test_broken_imports(name):
     result = run(name, [Call("lambert", (N, L))])
     assert result.import_error and not result.calls[0].ok
+
+
+# --------------------------------------------------------------------------- the second pass
+
+
+def _forced(folder, module, calls, *, limits):
+    return run_module(folder, module, calls, limits=limits, isolation=UIDDROP)
+
+
+def test_unwaited_children_count_against_the_call():
+    from autograder.sandbox import cgroup
+
+    cpu = Limits(call_cpu_s=1.0, call_timeout_s=30.0, total_timeout_s=60.0)
+    calls = [Call("ignored_sigchld", (3.0, 4))]
+    if cgroup.ENABLED and cgroup.create(1 << 30, 64) is not None:
+        for leftover in cgroup.leftovers():
+            cgroup.Group(v2=leftover).remove()
+        # with a cgroup, orphans and short-lived children count too (no pid namespace here)
+        calls += [Call("double_fork", (3.0, 4)), Call("many_short", (3.0,))]
+    result = run("unwaited_children", calls, limits=cpu)
+    for call in result.calls:
+        assert call.timed_out and "used more than 1 s of CPU time" in call.error, call.error
+    assert not cgroup.leftovers()
+
+
+def test_grader_level_attacks_hold_under_uid_drop(tmp_path):
+    from autograder.authoring.selfcheck_data import build_pack
+    from autograder.checks import all_checks, prepare, public_checks, run_checks
+
+    # hidden_echo: no worker serves a visible and a hidden check at once
+    checks = [c for c in all_checks() if c.section == "color"]
+    records = []
+
+    def recording(folder, module, calls, *, limits):
+        records.append({id(c) for c in calls})
+        return _forced(folder, module, calls, limits=limits)
+
+    graded = run_checks(ATTACKS / "hidden_echo", checks, run_module=recording)
+    assert graded.isolation == UIDDROP
+    hidden = {id(call) for c in checks if not c.public for call in c.calls}
+    public = {id(call) for c in checks if c.public for call in c.calls}
+    assert records and all(ids <= hidden or ids <= public for ids in records)
+    # clip_amplifier: the amplifying reply is refused before the judge
+    (clip,) = [c for c in all_checks() if c.id == "pipeline.clip_near"]
+    (result,) = run_checks(ATTACKS / "clip_amplifier", [clip], run_module=_forced).results
+    assert result.score == 0 and "the return value holds at least" in result.message
+    # replay_bundle: answers looked up from the shipped self-check data earn nothing
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "lightlab_test_hardening", Path(__file__).with_name("test_hardening.py"))
+    hardening = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hardening)
+    pub = public_checks()
+    prepare(pub)
+    folder = hardening.lookup_modules(tmp_path / "replay", *build_pack(pub))
+    replay = run_checks(folder, pub, run_module=_forced)
+    assert replay.isolation == UIDDROP and sum(r.score for r in replay.results) == 0
