@@ -80,13 +80,41 @@ def _one_line(text):
     return text if len(text) <= MAX_MESSAGE_CHARS else text[: MAX_MESSAGE_CHARS - 3] + "..."
 
 
+#: The submission's folder; frames of files there are the student's own (set by main).
+_STUDENT_DIR = [None]
+#: Most of the student's own frames named in one error message (innermost last).
+MAX_STUDENT_FRAMES = 3
+
+
+def _student_frames(exc):
+    """`` at diffuse.py line 12, in lambert: return n / 0`` for the innermost frames of the
+    traceback that are in the student's own files (never the worker's or NumPy's)."""
+    folder = _STUDENT_DIR[0]
+    if folder is None or isinstance(exc, SyntaxError):  # a SyntaxError names its line itself
+        return ""
+    import linecache
+    import traceback
+
+    try:
+        frames = [f for f in traceback.extract_tb(exc.__traceback__)
+                  if os.path.dirname(os.path.realpath(f.filename)) == folder]
+        parts = []
+        for f in frames[-MAX_STUDENT_FRAMES:]:
+            code = (f.line or linecache.getline(f.filename, f.lineno) or "").strip()
+            parts.append(f"{os.path.basename(f.filename)} line {f.lineno}, in {f.name}"
+                         + (f": {code}" if code else ""))
+    except BaseException:  # a hostile traceback; the message stands without it
+        return ""
+    return f" (at {'; called from '.join(reversed(parts))})" if parts else ""
+
+
 def _describe(exc):
     try:
         name = type(exc).__name__
         detail = str(exc)
     except BaseException:  # a hostile __str__; keep the worker alive
         return "exception (unprintable)"
-    return _one_line(f"{name}: {detail}" if detail else name)
+    return _one_line((f"{name}: {detail}" if detail else name) + _student_frames(exc))
 
 
 def _send(fd, request_id, status, blobs, warned=0):
@@ -252,6 +280,7 @@ def main(argv):
     import numpy as np
 
     sys.path.insert(0, config["path"])
+    _STUDENT_DIR[0] = os.path.realpath(config["path"])
     _send(res_fd, 0, STATUS_HELLO, [])
     module = None
     while True:

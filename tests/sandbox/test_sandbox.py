@@ -926,3 +926,22 @@ def test_a_list_is_one_value_and_a_tuple_several(tmp_path):
     first, second = values(result.calls[1])
     np.testing.assert_array_equal(first, [1.0, 2.0])
     assert second.shape == () and float(second) == 2.0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_student_error_names_the_students_own_lines(tmp_path, mode):
+    """``ZeroDivisionError: division by zero`` alone sends a student hunting; the message names
+    the lines of the student's own files (innermost first), never the worker's or NumPy's."""
+    (tmp_path / "diffuse.py").write_text(
+        "import numpy as np\n"
+        "def _scale(x):\n    return x / 0\n"
+        "def lambert(n, l):\n    return _scale(1)\n"
+        "def normalize(v):\n    return np.linalg.norm(v, axis='x')\n")
+    result = run_module(tmp_path, "diffuse", [Call("lambert", (N, L)), Call("normalize", (N,))],
+                        limits=FAST, isolation=mode)
+    first, second = (c.error for c in result.calls)
+    assert first == ("ZeroDivisionError: division by zero (at diffuse.py line 3, in _scale: "
+                     "return x / 0; called from diffuse.py line 5, in lambert: "
+                     "return _scale(1))"), first
+    assert "diffuse.py line 7, in normalize" in second and "worker" not in second, second
+    assert "numpy" not in second.split("(at ")[1], second
