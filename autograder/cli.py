@@ -93,7 +93,9 @@ def _grade(p):
                         "(<student>/<assignment>/): write the scores into its gradebook and "
                         "the reports into its feedback/")
     p.add_argument("--assignment", default=None, metavar="NAME",
-                   help="with --nbgrader: the assignment to grade (default: the only one)")
+                   help="the folder inside each submission that holds the modules, where "
+                        "they hand in several; with --nbgrader: the assignment to grade "
+                        "(default: the only one)")
     _isolation(p)
 
 

@@ -154,15 +154,15 @@ class Interrupted(Exception):
 
 
 def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
-              run_module=None) -> dict:
+              run_module=None, assignment: str | None = None) -> dict:
     """Take in, grade and write one student; return its results object (never raises for a
     student's sake; raises :class:`Interrupted` without writing when grading was stopped)."""
 
     error = None
-    digest = intake.fingerprint(path)
+    digest = intake.fingerprint(path, assignment)
     with tempfile.TemporaryDirectory(prefix="lightlab-intake-") as tmp:
         try:
-            folder = intake.prepare_submission(path, Path(tmp))
+            folder = intake.prepare_submission(path, Path(tmp), assignment=assignment)
         except intake.IntakeError as exc:
             error = str(exc).splitlines()[0] if str(exc) else "could not be taken in"
             run = zero_run(checks, f"not graded: {error}")
@@ -243,7 +243,7 @@ def _stale_students(out: Path, ids) -> list[str]:
 
 def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool = False,
                 checks=None, limits=None, progress: bool = True, warn=None,
-                students=None) -> ClassRun:
+                students=None, assignment: str | None = None) -> ClassRun:
     """Grade every submission in ``subs`` into ``out``.
 
     ``students``: ``(accepted, rejected)`` as :func:`autograder.grading.intake.discover` returns
@@ -278,7 +278,7 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
         warn(f"rejected {intake.shown(repr(name))}: {intake.shown(reason)}")
     # a complete results.json of the same files is kept; changed files are graded again
     todo = [(sid, p) for sid, p in students
-            if force or not is_complete(out, sid, intake.fingerprint(p))]
+            if force or not is_complete(out, sid, intake.fingerprint(p, assignment))]
     skipped = {sid for sid, _ in students} - {sid for sid, _ in todo}
     checks = all_checks() if checks is None else checks
     prepare(checks)  # reference values and renders once, before the threads start
@@ -291,7 +291,8 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
     bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
                file=sys.stderr, desc="grading")
     try:
-        futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits): sid
+        futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits,
+                               assignment=assignment): sid
                    for sid, p in todo}
         for fut in as_completed(futures):
             sid = futures[fut]
@@ -347,8 +348,6 @@ def main(*, submissions: Path, out: Path | None = None, jobs: int | None = None,
         if out is None:
             raise LightlabError("--out OUT_DIR is required (it may be left out only with "
                                 "--nbgrader)")
-        if assignment is not None:
-            raise LightlabError("--assignment goes with --nbgrader COURSE_DIR")
     else:
         _check_submissions(submissions)  # a course root is named before the course is opened
         course = nbgrader_course.open_course(Path(nbgrader), Path(submissions), assignment)
@@ -358,7 +357,8 @@ def main(*, submissions: Path, out: Path | None = None, jobs: int | None = None,
     students = None if course is None else (course.students, course.rejected)
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
-        run = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students)
+        run = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students,
+                          assignment=assignment if course is None else None)
     finally:
         signal.signal(signal.SIGTERM, previous)
     csv_path = out / results_mod.GRADES

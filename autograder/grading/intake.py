@@ -172,7 +172,8 @@ def discover(submissions_dir: Path) -> tuple[list[tuple[str, Path]], list[Reject
     return accepted, sorted(rejected)
 
 
-def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) -> Path:
+def prepare_submission(path: Path, workdir: Path, *, name: str | None = None,
+                       assignment: str | None = None) -> Path:
     """Copy the module files of one submission into ``workdir / <student id>``; return it.
 
     Parameters
@@ -184,6 +185,9 @@ def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) ->
     name : str, optional
         The folder name to use instead of the student id (``lightlab check`` takes in a
         student's own working folder, whose name is not an id).
+    assignment : str, optional
+        The folder inside the submission that holds the modules, where it has several
+        (``grade --assignment NAME``); by default the top level or the only folder with any.
 
     Returns
     -------
@@ -198,7 +202,7 @@ def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) ->
         or an unsafe id: anything that fails while reading the submission, in one line.
     """
     path = Path(path)
-    files = _module_files(path, named=name is not None)
+    files = _module_files(path, named=name is not None, assignment=assignment)
     dest = Path(workdir) / (name if name is not None else student_id(path))
     dest.mkdir(parents=True, exist_ok=False)
     for name, data in sorted(files.items()):
@@ -206,7 +210,8 @@ def prepare_submission(path: Path, workdir: Path, *, name: str | None = None) ->
     return dest
 
 
-def _module_files(path: Path, *, named: bool = False) -> dict[str, bytes]:
+def _module_files(path: Path, *, named: bool = False,
+                  assignment: str | None = None) -> dict[str, bytes]:
     """The module files a submission hands in (name -> bytes); IntakeError when refused.
     ``named``: the caller names the copy itself, so the path's name need not be an id.
 
@@ -217,7 +222,7 @@ def _module_files(path: Path, *, named: bool = False) -> dict[str, bytes]:
         student_id(path)
     where = repr(path.name)
     try:
-        files = _read_submission(path, where)
+        files = _read_submission(path, where, assignment)
     except IntakeError:
         raise
     except Exception as exc:  # noqa: BLE001 - a hostile file must never stop the class
@@ -244,7 +249,7 @@ def _has_notebooks(path: Path) -> bool:
         return False
 
 
-def _read_submission(path: Path, where: str) -> dict[str, bytes]:
+def _read_submission(path: Path, where: str, assignment: str | None) -> dict[str, bytes]:
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as exc:
@@ -254,19 +259,19 @@ def _read_submission(path: Path, where: str) -> dict[str, bytes]:
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
-            return _from_folder(fd, where)
+            return _from_folder(fd, where, assignment)
         if stat.S_ISREG(info.st_mode) and path.suffix.lower() == ".zip":
             if info.st_size > MAX_ARCHIVE_BYTES:
                 raise IntakeError(f"{where}: the archive is {info.st_size} bytes (limit "
                                   f"{MAX_ARCHIVE_BYTES})")
             with os.fdopen(os.dup(fd), "rb") as handle:
-                return _from_zip(handle, where)
+                return _from_zip(handle, where, assignment)
         raise IntakeError(f"{where}: expected a folder or a .zip file")
     finally:
         os.close(fd)
 
 
-def fingerprint(path: Path) -> str:
+def fingerprint(path: Path, assignment: str | None = None) -> str:
     """SHA-256 of what :func:`prepare_submission` would take in (or of its refusal).
 
     Stored in each results.json, so that a rerun of ``lightlab grade`` regrades a student whose
@@ -276,7 +281,7 @@ def fingerprint(path: Path) -> str:
 
     digest = hashlib.sha256()
     try:
-        files = _module_files(Path(path))
+        files = _module_files(Path(path), assignment=assignment)
     except IntakeError as exc:
         digest.update(b"refused\0" + str(exc).encode("utf-8", "backslashreplace"))
     else:
@@ -289,16 +294,26 @@ def _inside(target: Path, root: Path) -> bool:
     return target == root or root in target.parents
 
 
-def _pick(candidates: dict[str, dict[str, object]], where: str) -> dict[str, object]:
-    """Choose the one location (top level or a single folder) that holds module files."""
+def _pick(candidates: dict[str, dict[str, object]], where: str,
+          assignment: str | None = None) -> dict[str, object]:
+    """Choose the one location (top level or a single folder) that holds module files; with
+    ``assignment``, the folder of that name (or the top level when there is no such folder)."""
     holding = {loc: mods for loc, mods in candidates.items() if mods}
     if not holding:
         return {}
+    places = ", ".join(repr(p) if p else "the top level" for p in sorted(holding))
+    if assignment is not None:
+        if assignment in holding:
+            return holding[assignment]
+        if "" in holding:
+            return holding[""]
+        raise IntakeError(f"{where}: no folder {assignment!r} with module files (they are in "
+                          f"{places})")
     if "" in holding:
         return holding[""]
     if len(holding) > 1:
-        places = ", ".join(repr(p) for p in sorted(holding))
-        raise IntakeError(f"{where}: module files in several folders ({places})")
+        raise IntakeError(f"{where}: module files in several folders ({places}); choose one "
+                          f"with --assignment NAME")
     return next(iter(holding.values()))
 
 
@@ -421,7 +436,7 @@ def _open_inside(root_fd: int, rel: tuple[str, ...], where: str) -> int | None:
     raise IntakeError(f"{where}: {shown_path}: too many levels of symlinks (a loop)")
 
 
-def _from_folder(root_fd: int, where: str) -> dict[str, bytes]:
+def _from_folder(root_fd: int, where: str, assignment: str | None) -> dict[str, bytes]:
     _check_links(root_fd, where)
     with os.scandir(root_fd) as listing:
         subdirs = sorted(e.name for e in listing
@@ -436,7 +451,7 @@ def _from_folder(root_fd: int, where: str) -> dict[str, bytes]:
                 if fd is not None:
                     opened.append(fd)
                     candidates.setdefault(loc, {})[name] = fd
-        chosen = _pick(candidates, where)
+        chosen = _pick(candidates, where, assignment)
         return {name: _read_fd(fd, name, where) for name, fd in chosen.items()}
     finally:
         for fd in opened:
@@ -475,7 +490,7 @@ def _is_symlink(info: zipfile.ZipInfo) -> bool:
     return info.create_system == 3 and stat.S_ISLNK(info.external_attr >> 16)
 
 
-def _from_zip(archive, where: str) -> dict[str, bytes]:
+def _from_zip(archive, where: str, assignment: str | None) -> dict[str, bytes]:
     try:
         handle = zipfile.ZipFile(archive)
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
@@ -513,7 +528,7 @@ def _from_zip(archive, where: str) -> dict[str, bytes]:
             loc = member.parts[0] if len(member.parts) == 2 else ""
             if member.name in MODULE_FILES:
                 candidates.setdefault(loc, {})[member.name] = member
-        chosen = _pick(candidates, where)
+        chosen = _pick(candidates, where, assignment)
         files = {}
         budget = MAX_ARCHIVE_BYTES
         for name, member in chosen.items():

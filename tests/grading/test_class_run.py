@@ -162,3 +162,22 @@ def test_ctrl_c_stops_promptly_and_keeps_what_is_complete(tmp_path, signum):
         assert data["score"] == 100, (sid, data["score"])  # never a half-graded student
     leftovers = subprocess.run(["pgrep", "-f", str(subs)], capture_output=True, text=True)
     assert leftovers.stdout.strip() == "", leftovers.stdout
+
+
+def test_assignment_picks_the_folder_when_a_submission_has_several(tmp_path):
+    subs = tmp_path / "subs"
+    for folder in ("hw1", "hw2"):
+        (subs / "dee" / folder).mkdir(parents=True)
+    shutil.copy(GOOD, subs / "dee" / "hw2" / "color.py")
+    (subs / "dee" / "hw1" / "color.py").write_text("def scale_rgb(c, k):\n    return c\n")
+    _student(subs, "ann", GOOD)  # a flat submission is graded as it is
+    out = tmp_path / "out"
+    p = lightlab("grade", subs, "--out", out, *WEAK_OK)
+    assert p.returncode == 1 and "--assignment NAME" in (out / "rejected.txt").read_text()
+    p = lightlab("grade", subs, "--out", out, "--assignment", "hw2", *WEAK_OK)
+    assert p.returncode == 0, p.stdout + p.stderr
+    graded = rows(out)
+    assert graded["dee"][1] == graded["ann"][1] and float(graded["dee"][1]) > 0
+    p = lightlab("grade", subs, "--out", tmp_path / "out3", "--assignment", "hw3", *WEAK_OK)
+    reasons = (tmp_path / "out3" / "rejected.txt").read_text()
+    assert p.returncode == 1 and "no folder 'hw3'" in reasons and "'hw1'" in reasons
