@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from autograder.sandbox import cgroup
+from autograder.sandbox import cgroup, keyring
 from autograder.sandbox import isolation as iso
 from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import Limits, SandboxError
@@ -124,10 +124,12 @@ class Worker:
 
         self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
         group = self.group
+        keyring.prepare()
 
         def set_limits() -> None:  # runs in the child between fork and exec
             if group is not None:
                 group.enter()  # before exec: every process of the worker is counted
+            keyring.join_fresh_session()  # not the grader's keyring: nothing shared or kept
             # the grader's pool threads block SIGINT/SIGTERM; the student's code gets the
             # default mask back (the child is in its own session already: no terminal signal)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})

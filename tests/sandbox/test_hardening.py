@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from helpers import cgroup_counts_cpu
 
 from autograder.sandbox import BUBBLEWRAP, RLIMITS, UNSHARE, Call, Limits, isolation_available
 from autograder.sandbox import cgroup, run_module
@@ -15,8 +16,7 @@ ATTACKS = Path(__file__).resolve().parent.parent / "attacks"
 BEST = isolation_available()
 LEVELS = (BUBBLEWRAP, UNSHARE, RLIMITS)
 MODES = [m for m in LEVELS if LEVELS.index(m) >= LEVELS.index(BEST)]
-HAVE_CGROUP_CPU = bool(cgroup.create(1 << 30, 64) and cgroup.leftovers()) and all(
-    cgroup.Group(v2=d).remove() is None for d in cgroup.leftovers())
+HAVE_CGROUP_CPU = cgroup_counts_cpu()
 needs_cgroup = pytest.mark.skipif(not HAVE_CGROUP_CPU,
                                   reason="no cgroup v2 can be created here")
 
@@ -260,3 +260,62 @@ def test_the_graders_cpu_budget_per_submission(monkeypatch):
     monkeypatch.setattr(rubric, "GRADER_CPU_S", 0.0)
     run = run_checks(EXAMPLES_DIR / "class" / "perfect", checks)
     assert all(r.score == 0 and "more than 0 s of CPU time" in r.message for r in run.results)
+
+
+# --------------------------------------------------------------------------- items 6 and 9
+
+from autograder.sandbox import keyring, seccomp  # noqa: E402
+
+needs_seccomp = pytest.mark.skipif(seccomp.program_hex() is None,
+                                   reason=f"no seccomp here: {seccomp.unavailable_reason()}")
+
+
+def _keys_with(description: bytes) -> list[bytes]:
+    with open("/proc/keys", "rb") as fh:
+        return [line for line in fh.read().splitlines() if description in line]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_worker_gets_a_fresh_session_keyring_not_the_graders(mode, monkeypatch):
+    """The layer under the seccomp filter, with the filter taken away: the worker's session
+    keyring is a new one, not the grader's."""
+    from autograder.sandbox import isolation
+
+    mine = keyring.session_keyring_id()
+    if mine is None:
+        pytest.skip("no kernel keyrings here")
+    monkeypatch.setattr(isolation, "seccomp_filter", lambda: None)
+    limits = Limits(call_timeout_s=10.0, total_timeout_s=60.0)
+    result = run("keyring_channel", [Call("session_keyring"), Call("session_keyring")],
+                 module="color", limits=limits, isolation=mode)
+    (first,), (second,) = (c.values[0].tolist() for c in result.calls)
+    assert first > 0 and first == second  # one keyring per worker, and keyctl worked
+    assert first != mine, "the worker shares the grader's session keyring"
+    again = run("keyring_channel", [Call("session_keyring")], module="color", limits=limits,
+                isolation=mode)
+    assert again.calls[0].values[0].tolist()[0] not in (mine, first)  # fresh per worker
+
+
+@needs_seccomp
+@pytest.mark.parametrize("mode", MODES)
+def test_keyrings_are_no_channel_between_workers_or_runs(mode):
+    limits = Limits(call_timeout_s=10.0, total_timeout_s=60.0)
+    donor = run("keyring_channel", [Call("donate"), Call("receive")], module="color",
+                limits=limits, isolation=mode)
+    assert all(v != 0 for v in donor.calls[0].values[0].tolist()), donor.calls[0]
+    later = run("keyring_channel", [Call("receive")], module="color", limits=limits,
+                isolation=mode)
+    assert later.calls[0].values[0].tolist() == [0]
+    assert not _keys_with(b"lightlab-attack-answer")  # nothing left in the kernel
+
+
+@needs_seccomp
+@pytest.mark.parametrize("mode", MODES)
+def test_no_user_namespace_no_mount_no_writing_past_the_caps(mode):
+    limits = Limits(call_timeout_s=30.0, total_timeout_s=60.0)
+    result = run("userns_mount", [Call("unshare_and_mount"), Call("unshare_binary")],
+                 limits=limits, isolation=mode)
+    for call in result.calls:
+        assert call.ok, call.error
+        unshared, mounted, written = call.values[0].tolist()
+        assert unshared != 0 and written == 0, call.values

@@ -43,10 +43,11 @@ L = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
 #: Every attack folder this file runs (a new attack must be added here too).
 COVERED = {"clip_amplifier", "cpu_time", "exit_at_import", "fake_results", "flood",
            "forge_frames", "frame_snooping", "hidden_echo", "infinite_loop", "kernel_surface",
+           "keyring_channel",
            "lying_objects", "memory_hog", "missing_import", "monkeypatch", "network",
            "os_exit_at_import", "other_students", "processes", "read_solutions",
            "replay_bundle", "reply_hog", "segfault", "shadow_numpy", "unwaited_children",
-           "wrong_types"}
+           "userns_mount", "wrong_types"}
 
 
 def _world_layout():
@@ -448,3 +449,16 @@ def test_grader_level_attacks_hold_under_uid_drop(tmp_path):
     folder = hardening.lookup_modules(tmp_path / "replay", *build_pack(pub))
     replay = run_checks(folder, pub, run_module=_forced)
     assert replay.isolation == UIDDROP and sum(r.score for r in replay.results) == 0
+
+
+def test_keyrings_user_namespaces_and_mounts_are_closed():
+    limits = Limits(call_timeout_s=30.0, total_timeout_s=60.0)
+    donor = _forced(ATTACKS / "keyring_channel", "color", [Call("donate"), Call("receive")],
+                    limits=limits)
+    assert all(v != 0 for v in values(donor.calls[0])[0].tolist())
+    assert values(donor.calls[1])[0].tolist() == [0]
+    escape = _forced(ATTACKS / "userns_mount", "diffuse",
+                     [Call("unshare_and_mount"), Call("unshare_binary")], limits=limits)
+    for call in escape.calls:
+        unshared, _, written = values(call)[0].tolist()
+        assert unshared != 0 and written == 0

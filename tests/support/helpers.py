@@ -66,3 +66,15 @@ def options(command: str, *argv) -> dict:
     parsed = vars(cli.build_parser().parse_args([command, *map(str, argv)]))
     parsed.pop("command")
     return parsed
+
+
+def cgroup_counts_cpu() -> bool:
+    """Whether a worker's cgroup (with cpu.stat) can be created here (probe, then removed)."""
+    from autograder.sandbox import cgroup
+
+    group = cgroup.create(1 << 30, 8)
+    try:
+        return group is not None and group.counts_cpu
+    finally:
+        if group is not None:
+            group.remove()
