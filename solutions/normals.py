@@ -419,7 +419,7 @@ def orient_outward(vertices, faces):
         for any closed mesh, convex or not (a torus, a U shape), because it never looks at
         directions from a centre point.
 
-        Outside that contract (open meshes such as scans with holes, edges shared by more than
+        For other meshes (open meshes such as scans with holes, edges shared by more than
         two faces, several bodies in one file) it still guarantees two things: windings agree
         across every edge that exactly two faces share, and the result never has more pairs
         of faces running the same way along a shared edge than the input had (where it would,
