@@ -77,6 +77,12 @@ def _render(p):
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _tradeoff(p):
+    _out(p, "tradeoff")
+    p.add_argument("--quick", action="store_true",
+                   help="smaller images (128^2), one frame per setting (about a minute)")
+
+
 def _grade(p):
     p.add_argument("submissions", type=Path, metavar="SUBMISSIONS_DIR",
                    help="folder with one sub-folder or .zip per student")
@@ -170,6 +176,8 @@ COMMANDS: dict[str, Command] = {
                        "autograder.authoring.figures:main", _figures),
     "render": Command("render the chapter's reference images",
                       "autograder.authoring.renders:main", _render),
+    "tradeoff": Command("measure speed against accuracy (exact ground truth): CSV, Markdown "
+                        "table, Pareto figure", "autograder.authoring.tradeoff:main", _tradeoff),
     "grade": Command("grade a folder of submissions", "autograder.grading.grade:main", _grade),
     "check": Command("run the public checks on your own code",
                      "autograder.grading.check:main", _check),
