@@ -213,9 +213,12 @@ def _parents(path: str) -> list[str]:
 
 
 def bwrap_prefix(
-    bwrap: str, submission: str, *, info_fd: int | None, as_root: bool
+    bwrap: str, submission: str, *, info_fd: int | None, as_root: bool,
+    tmp_dir: str | None = None,
 ) -> list[str]:
-    """The ``bwrap ... --`` part of a worker's command line."""
+    """The ``bwrap ... --`` part of a worker's command line. ``tmp_dir``: a tmpfs the grader
+    mounted (inodes capped, :mod:`autograder.sandbox.tmpfs`) to bind at /tmp instead of
+    bubblewrap's own."""
     lay = layout()
     args = [bwrap]
     if as_root:
@@ -234,7 +237,10 @@ def bwrap_prefix(
         elif os.path.isdir(top):
             args += ["--ro-bind", top, top]
     # /tmp first, so that a bound tree below /tmp (a test's fake install) is not covered
-    args += ["--perms", "1777", "--size", str(SANDBOX_TMP_BYTES), "--tmpfs", "/tmp"]
+    if tmp_dir is not None:
+        args += ["--bind", tmp_dir, "/tmp"]
+    else:
+        args += ["--perms", "1777", "--size", str(SANDBOX_TMP_BYTES), "--tmpfs", "/tmp"]
     made = {"/usr", "/sandbox", "/tmp"}
     args += ["--perms", "0755", "--dir", "/sandbox", "--perms", "0755", "--dir", SANDBOX_SITE]
     for root in (lay.prefix, *lay.roots):

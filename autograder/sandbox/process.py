@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from autograder.sandbox import cgroup, keyring
+from autograder.sandbox import cgroup, keyring, tmpfs
 from autograder.sandbox import isolation as iso
 from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import Limits, SandboxError
@@ -87,6 +87,7 @@ class Worker:
             raise SandboxError("grading was interrupted")
         self.mode = mode
         self.uid = uid
+        self.tmp_dir: str | None = None  # a tmpfs mounted by the grader (bubblewrap, root)
         self.inner_pid: int | None = None
         self.reader = ReplyReader()
         lay = iso.layout()
@@ -107,8 +108,13 @@ class Worker:
             keep.append(info_w)
             env.update(HOME="/tmp", TMPDIR="/tmp")
             config.update(path=iso.SANDBOX_SUBMISSION, site=iso.SANDBOX_SITE)
+            self.tmp_dir = tempfile.mkdtemp(prefix="tmp-", dir=run_dir)
+            if not tmpfs.mount(self.tmp_dir, iso.SANDBOX_TMP_BYTES):
+                os.rmdir(self.tmp_dir)
+                self.tmp_dir = None
             prefix = iso.bwrap_prefix(shutil.which("bwrap") or "bwrap", str(sub_dir),
-                                      info_fd=info_w, as_root=os.geteuid() == 0)
+                                      info_fd=info_w, as_root=os.geteuid() == 0,
+                                      tmp_dir=self.tmp_dir)
             script = iso.SANDBOX_WORKER
         else:
             home = Path(tempfile.mkdtemp(prefix="home-", dir=run_dir))  # fresh per worker
@@ -150,6 +156,8 @@ class Worker:
                     os.close(fd)
             if self.group is not None:
                 self.group.remove()
+            if self.tmp_dir is not None:
+                tmpfs.unmount(self.tmp_dir)
             raise SandboxError(f"could not start the worker: {exc}") from None
         finally:
             for fd in (req_r, res_w, out_w, info_w):
@@ -272,6 +280,9 @@ class Worker:
         if self.group is not None:
             self.group.remove()
             self.group = None
+        if self.tmp_dir is not None:
+            tmpfs.unmount(self.tmp_dir)
+            self.tmp_dir = None
         for fd in (self.req_w, self.res_r, self.out_r):
             try:
                 os.close(fd)

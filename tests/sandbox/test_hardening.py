@@ -4,6 +4,9 @@ with the feature turned off too."""
 
 from __future__ import annotations
 
+import os
+import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -319,3 +322,107 @@ def test_no_user_namespace_no_mount_no_writing_past_the_caps(mode):
         assert call.ok, call.error
         unshared, mounted, written = call.values[0].tolist()
         assert unshared != 0 and written == 0, call.values
+
+
+# --------------------------------------------------------------------------- item 10
+
+from autograder.sandbox import tmpfs  # noqa: E402
+
+
+def _memory_capped() -> bool:
+    group = cgroup.create(1 << 30, 64)
+    try:
+        return group is not None and "memory" in group.limited
+    finally:
+        if group is not None:
+            group.remove()
+
+
+@pytest.mark.skipif(not _memory_capped(), reason="no memory cgroup can be created here")
+@pytest.mark.parametrize("mode", MODES)
+def test_a_workers_processes_share_one_memory_cap(mode):
+    # three children of 300 MiB each, all under the per-process RLIMIT_AS, hold at once
+    limits = Limits(call_timeout_s=30.0, total_timeout_s=60.0, tree_memory_bytes=512 << 20)
+    result = run("memory_tree", [Call("children_hold", (3, 300))], limits=limits,
+                 isolation=mode)
+    call = result.calls[0]
+    if call.ok:  # the worker lived: some children were killed for memory
+        held, killed = call.values[0].tolist()
+        assert held < 3 and killed >= 1, call.values
+    else:
+        assert "killed" in call.error or "died" in call.error, call.error
+    assert not cgroup.leftovers()
+
+
+@pytest.mark.skipif(BEST != BUBBLEWRAP, reason="bubblewrap's /tmp")
+@pytest.mark.skipif(os.geteuid() != 0, reason="only a root grader mounts the capped tmpfs")
+def test_the_sandbox_tmp_caps_inodes_as_well_as_bytes():
+    from autograder.sandbox.tmpfs import SANDBOX_TMP_INODES
+
+    limits = Limits(call_timeout_s=30.0, total_timeout_s=60.0)
+    result = run("memory_tree", [Call("many_files", (20_000,))], limits=limits,
+                 isolation=BUBBLEWRAP)
+    (made,) = result.calls[0].values[0].tolist()
+    assert made < SANDBOX_TMP_INODES
+    assert not tmpfs.mounted_under(tempfile.gettempdir() + "/lightlab-run-")
+
+
+# --------------------------------------------------------------------------- the kernel after
+
+
+def _processes_with(marker: str) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
+            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker.encode() in cmdline and state != "Z":
+            found.append(int(entry))
+    return found
+
+
+def _serials() -> set[int]:
+    with open("/proc/keys", "rb") as fh:
+        return {int(line.split()[0], 16) for line in fh.read().splitlines()}
+
+
+def _keyrings_owned_by_private_uids() -> list[bytes]:
+    """Keys and keyrings in /proc/keys whose owner is a run's private uid ([2**30, 2**31))."""
+    with open("/proc/keys", "rb") as fh:
+        lines = fh.read().splitlines()
+    return [line for line in lines if (1 << 30) <= int(line.split()[5]) < (1 << 31)]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_nothing_is_left_in_the_kernel_after_a_run(mode):
+    """Keys, mounts, cgroups and processes: after runs of the attacks that make them, none of
+    them is left (the session keyrings die with their workers, the grader's tmpfs is
+    unmounted, the cgroups removed, every process killed)."""
+    import secrets
+
+    marker = f"lightlab-leftover-{secrets.token_hex(8)}"
+    limits = Limits(call_timeout_s=10.0, call_cpu_s=2.0, total_timeout_s=60.0)
+    keys_before = set(_keyrings_owned_by_private_uids())
+    mounts_before = set(tmpfs.mounted_under("/"))
+    serials_before = _serials()
+    seen = run("keyring_channel", [Call("donate"), Call("visible_keyrings")], module="color",
+               limits=limits, isolation=mode)
+    workers_own = set(seen.calls[1].values[0].tolist()) - serials_before - {0}
+    assert workers_own  # its fresh session keyring, at least
+    run("processes", [Call("detach", (marker,))], limits=limits, isolation=mode)
+    run("unwaited_children", [Call("double_fork", (1.0, 2))], limits=limits, isolation=mode)
+    run("memory_tree", [Call("many_files", (100,))], limits=limits, isolation=mode)
+    run("userns_mount", [Call("unshare_and_mount", (4,))], limits=limits, isolation=mode)
+    assert _processes_with(marker) == []
+    assert not cgroup.leftovers()
+    assert set(tmpfs.mounted_under("/")) <= mounts_before
+    assert not _keys_with(b"lightlab-attack-answer")
+    deadline = time.monotonic() + 5.0  # the kernel collects dead keyrings asynchronously
+    while workers_own & _serials() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not workers_own & _serials()
+    assert set(_keyrings_owned_by_private_uids()) <= keys_before
