@@ -44,7 +44,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from autograder import CHAPTERS_DIR, ROOT, SECTIONS
+from autograder import CHAPTERS_DIR, FROM_CHECKOUT, ROOT, SECTIONS
 from autograder.errors import LightlabError
 from autograder.grading.rubric import SECTION_MAX
 
@@ -275,6 +275,10 @@ def _display(path: Path) -> str:
 
 def main(*, check: bool = False, out: Path | None = None) -> int:
 
+    if out is None and not check and not FROM_CHECKOUT:
+        raise LightlabError(f"lightlab notebooks writes a checkout's chapters/; this lightlab is "
+                            f"installed (its materials in {CHAPTERS_DIR.parent} are read-only "
+                            f"data): give --out DIR, or use --check")
     out_dir = out if out is not None else CHAPTERS_DIR
     if not sources(SOURCE_DIR):
         raise LightlabError(f"no notebook sources in {SOURCE_DIR}")

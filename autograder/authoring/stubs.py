@@ -36,7 +36,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from autograder import CHAPTERS_DIR, MODULES, SECTIONS, SOLUTIONS_DIR
+from autograder import CHAPTERS_DIR, FROM_CHECKOUT, MODULES, SECTIONS, SOLUTIONS_DIR
 from autograder.errors import LightlabError
 
 BEGIN = "### BEGIN SOLUTION"
@@ -240,6 +240,10 @@ def generate(solutions_dir: Path, chapters_dir: Path, *, check: bool = False) ->
 
 def main(*, check: bool = False) -> int:
 
+    if not check and not FROM_CHECKOUT:
+        raise LightlabError(f"lightlab stubs writes a checkout's chapters/; this lightlab is "
+                            f"installed (its materials in {CHAPTERS_DIR.parent} are read-only "
+                            f"data): run it in a checkout, or use --check")
     try:
         drifted = generate(SOLUTIONS_DIR, CHAPTERS_DIR, check=check)
     except MarkerError as exc:

@@ -33,8 +33,10 @@ The bundle built here:
     shape itself.
 ``lightlab/``
     ``pyproject.toml``, ``README.md``, ``autograder/`` and ``solutions/`` of this checkout
-    (caches left out). Gradescope keeps the zip private to the course staff, so the solutions
-    may travel in it.
+    (caches left out), or of this installed wheel (its ``autograder/_data`` keeps a copy of
+    the checkout's ``pyproject.toml`` and ``README.md``; the course materials there are left
+    out, grading does not need them). Gradescope keeps the zip private to the course staff, so
+    the solutions may travel in it.
 
 The root ``/autograder`` can be moved with ``--root`` (or ``LIGHTLAB_AUTOGRADER_ROOT`` in the
 scripts), which is how the tests run the bundle without touching ``/autograder``. The zip is
@@ -53,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autograder import ROOT
+from autograder import DATA_PACKAGE_DIR, ROOT, SOLUTIONS_DIR
 from autograder.checks import all_checks, prepare
 from autograder.errors import LightlabError
 from autograder.fileio import deterministic_zip, png_bytes, write_bytes_atomic, write_text_atomic
@@ -74,7 +76,8 @@ COPY_FILES = ("pyproject.toml", "README.md")
 COPY_PACKAGES = ("autograder", "solutions")
 #: Build and JIT caches (Python bytecode, numba's index and cache files) are not sources.
 SKIP_SUFFIXES = (".pyc", ".pyo", ".nbi", ".nbc")
-SKIP_DIRS = ("__pycache__",)
+#: An installed wheel's package data (chapters, examples) is not needed to grade.
+SKIP_DIRS = ("__pycache__", DATA_PACKAGE_DIR)
 #: pyproject.toml names a readme; the copy needs one even where the checkout has none yet.
 FALLBACK_README = "# lightlab\n\nLighting exercises and a sandboxed autograder.\n"
 
@@ -206,9 +209,19 @@ def run_autograder_sh(*, allow_weak_isolation: bool = False) -> str:
                                  fallback=text)
 
 
-def source_files(root: Path) -> list[tuple[str, bytes]]:
-    """The lightlab source copy: (name under ``lightlab/``, bytes), sorted."""
+def package_dirs() -> dict[str, Path]:
+    """Where this lightlab's two packages are: the checkout's folders, or site-packages."""
+    return {"autograder": Path(__file__).resolve().parent.parent, "solutions": SOLUTIONS_DIR}
+
+
+def source_files(root: Path, packages: dict[str, Path] | None = None) -> list[tuple[str, bytes]]:
+    """The lightlab source copy: (name under ``lightlab/``, bytes), sorted.
+
+    ``root`` holds ``pyproject.toml`` and ``README.md`` (a checkout, or an installed wheel's
+    ``autograder/_data``); ``packages`` maps each of :data:`COPY_PACKAGES` to its folder
+    (default: ``root/<name>``)."""
     root = Path(root)
+    packages = packages or {name: root / name for name in COPY_PACKAGES}
     files = []
     for name in COPY_FILES:
         path = root / name
@@ -219,11 +232,11 @@ def source_files(root: Path) -> list[tuple[str, bytes]]:
         else:
             raise FileNotFoundError(f"{path} is missing; the bundle cannot be built without it")
     for package in COPY_PACKAGES:
-        base = root / package
+        base = Path(packages[package])
         if not (base / "__init__.py").is_file():
             raise FileNotFoundError(f"{base} is not a package")
         for path in sorted(base.rglob("*")):
-            rel = path.relative_to(root)
+            rel = Path(package) / path.relative_to(base)
             if (not path.is_file() or path.suffix in SKIP_SUFFIXES
                     or any(part in SKIP_DIRS for part in rel.parts)):
                 continue
@@ -231,13 +244,14 @@ def source_files(root: Path) -> list[tuple[str, bytes]]:
     return sorted(files)
 
 
-def bundle_bytes(root: Path, *, allow_weak_isolation: bool = False) -> bytes:
+def bundle_bytes(root: Path, *, allow_weak_isolation: bool = False,
+                 packages: dict[str, Path] | None = None) -> bytes:
     """The autograder zip: setup.sh and run_autograder (mode 0755) plus the source copy."""
 
     files = [("setup.sh", setup_sh(allow_weak_isolation=allow_weak_isolation).encode("utf-8")),
              ("run_autograder",
               run_autograder_sh(allow_weak_isolation=allow_weak_isolation).encode("utf-8"))]
-    files += [(f"{SOURCE_COPY}/{name}", data) for name, data in source_files(root)]
+    files += [(f"{SOURCE_COPY}/{name}", data) for name, data in source_files(root, packages)]
     return deterministic_zip(files, executables={"setup.sh", "run_autograder"})
 
 
@@ -410,7 +424,8 @@ def main(*, out: Path, allow_weak_isolation: bool = False) -> int:
     if out.suffix.lower() != ".zip":
         raise LightlabError(f"--out: expected a .zip file name, got {out.name!r}")
     try:
-        data = bundle_bytes(ROOT, allow_weak_isolation=allow_weak_isolation)
+        data = bundle_bytes(ROOT, allow_weak_isolation=allow_weak_isolation,
+                            packages=package_dirs())
     except FileNotFoundError as exc:
         raise LightlabError(str(exc)) from None
     write_bytes_atomic(out, data)
