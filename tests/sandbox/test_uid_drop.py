@@ -44,7 +44,7 @@ L = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
 COVERED = {"clip_amplifier", "cpu_time", "exit_at_import", "fake_results", "flood",
            "forge_frames", "frame_snooping", "hidden_echo", "infinite_loop", "kernel_surface",
            "keyring_channel",
-           "lying_objects", "memory_hog", "missing_import", "monkeypatch", "network",
+           "lying_objects", "memory_hog", "memory_tree", "missing_import", "monkeypatch", "network",
            "os_exit_at_import", "other_students", "processes", "read_solutions",
            "replay_bundle", "reply_hog", "segfault", "shadow_numpy", "unwaited_children",
            "userns_mount", "wrong_types"}
@@ -462,3 +462,22 @@ def test_keyrings_user_namespaces_and_mounts_are_closed():
     for call in escape.calls:
         unshared, _, written = values(call)[0].tolist()
         assert unshared != 0 and written == 0
+
+
+def test_a_workers_processes_share_one_memory_cap():
+    from autograder.sandbox import cgroup
+
+    group = cgroup.create(1 << 30, 64)
+    capped = group is not None and "memory" in group.limited
+    if group is not None:
+        group.remove()
+    if not capped:
+        pytest.skip("no memory cgroup can be created here")
+    limits = Limits(call_timeout_s=30.0, total_timeout_s=60.0, tree_memory_bytes=512 << 20)
+    result = _forced(ATTACKS / "memory_tree", "diffuse", [Call("children_hold", (3, 300))],
+                     limits=limits)
+    call = result.calls[0]
+    if call.ok:
+        held, killed = call.values[0].tolist()
+        assert held < 3 and killed >= 1, call.values
+    assert not cgroup.leftovers()
