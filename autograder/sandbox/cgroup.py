@@ -11,6 +11,7 @@ parts, and the runner falls back to sampling the process tree from /proc.
 
 from __future__ import annotations
 
+import functools
 import os
 import secrets
 import signal
@@ -154,11 +155,39 @@ class Group:
                     time.sleep(0.01)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@functools.lru_cache(maxsize=1)
+def sweep_stale() -> int:
+    """Remove groups left by graders that are gone (killed with ``kill -9``): their name
+    carries the grader's pid. Once per process; returns how many were removed."""
+    removed = 0
+    for mount, _, _ in _mounts():
+        for current, dirs, _ in os.walk(mount):
+            for name in [d for d in dirs if d.startswith(PREFIX)]:
+                pid = name[len(PREFIX):].split("-", 1)[0]
+                if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+                    directory = os.path.join(current, name)
+                    Group(v2=directory).remove()
+                    removed += not os.path.exists(directory)
+            dirs[:] = [d for d in dirs if not d.startswith(PREFIX)]
+    return removed
+
+
 def create(memory_bytes: int, max_procs: int) -> Group | None:
     """A fresh group for one worker, capped at ``memory_bytes`` and ``max_procs`` where the
     controllers allow; None where no cgroup can be created here."""
     if not ENABLED:
         return None
+    sweep_stale()
     name = f"{PREFIX}{os.getpid()}-{secrets.token_hex(6)}"
     own = _own_paths()
     group = Group()

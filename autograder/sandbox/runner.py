@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from autograder.sandbox import isolation as iso
+from autograder.sandbox import tmpfs
 from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import (
     _MODULE_NAME,
@@ -274,7 +275,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
 
     run = Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s
-    run_dir = Path(tempfile.mkdtemp(prefix="lightlab-run-"))
+    run_dir = Path(tempfile.mkdtemp(prefix=f"{tmpfs.RUN_PREFIX}{os.getpid()}-"))
     uid = None
     try:
         sub_dir = run_dir / "submission"

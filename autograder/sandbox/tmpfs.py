@@ -14,7 +14,11 @@ import ctypes
 import ctypes.util
 import functools
 import os
+import tempfile
 
+#: Run folders are ``<tmp>/lightlab-run-<grader pid>-*``: a later grader unmounts what one
+#: that was killed left there (:func:`sweep_stale`).
+RUN_PREFIX = "lightlab-run-"
 #: Inodes (files, folders, links) the sandbox's /tmp may hold: far above scratch use.
 SANDBOX_TMP_INODES = 4096
 MNT_DETACH = 2
@@ -34,6 +38,7 @@ def mount(path: str, size_bytes: int, inodes: int = SANDBOX_TMP_INODES) -> bool:
     may not mount (not root, or in a container that forbids it)."""
     if os.geteuid() != 0:
         return False
+    sweep_stale()
     options = f"size={size_bytes},nr_inodes={inodes},mode=1777".encode()
     return _libc().mount(b"lightlab-tmp", path.encode(), b"tmpfs", 0, options) == 0
 
@@ -52,3 +57,27 @@ def mounted_under(prefix: str) -> list[str]:
             if point.startswith(prefix):
                 found.append(point)
     return found
+
+
+@functools.lru_cache(maxsize=1)
+def sweep_stale() -> int:
+    """Unmount the workers' tmpfs left by graders that are gone (``kill -9``), found by the
+    grader pid in their run folder's name. Once per process; returns how many."""
+    if os.geteuid() != 0:
+        return 0
+    base = os.path.join(tempfile.gettempdir(), RUN_PREFIX)
+    removed = 0
+    for point in mounted_under(base):
+        pid = point[len(base):].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue  # that grader still runs
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        unmount(point)
+        removed += 1
+    return removed

@@ -426,3 +426,37 @@ def test_nothing_is_left_in_the_kernel_after_a_run(mode):
         time.sleep(0.05)
     assert not workers_own & _serials()
     assert set(_keyrings_owned_by_private_uids()) <= keys_before
+
+
+@needs_cgroup
+def test_groups_of_a_grader_that_was_killed_are_swept():
+    import subprocess
+    import sys
+
+    code = ("from autograder.sandbox import cgroup; import os; g = cgroup.create(1 << 30, 8); "
+            "print(g.v2, flush=True); os.kill(os.getpid(), 9)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ}, timeout=60)
+    left = done.stdout.strip()
+    assert left and os.path.isdir(left), done
+    cgroup.sweep_stale.cache_clear()
+    assert cgroup.sweep_stale() >= 1 and not os.path.exists(left)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="only a root grader mounts the capped tmpfs")
+def test_tmpfs_of_a_grader_that_was_killed_is_unmounted():
+    import subprocess
+    import sys
+
+    code = ("import os, tempfile; from autograder.sandbox import tmpfs; "
+            "d = tempfile.mkdtemp(prefix=f'{tmpfs.RUN_PREFIX}{os.getpid()}-'); "
+            "t = os.path.join(d, 'tmp'); os.mkdir(t); assert tmpfs.mount(t, 1 << 20); "
+            "print(t, flush=True); os.kill(os.getpid(), 9)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    left = done.stdout.strip()
+    assert left and tmpfs.mounted_under(left), done
+    tmpfs.sweep_stale.cache_clear()
+    assert tmpfs.sweep_stale() >= 1 and not tmpfs.mounted_under(left)
+    os.rmdir(left)
+    os.rmdir(os.path.dirname(left))
