@@ -298,9 +298,9 @@ def difference_message(what: str, got, exp, bad, inputs: Sequence = (), *, tol=N
     if exp.dtype.kind == "f" or got.dtype.kind == "f":
         g = got.astype(np.float64)
         e = exp.astype(np.float64)
-        with np.errstate(invalid="ignore"):
-            diff = np.where(bad, np.abs(g - e), -1.0)
-        idx = tuple(int(i) for i in np.unravel_index(int(np.nanargmax(diff)), diff.shape)) \
+        with np.errstate(invalid="ignore", over="ignore"):
+            diff = np.where(bad, np.nan_to_num(np.abs(g - e), nan=np.inf), -1.0)
+        idx = tuple(int(i) for i in np.unravel_index(int(np.argmax(diff)), diff.shape)) \
             if diff.ndim else ()
         ge, gg = float(e[idx]), float(g[idx])
         d = digits_to_tell(ge, gg)

@@ -23,6 +23,7 @@ import numpy as np
 from autograder import MODULES
 from autograder.checks.base import Check, More, Outcome
 from autograder.grading import rubric
+from autograder.grading.diagnose import diagnose
 from autograder.sandbox import Limits
 
 
@@ -41,6 +42,10 @@ class CheckResult:
     message: str
     #: name -> srgb8 uint8 images (reference, student, difference) for render checks
     images: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: the named misconception (id, title, explanation, hint), when the diagnosis found one
+    misconception: Mapping | None = None
+    #: what the diagnosis says (the named mistake, or what differs); "" for a full score
+    diagnosis: str = ""
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,15 @@ def _safe(evaluate, results) -> Outcome | More:
     return out
 
 
+def _diagnosis(triples):
+    """The diagnosis of a failing check; it only explains, so values it cannot digest (a
+    student's NaN, odd shapes) give no diagnosis rather than stopping the grade."""
+    try:
+        return diagnose(triples)
+    except Exception:  # noqa: BLE001 - hostile values must never stop the class
+        return None
+
+
 def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                run_module: Callable | None = None) -> SubmissionRun:
     """Grade ``submission_dir`` (a clean flat folder) with ``checks``; never raises for the
@@ -107,6 +121,8 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     cpu_start = time.thread_time()  # the grader's own work on this submission (this thread)
     submission_dir = Path(submission_dir)
     outcomes: dict[str, Outcome] = {}
+    #: check id -> every (call, result, case) it sent, all rounds, for the diagnosis
+    seen: dict[str, list] = {}
     outputs: dict[str, str] = {}
     errors: dict[str, str] = {}
     isolation = "none"
@@ -138,6 +154,8 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                                               f"{errors[module]}")
             continue
         pending = [(c, c.calls, c.plan().evaluate) for c in mchecks]
+        for c in mchecks:
+            seen[c.id] = []
         while pending:
             calls = [call for _, cs, _ in pending for call in cs]
             rr = run_module(submission_dir, module, calls, limits=glimits)
@@ -166,6 +184,9 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                                                   f"values took the grader more than "
                                                   f"{rubric.GRADER_CPU_S:g} s of CPU time")
                     continue
+                first = cs is c.calls
+                cases = c.plan().cases if first and len(c.plan().cases) == len(cs) else ()
+                seen[c.id].extend(zip(cs, part, cases or (None,) * len(cs), strict=True))
                 out = _safe(evaluate, part)
                 if isinstance(out, More):
                     nxt.append((c, tuple(out.calls), out.evaluate))
@@ -176,7 +197,12 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     for c in checks:
         out = outcomes.get(c.id, Outcome(0.0, "not run"))
         frac = float(np.clip(out.fraction, 0.0, 1.0)) if np.isfinite(out.fraction) else 0.0
+        # the diagnosis only explains; it is skipped where the grader's CPU budget is spent
+        found = _diagnosis(seen[c.id]) if frac < 1.0 and seen.get(c.id) and \
+            time.thread_time() - cpu_start <= rubric.GRADER_CPU_S else None
         results.append(CheckResult(c.id, c.section, c.name, c.title, c.public, c.points,
-                                   round(c.points * frac, 4), out.message, dict(out.images)))
+                                   round(c.points * frac, 4), out.message, dict(out.images),
+                                   found.misconception if found else None,
+                                   found.text if found else ""))
     return SubmissionRun(tuple(results), isolation, outputs, errors,
                          time.perf_counter() - start)

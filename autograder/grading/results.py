@@ -70,7 +70,7 @@ def build_results(student: str, run, *, images: dict | None = None,
     for r in run.results:
         per_section_index[r.section] = per_section_index.get(r.section, 0) + 1
         number = f"{SECTION_NUMBER.get(r.section, '?')}.{per_section_index[r.section]}"
-        tests.append({
+        entry = {
             "name": f"{number} {r.title}",
             "number": number,
             "score": r.score,
@@ -79,7 +79,15 @@ def build_results(student: str, run, *, images: dict | None = None,
             "output": r.message,
             "tags": [r.section],
             "visibility": rubric.PUBLIC_VISIBILITY if r.public else rubric.HIDDEN_VISIBILITY,
-        })
+        }
+        diagnosis = getattr(r, "diagnosis", "")
+        if diagnosis:
+            entry["output"] = f"{r.message}\n{diagnosis}"
+        misconception = getattr(r, "misconception", None)
+        if misconception:
+            # Gradescope keeps a test's extra_data; a report or an LMS export counts these
+            entry["extra_data"] = {"misconception": dict(misconception)}
+        tests.append(entry)
     lines = [f"lightlab: {fmt(total)} / {fmt(sum(rubric.SECTION_MAX.values()))} points"]
     lines += [f"  {SECTION_NUMBER[s]} {s}: {fmt(sections[s])} / {fmt(rubric.SECTION_MAX[s])}"
               for s in rubric.SECTION_MAX]

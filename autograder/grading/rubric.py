@@ -216,6 +216,14 @@ CLIP_VERTEX_ATOL = budget() * 3
 #: edge function is evaluated in another order; everything else is determined by the contract.
 FACE_ID_MATCH_FRACTION = 0.998
 
+#: Naming a misconception (autograder.grading.diagnose): the student's outputs "equal" a wrong
+#: version's when they agree to the check's own tolerance, at least the budget of a
+#: condition-100 quantity (1e-4: two catalogued mistakes differ by far more), on at least this
+#: share of the elements of every returned array (all of a small one; a rasterizer may
+#: differ on a few pixel centres that lie within rounding of an edge).
+DIAGNOSIS_TOL = budget(100)
+DIAGNOSIS_MATCH_FRACTION = FACE_ID_MATCH_FRACTION
+
 # --------------------------------------------------------------------------------------------
 # Render-and-compare
 # --------------------------------------------------------------------------------------------
