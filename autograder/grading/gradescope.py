@@ -161,7 +161,12 @@ else
 fi
 if [ ! -s "$RESULTS" ]; then
     case "$status" in
-        124|137) why="the autograder ran out of time ($LIMIT s) before writing its results" ;;
+        124) why="the autograder ran out of time ($LIMIT s) before writing its results" ;;
+        137) if [ "$SECONDS" -ge "$LIMIT" ]; then
+                why="the autograder ran out of time ($LIMIT s) before writing its results"
+            else
+                why="the autograder was killed (out of memory?) before writing its results"
+            fi ;;
         127) why="lightlab is not installed in this autograder image (setup.sh did not finish)" ;;
         *) why="the autograder stopped unexpectedly (exit status $status)" ;;
     esac

@@ -186,7 +186,7 @@ def _fake_venv(root, body):
     python.chmod(0o755)
 
 
-@pytest.mark.parametrize("case", ["not installed", "crash", "timeout"])
+@pytest.mark.parametrize("case", ["not installed", "crash", "killed", "timeout"])
 def test_run_autograder_script_answers_when_lightlab_cannot(bundle, tmp_path, case):
     root = tmp_path / "autograder"
     (root / "source").mkdir(parents=True)
@@ -194,6 +194,8 @@ def test_run_autograder_script_answers_when_lightlab_cannot(bundle, tmp_path, ca
         z.extractall(root / "source")
     if case == "crash":
         _fake_venv(root, "kill -SEGV $$")
+    elif case == "killed":
+        _fake_venv(root, "kill -KILL $$")
     elif case == "timeout":
         _fake_venv(root, "exec sleep 30")
     env = {"PATH": os.environ["PATH"], "LIGHTLAB_AUTOGRADER_ROOT": str(root),
@@ -204,7 +206,7 @@ def test_run_autograder_script_answers_when_lightlab_cannot(bundle, tmp_path, ca
     assert p.returncode == 0, p.stderr
     data = json.loads((root / "results" / "results.json").read_text())
     words = {"not installed": "not installed", "crash": "exit status 139",
-             "timeout": "ran out of time (1 s)"}[case]
+             "killed": "was killed (out of memory?)", "timeout": "ran out of time (1 s)"}[case]
     failed_run(data, words)
 
 
