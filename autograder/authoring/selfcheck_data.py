@@ -28,13 +28,17 @@ NumPy only); :func:`pack_files` returns it under the name ``selfcheck.py``. """
 
 from __future__ import annotations
 
+import ast
 import io
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
-from autograder.checks.base import GRADE, SELFCHECK, tolerance
+from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder.checks.base import GRADE, SELFCHECK, Case, tolerance
+from autograder.sandbox import Call
 from autograder.fileio import deterministic_zip
 
 #: Bumped when the JSON layout changes; the student script refuses a format it does not know.
@@ -124,7 +128,9 @@ def same_inputs(one, other) -> bool:
 
 
 def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
-    """(cases JSON, arrays) of ``checks`` (default: every public check)."""
+    """(cases JSON, arrays) of ``checks`` (default: every public check, plus the pack's own
+    cases for every exercise function; what it cannot compare is listed with the reason)."""
+    own = checks is None
     if checks is None:
         from autograder.checks import public_checks
 
@@ -157,7 +163,208 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                             "reason": f"{left_out} of {len(plan_cases)} cases are judged by "
                                       f"properties only the grader tests, or are main "
                                       f"cases on inputs the grader sends"})
-    return {"format": FORMAT, "cases": cases, "skipped": skipped}, arrays
+    if own:
+        cases += _own_entries(arrays)
+        covered = {c["function"] for c in cases}
+        for function, section in exercise_functions().items():
+            if function not in covered:
+                reason = NOT_HERE.get(function)
+                if reason is None:
+                    raise PackError(f"{function}: no self-check case and no reason why")
+                skipped.append({"section": section, "check": function, "title": function,
+                                "reason": reason})
+    return {"format": FORMAT, "cases": cases, "skipped": skipped,
+            "depends": dependencies() if own else {}}, arrays
+
+
+# --------------------------------------------------------------------------- own cases
+
+#: Exercise functions the self-check cannot judge by comparing with one stored answer, and
+#: why (the student script lists them, so a student knows what is still unchecked).
+NOT_HERE = {
+    "orient_outward": "judged by properties (consistent windings, normals pointing out): "
+                      "every correct orientation passes, so no single answer can be stored",
+    "clip_near": "the pieces of a clipped triangle may come in any order and be split in "
+                 "several ways: judged by the area and the side of the plane they cover",
+    "rasterize": "judged on whole images (coverage, cracks, overdraw, depth): draw the 7.6 "
+                 "notebook's pictures",
+}
+#: Seed of the self-check's own inputs (not the grader's, not the public checks' draw).
+OWN_SEED = 0x5E1F_0C4E
+
+
+def _units(rng, shape, toward=None):
+    v = rng.normal(size=(*shape, 3))
+    if toward is not None:
+        v = v + 2.0 * np.asarray(toward, dtype=float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _mesh():
+    """An irregular closed octahedron, counter-clockwise seen from outside."""
+    v = np.array([[1.1, 0, 0], [-0.9, 0, 0], [0, 1.2, 0], [0, -0.8, 0], [0, 0, 1.3],
+                  [0, 0, -0.7]])
+    f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5],
+                  [3, 1, 5], [0, 3, 5]])
+    return v, f
+
+
+def own_cases() -> list[tuple]:
+    """The self-check's own cases, one or more for every exercise function it can compare:
+    ``(section, function, label, args, kwargs, index, kind, condition)``. Their inputs are
+    drawn here (:data:`OWN_SEED`), so no grader input is among them."""
+    rng = np.random.default_rng(OWN_SEED)
+    n = _units(rng, (6,))
+    l = _units(rng, (6,), toward=n[0] * 0 + (0, 0, 1))
+    n = _units(rng, (6,), toward=(0, 0, 1))
+    v = _units(rng, (6,), toward=(0, 0.3, 1))
+    verts, faces = _mesh()
+    clip = np.column_stack([rng.uniform(-2, 2, (5, 3)), rng.uniform(0.5, 3, 5)])
+    ndc = rng.uniform(-1, 1, (5, 3))
+    bary = rng.uniform(0.05, 1, (4, 3))
+    bary /= bary.sum(axis=-1, keepdims=True)
+    cases = [
+        ("color", "scale_rgb", "scale_rgb on (4, 3) colours, k = 1.5",
+         (rng.integers(0, 256, (4, 3)), 1.5), {}, 0, "iu", 1.0),
+        ("color", "srgb_to_linear", "srgb_to_linear on (6, 3), both sides of the knee",
+         (np.concatenate([rng.uniform(0, 0.04, (2, 3)), rng.uniform(0.05, 1, (4, 3))]),),
+         {}, 0, "f", 2.4),
+        ("color", "linear_to_srgb", "linear_to_srgb on (6, 3), both sides of the knee",
+         (np.concatenate([rng.uniform(0, 0.003, (2, 3)), rng.uniform(0.01, 1, (4, 3))]),),
+         {}, 0, "f", 2.4),
+        ("color", "encode_srgb8", "encode_srgb8 on (5, 3), some values outside [0, 1]",
+         (rng.uniform(-0.2, 1.3, (5, 3)),), {}, 0, "iu", 1.0),
+        ("color", "decode_srgb8", "decode_srgb8 of all 256 codes",
+         (np.arange(256, dtype=np.uint8).reshape(-1, 1).repeat(3, axis=1),), {}, 0, "f", 2.4),
+        ("color", "luminance", "luminance on (4, 3)", (rng.uniform(0, 2, (4, 3)),), {}, 0,
+         "f", 1.0),
+        ("color", "brighten", "brighten on (4, 3) colours, k = 1.7",
+         (rng.integers(0, 256, (4, 3)), 1.7), {}, 0, "iu", 1.0),
+        ("normals", "triangle_normal", "triangle_normal of the self-check's octahedron",
+         (verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]), {}, 0, "f", 4.0),
+        ("normals", "face_normals", "face_normals of the self-check's octahedron",
+         (verts, faces), {}, 0, "f", 4.0),
+        ("normals", "vertex_normals", "vertex_normals of the self-check's octahedron",
+         (verts, faces), {}, 0, "f", 4.0),
+        ("diffuse", "normalize", "normalize on (6, 3)", (rng.normal(size=(6, 3)) * 3,), {}, 0,
+         "f", 1.0),
+        ("diffuse", "directional_light_vector", "directional_light_vector for (4, 3) points",
+         (rng.normal(size=3), rng.normal(size=(4, 3))), {}, 0, "f", 1.0),
+        ("diffuse", "point_light_vector", "point_light_vector for (4, 3) points",
+         (np.array([1.0, 2.0, 3.0]), rng.normal(size=(4, 3))), {}, 0, "f", 4.0),
+        ("diffuse", "lambert", "lambert on (6, 3)", (n, l), {}, 0, "f", 1.0),
+        ("diffuse", "spot_light_factor", "spot_light_factor across the cones 20-30 degrees",
+         (-_units(rng, (8,), toward=(0, 0, -2)), np.array([0.0, 0.0, -1.0]), 20.0, 30.0),
+         {}, 0, "f", 20.0),
+        ("specular", "reflect", "reflect on (6, 3)", (l, n), {}, 0, "f", 2.0),
+        ("specular", "phong", "phong on (6, 3), shininess 10", (n, l, v, 10.0), {}, 0, "f",
+         10.0),
+        ("specular", "half_vector", "half_vector on (6, 3)", (l, v), {}, 0, "f", 4.0),
+        ("specular", "blinn_phong", "blinn_phong on (6, 3), shininess 10", (n, l, v, 10.0),
+         {}, 0, "f", 10.0),
+        ("specular", "highlight_angle", "highlight_angle at shininess 3 and 25",
+         (np.array([3.0, 25.0]),), {}, 0, "f", 4.0),
+        ("specular", "shade", "shade with the Phong model, shininess 16", (n, l, v),
+         {"albedo": np.array([0.8, 0.3, 0.2]), "ambient": 0.1, "shininess": 16.0,
+          "model": "phong"}, 0, "f", 16.0),
+        ("specular", "shade", "shade with the Blinn-Phong model, shininess 16", (n, l, v),
+         {"albedo": np.array([0.2, 0.5, 0.8]), "ks": 0.5, "shininess": 16.0,
+          "model": "blinn"}, 0, "f", 16.0),
+        ("cel", "outline_mask", "outline_mask on (6, 3)", (n, v), {"width": 0.35}, 0, "b",
+         1.0),
+        ("cel", "tone_index", "tone_index on 7 intensities, 4 tones",
+         (np.array([-0.3, 0.1, 0.3, 0.6, 0.8, 1.0, 1.4]), 4), {}, 0, "iu", 1.0),
+        ("cel", "cel_shade", "cel_shade on (6, 3), three tones", (n, l, v),
+         {"albedo": np.array([0.9, 0.4, 0.1]), "width": 0.1}, 0, "f", 1.0),
+        ("pipeline", "look_at", "look_at from (2, 3, 5)",
+         (np.array([2.0, 3.0, 5.0]), np.array([0.0, 0.5, 0.0]), np.array([0.0, 1.0, 0.0])),
+         {}, 0, "f", 10.0),
+        ("pipeline", "perspective", "perspective(50, 1.5, 0.2, 80)", (50.0, 1.5, 0.2, 80.0),
+         {}, 0, "f", 10.0),
+        ("pipeline", "perspective_divide", "perspective_divide: NDC of (5, 4) clip points",
+         (clip,), {}, 0, "f", 4.0),
+        ("pipeline", "perspective_divide", "perspective_divide: the w it returns",
+         (clip,), {}, 1, "f", 1.0),
+        ("pipeline", "viewport", "viewport: pixel x, y of (5, 3) NDC points at 64 x 48",
+         (ndc, 64, 48), {}, 0, "f", 64.0),
+        ("pipeline", "viewport", "viewport: depth of (5, 3) NDC points", (ndc, 64, 48), {}, 1,
+         "f", 4.0),
+        ("pipeline", "edge_function", "edge_function on (5, 2) points",
+         (np.array([1.0, 2.0]), np.array([6.0, 3.5]), rng.uniform(0, 8, (5, 2))), {}, 0, "f",
+         16.0),
+        ("pipeline", "perspective_correct", "perspective_correct on (4, 3) weights",
+         (bary, rng.uniform(0.5, 4, (4, 3))), {}, 0, "f", 8.0),
+    ]
+    eye, target, up = np.array([1.5, 1.0, 4.0]), np.zeros(3), np.array([0.0, 1.0, 0.0])
+    from solutions import pipeline as ref
+
+    mvp = ref.perspective(40.0, 64 / 48, 0.5, 20.0) @ ref.look_at(eye, target, up)
+    points = rng.uniform(-1, 1, (5, 3))
+    for index, what in ((0, "pixel x, y (y down, centres at + 0.5)"), (1, "depth in [0, 1]"),
+                        (2, "clip w")):
+        cases.append(("pipeline", "project", f"project: {what} at 64 x 48", (points, mvp, 64, 48),
+                      {}, index, "f", 64.0 if index == 0 else 8.0))
+    return cases
+
+
+def exercise_functions(chapters_dir: Path = CHAPTERS_DIR) -> dict[str, str]:
+    """``function -> section`` of every function a student writes: those whose stub in
+    ``chapters/`` still raises NotImplementedError."""
+    out = {}
+    for section in MODULES:
+        tree = ast.parse((Path(chapters_dir) / f"{section}.py").read_text())
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and any(
+                    isinstance(x, ast.Raise) and "NotImplementedError" in ast.unparse(x)
+                    for x in ast.walk(node)):
+                out[node.name] = section
+    return out
+
+
+def dependencies(solutions_dir: Path = SOLUTIONS_DIR,
+                 chapters_dir: Path = CHAPTERS_DIR) -> dict[str, list[str]]:
+    """``function -> the exercise functions it relies on`` (directly or through others), read
+    from the reference's source: ``brighten`` relies on the sRGB curves it calls, so a wrong
+    curve is named as the reason ``brighten`` is wrong."""
+    exercises = exercise_functions(chapters_dir)
+    direct: dict[str, set[str]] = {}
+    for section in MODULES:
+        tree = ast.parse((Path(solutions_dir) / f"{section}.py").read_text())
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and node.name in exercises:
+                called = {c.func.id if isinstance(c.func, ast.Name) else c.func.attr
+                          for c in ast.walk(node) if isinstance(c, ast.Call)
+                          and isinstance(c.func, (ast.Name, ast.Attribute))}
+                direct[node.name] = {f for f in called if f in exercises and f != node.name}
+    closed: dict[str, list[str]] = {}
+
+    def reach(name, seen):
+        for dep in direct.get(name, ()):
+            if dep not in seen:
+                seen.add(dep)
+                reach(dep, seen)
+        return seen
+
+    for name in exercises:
+        closed[name] = sorted(reach(name, set()) - {name})
+    return closed
+
+
+def _own_entries(arrays: dict) -> list[dict]:
+    import importlib
+
+    entries = []
+    for number, (section, function, label, args, kwargs, index, kind, condition) in enumerate(
+            own_cases()):
+        reference = getattr(importlib.import_module(f"solutions.{section}"), function)
+        result = reference(*args, **kwargs)
+        expected = result[index] if isinstance(result, tuple) else result
+        check = SimpleNamespace(section=section, name=f"own.{function}",
+                                title=f"{function}: the self-check's own inputs")
+        case = Case(label, Call(function, args, kwargs), expected=np.asarray(expected),
+                    index=index, kind=kind, condition=condition, principal=True)
+        entries.append(_case_entry(check, number, case, arrays))
+    return entries
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:

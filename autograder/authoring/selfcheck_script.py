@@ -6,16 +6,20 @@ Run it in this folder (it needs only Python and NumPy):
     python selfcheck.py --section diffuse    only diffuse.py (may be repeated)
 
 It imports your modules (``color.py`` ... ``pipeline.py``) from the folder it lives in, calls
-your functions on the inputs of the public checks and compares what they return with the
-expected values stored next to it (``selfcheck_cases.json`` and ``selfcheck_data.npz``), with
-the grader's tolerances. Each case is reported as passed, still a stub (your function still
-raises NotImplementedError) or wrong, with what was expected and what came back.
+each function you write on the inputs of the public checks and on inputs of its own, and
+compares what they return with the expected values stored next to it
+(``selfcheck_cases.json`` and ``selfcheck_data.npz``), with the grader's tolerances. Each case
+is reported as passed, stub (your function still raises NotImplementedError), wrong (with what
+was expected and what came back) or error (the module cannot be imported). Functions are
+checked after the functions they rely on, and a wrong function whose helpers are wrong is
+named with them under "what to fix first" (``brighten`` is wrong because ``linear_to_srgb``
+is).
 
-Exit status: 0 when every function you have written passes (stubs are fine), 1 when a case
-fails or a module cannot be imported, 2 for a wrong command line or missing data files.
+Exit status: 0 when every case passed, 1 otherwise (a stub, a wrong value or a module that
+cannot be imported), 2 for a wrong command line or missing data files.
 
-The public checks are a subset of the grade: the grader runs more cases, and renders whole
-scenes with your code (those render checks are listed at the end, not run here).
+The grader runs more cases, and renders whole scenes with your code; what cannot be checked
+here is listed at the end, with the reason.
 """
 
 from __future__ import annotations
@@ -221,8 +225,18 @@ def main(argv=None) -> int:
     sys.dont_write_bytecode = True  # leave no __pycache__ in your folder
     sys.path.insert(0, str(HERE))
     totals = {"passed": 0, "wrong": 0, "stub": 0, "error": 0}
+    depends = spec.get("depends", {})
+    verdict = {}  # function -> its worst status: error > stub > wrong > passed
+    worst = {"passed": 0, "wrong": 1, "stub": 2, "error": 3}
+
+    def note(function, status):
+        if worst[status] > worst[verdict.get(function, "passed")] or function not in verdict:
+            verdict[function] = status
+
     for section in sections:
-        cases = [c for c in spec["cases"] if c["section"] == section]
+        # the functions a function relies on are checked (and reported) before it
+        cases = sorted((c for c in spec["cases"] if c["section"] == section),
+                       key=lambda c: len(depends.get(c["function"], ())))
         if not cases:
             continue
         print(f"\n{section}.py")
@@ -230,6 +244,8 @@ def main(argv=None) -> int:
         if module is None:
             print(f"  error  {problem}")
             totals["error"] += sum(1 for _ in cases)
+            for case in cases:
+                note(case["function"], "error")
             continue
         stubs_seen = set()
         for case in cases:
@@ -237,6 +253,7 @@ def main(argv=None) -> int:
                 run_case(module, case, data)
             except Stub as exc:
                 totals["stub"] += 1
+                note(case["function"], "stub")
                 if case["function"] not in stubs_seen:
                     stubs_seen.add(case["function"])
                     hint = f": {exc}" if str(exc) else ""
@@ -244,10 +261,26 @@ def main(argv=None) -> int:
                 continue
             except Wrong as exc:
                 totals["wrong"] += 1
+                note(case["function"], "wrong")
                 print(f"  wrong  {exc}")
                 continue
             totals["passed"] += 1
+            note(case["function"], "passed")
             print(f"  passed {case['label']}")
+    first = []
+    for function, status in verdict.items():
+        broken = [d for d in depends.get(function, ()) if verdict.get(d, "passed") != "passed"]
+        # name the root causes: the broken functions whose own helpers are fine
+        roots = [d for d in broken if all(verdict.get(x, "passed") == "passed"
+                                          for x in depends.get(d, ()))]
+        broken = roots or broken
+        if status == "wrong" and broken:
+            first.append(f"  {function} is wrong because {', '.join(broken)} "
+                         f"{'is' if len(broken) == 1 else 'are'} not right yet: fix "
+                         f"{'it' if len(broken) == 1 else 'them'} first")
+    if first:
+        print("\nwhat to fix first:")
+        print("\n".join(first))
     left_out = [s for s in spec.get("skipped", []) if s["section"] in sections]
     print(f"\n{totals['passed']} passed, {totals['wrong']} wrong, {totals['stub']} stub, "
           f"{totals['error']} error (cases)")
@@ -255,7 +288,7 @@ def main(argv=None) -> int:
         print("not run here (the grader runs them):")
         for s in left_out:
             print(f"  {s['section']}: {s['title']} ({s['reason']})")
-    print("These are the public checks only: the grader runs more cases and whole renders.")
+    print("The grader runs more cases than these, and renders whole scenes with your code.")
     # 0 only when every case passed (the course's self-check commands all follow this rule)
     done = totals["passed"] and not (totals["wrong"] or totals["stub"] or totals["error"])
     return 0 if done else 1

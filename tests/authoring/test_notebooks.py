@@ -657,3 +657,62 @@ def test_clip_near_that_keeps_everything_fails_its_check():
     text = _run_self_check("7.6_pipeline", pipeline=wrong)
     _failed_line(text, "drops one behind")
     _failed_line(text, "cuts a triangle")
+
+
+# ================================================= the notebooks and selfcheck.py agree
+
+#: notebook -> (module, wrong code appended to the reference module)
+AGREEMENT_MUTANTS = {
+    "7.1_color": ("color", "def linear_to_srgb(x):\n    return np.clip(x, 0, 1) ** (1 / 2.2)\n"),
+    "7.3_diffuse": ("diffuse", "def lambert(n, l):\n    return np.sum(np.asarray(n, float) * "
+                               "np.asarray(l, float), axis=-1)\n"),
+    "7.5_cel": ("cel", "def tone_index(intensity, n_tones):\n    return np.minimum(np.round("
+                       "np.clip(intensity, 0, 1) * n_tones), n_tones - 1).astype(int)\n"),
+}
+
+
+def _verdicts(lines, good: str, bad: str, functions) -> dict[str, bool]:
+    """function -> passed? from report lines ``MARK  LABEL``, where MARK is ``good`` or
+    ``bad``; a check tests the function its label starts with (its subject)."""
+    out: dict[str, bool] = {}
+    for line in lines:
+        mark, _, label = line.strip().partition(" ")
+        subject = re.match(r"\s*(\w+)", label)
+        if mark in (good, bad) and subject and subject.group(1) in functions:
+            f = subject.group(1)
+            out[f] = out.get(f, True) and mark == good
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(AGREEMENT_MUTANTS))
+def test_notebook_and_selfcheck_agree_on_every_function_both_test(tmp_path, kernel_env, name):
+    """The same wrong module: the notebook's self-check and selfcheck.py pass and fail the
+    same functions (on those both of them test)."""
+    import subprocess
+    import sys
+
+    from autograder.authoring import release
+    from autograder.authoring.selfcheck_data import exercise_functions
+
+    module, extra = AGREEMENT_MUTANTS[name]
+    functions = sorted(exercise_functions(), key=len, reverse=True)
+    folder = _student_folder(tmp_path / "nb", SOLUTIONS_DIR)
+    with (folder / f"{module}.py").open("a") as f:
+        f.write("\n\n" + extra)
+    nb, _ = _execute(folder, name)
+    in_notebook = _verdicts(_text(nb).splitlines(), "ok", "FAILED", functions)
+    bundle = tmp_path / "bundle"
+    release.build_release(bundle, tmp_path / "bundle.zip", solutions_dir=SOLUTIONS_DIR,
+                          chapters_dir=CHAPTERS_DIR)
+    shutil.copy(folder / f"{module}.py", bundle / f"{module}.py")
+    for other in MODULES:
+        if other != module:
+            shutil.copy(folder / f"{other}.py", bundle / f"{other}.py")
+    p = subprocess.run([sys.executable, "selfcheck.py", "--section", module], cwd=bundle,
+                       capture_output=True, text=True, timeout=120)
+    in_selfcheck = _verdicts(p.stdout.splitlines(), "passed", "wrong", functions)
+    both = set(in_notebook) & set(in_selfcheck)
+    assert len(both) >= 2, (in_notebook, in_selfcheck)
+    assert any(not in_selfcheck[f] for f in both), "the mutant went unnoticed by both"
+    assert {f: in_notebook[f] for f in both} == {f: in_selfcheck[f] for f in both}

@@ -7,6 +7,7 @@ import json
 import shutil
 import subprocess
 import sys
+import types
 import zipfile
 
 import numpy as np
@@ -302,3 +303,68 @@ def test_unknown_data_format_is_refused(bundle, tmp_path):
     rc, _, err = run_selfcheck(folder)
     assert rc == 2 and "format 99" in err
 
+
+
+# --------------------------------------------------------------------------- coverage and order
+
+
+def test_every_exercise_function_is_checked_or_listed_with_the_reason(cases):
+    """Every function a student writes has cases in the self-check, or is named at the end
+    with why it cannot be checked here (never skipped in silence)."""
+    exercises = selfcheck_pack.exercise_functions()
+    assert len(exercises) >= 30 and {"brighten", "clip_near", "perspective_divide"} <= set(
+        exercises)
+    checked = {c["function"] for c in cases["cases"]}
+    listed = {s["check"]: s["reason"] for s in cases["skipped"]}
+    for function in exercises:
+        assert function in checked or listed.get(function), function
+    assert set(exercises) - checked == set(selfcheck_pack.NOT_HERE)
+
+
+def test_dependencies_are_read_from_the_reference():
+    deps = selfcheck_pack.dependencies()
+    assert {"linear_to_srgb", "srgb_to_linear"} <= set(deps["brighten"])
+    assert "lambert" in deps["cel_shade"] and "normalize" in deps["half_vector"]
+    assert deps["scale_rgb"] == [] and deps["normalize"] == []
+
+
+def test_the_own_cases_send_no_grader_input():
+    """A lookup of the shipped data must earn nothing: no own input is an input the grader
+    sends in any check."""
+    from autograder.checks import all_checks
+    from autograder.checks.base import GRADE
+
+    sent = [c.call for check in all_checks() for c in check.plan(GRADE).cases
+            if c.call is not None]
+    for _section, function, label, args, kwargs, *_ in selfcheck_pack.own_cases():
+        mine = types.SimpleNamespace(function=function, args=args, kwargs=kwargs)
+        assert not any(selfcheck_pack.same_inputs(mine, call) for call in sent), label
+
+
+#: name -> (module, code appended to the reference module, the line that must be printed)
+ROOT_CAUSES = {
+    "gamma 2.2 curves": (
+        "color", "def linear_to_srgb(x):\n    return np.clip(x, 0, 1) ** (1 / 2.2)\n\n"
+                 "def srgb_to_linear(x):\n    return np.clip(x, 0, 1) ** 2.2\n",
+        "brighten is wrong because linear_to_srgb, srgb_to_linear are not right yet"),
+    "no y flip": (
+        "pipeline", "_good_viewport = viewport\n\ndef viewport(ndc, width, height):\n"
+                    "    xy, depth = _good_viewport(ndc, width, height)\n"
+                    "    return np.column_stack([xy[:, 0], height - xy[:, 1]]), depth\n",
+        "project is wrong because viewport is not right yet"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ROOT_CAUSES))
+def test_the_function_actually_wrong_is_named(bundle, tmp_path, name):
+    module, extra, line = ROOT_CAUSES[name]
+    folder = write_reference_submission(copy_bundle(bundle, tmp_path / "mut"))
+    path = folder / f"{module}.py"
+    path.write_text(path.read_text() + "\n\n" + extra)
+    rc, out, err = run_selfcheck(folder, "--section", module)
+    assert rc == 1, out + err
+    assert line in out, out
+    # the helper is reported before the function that relies on it
+    first_wrong = next(x for x in out.splitlines() if x.strip().startswith("wrong"))
+    helpers = line.split(" because ")[1].split(" are ")[0].split(" is ")[0].split(", ")
+    assert any(h in first_wrong for h in helpers), out

@@ -75,6 +75,12 @@ with check("cel_shade: a point facing light and viewer gets the full albedo"):
     n = np.array([0.0, 0.0, 1.0])
     got = np.asarray(cel.cel_shade(n, n, n, albedo=(0.9, 0.3, 0.2), n_tones=3))
     assert np.allclose(got, [0.9, 0.3, 0.2]), f"got {got}"
+with check("cel_shade: with n · l = 0.5 and 3 tones, the middle tone (2/3 of the albedo)"):
+    n = np.array([0.0, 0.0, 1.0])
+    l = np.array([np.sin(np.radians(60.0)), 0.0, np.cos(np.radians(60.0))])
+    got = np.asarray(cel.cel_shade(n, l, n, albedo=(0.9, 0.3, 0.2), n_tones=3))
+    assert np.allclose(got, np.array([0.9, 0.3, 0.2]) * 2 / 3), (
+        f"got {got}; the tone is the floor of n · l times the number of tones")
 with check("cel_shade: the rim gets the line colour"):
     got = np.asarray(cel.cel_shade((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0),
                                    albedo=(0.9, 0.3, 0.2), line_color=(1.0, 1.0, 1.0)))
