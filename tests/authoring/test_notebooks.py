@@ -21,6 +21,7 @@ import json
 import re
 import shutil
 import uuid
+import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -31,6 +32,7 @@ from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR, cli
 from autograder.authoring import notebooks
 from autograder.authoring.notebooks import Cell, NotebookSourceError
 from autograder.authoring.stubs import BEGIN, END
+from autograder.grading.rubric import SECTION_MAX
 
 NOTEBOOK_NAMES = [p.stem for p in notebooks.sources()]
 #: The section module each notebook exercises (the name after the section number).
@@ -716,3 +718,83 @@ def test_notebook_and_selfcheck_agree_on_every_function_both_test(tmp_path, kern
     assert len(both) >= 2, (in_notebook, in_selfcheck)
     assert any(not in_selfcheck[f] for f in both), "the mutant went unnoticed by both"
     assert {f: in_notebook[f] for f in both} == {f: in_selfcheck[f] for f in both}
+
+
+# =============================================================================== nbgrader metadata
+
+
+def _nbgrader_validate(nb_text: str) -> None:
+    """nbgrader's own schema-3 validator (the oracle): raises on invalid metadata."""
+    import nbformat
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # nbgrader's dependencies warn on import; not ours
+        from nbgrader.nbgraderformat.v3 import MetadataValidatorV3
+    MetadataValidatorV3().validate_nb(nbformat.reads(nb_text, as_version=4))
+
+
+def check_nbgrader_cells(text: str, name: str) -> None:
+    """A chapter notebook as nbgrader must see it: valid schema-3 metadata, the self-check
+    (and nothing else of the source) read-only and ungraded, and one read-only task cell,
+    the last, worth the section's points, named after the section's module."""
+    _nbgrader_validate(text)
+    module = SECTION_OF[name]
+    cells = json.loads(text)["cells"]
+    marked = [(i, c) for i, c in enumerate(cells) if "nbgrader" in c["metadata"]]
+    assert len(marked) == 2, [c["metadata"] for _, c in marked]
+    (i_check, check), (i_task, task) = marked
+    assert check["cell_type"] == "code" and "check.done()" in "".join(check["source"])
+    assert check["metadata"]["nbgrader"] == {"grade": False, "grade_id": f"selfcheck_{module}",
+                                             "locked": True, "schema_version": 3,
+                                             "solution": False}
+    assert i_task == len(cells) - 1 and task["cell_type"] == "markdown"
+    meta = task["metadata"]["nbgrader"]
+    assert meta["task"] is True and meta["locked"] is True and meta["grade"] is False
+    assert meta["grade_id"] == f"lightlab_{module}" and meta["schema_version"] == 3
+    assert meta["points"] == SECTION_MAX[module]
+    assert f"`{module}.py`" in "".join(task["source"])
+
+
+@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
+def test_notebooks_carry_nbgrader_metadata(name):
+    check_nbgrader_cells((CHAPTERS_DIR / f"{name}.ipynb").read_text(encoding="utf-8"), name)
+
+
+def _mutate(text: str, edit) -> str:
+    nb = json.loads(text)
+    edit(nb["cells"])
+    return json.dumps(nb)
+
+
+NBGRADER_MUTANTS = {
+    "no task cell": lambda cells: cells.pop(),
+    "task cell not locked": lambda cells: cells[-1]["metadata"]["nbgrader"].update(locked=False),
+    "wrong points": lambda cells: cells[-1]["metadata"]["nbgrader"].update(points=10),
+    "self-check not read-only": lambda cells: next(
+        c for c in cells if "SelfCheck(" in "".join(c["source"]))["metadata"].clear(),
+    "duplicate grade id": lambda cells: cells[0]["metadata"].update(
+        nbgrader=dict(cells[-1]["metadata"]["nbgrader"])),
+    "task cell as code": lambda cells: cells[-1].update(cell_type="code", outputs=[],
+                                                         execution_count=None),
+}
+
+
+@pytest.mark.parametrize("mutant", sorted(NBGRADER_MUTANTS))
+def test_nbgrader_metadata_check_rejects_mutants(mutant):
+    name = "7.3_diffuse"
+    text = (CHAPTERS_DIR / f"{name}.ipynb").read_text(encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from nbgrader.nbgraderformat import ValidationError
+    with pytest.raises((AssertionError, ValidationError)):
+        check_nbgrader_cells(_mutate(text, NBGRADER_MUTANTS[mutant]), name)
+
+
+def test_a_section_source_needs_exactly_one_self_check():
+    one = "# %%\ncheck = SelfCheck('x')\ncheck.done()\n"
+    assert len(notebooks.build_notebook(one, "7.3_diffuse").cells) == 2  # + the answer cell
+    for text in ("# %%\nx = 1\n", one + one):
+        with pytest.raises(NotebookSourceError, match="self-check"):
+            notebooks.build_notebook(text, "7.3_diffuse")
+    # a name that is no section builds a plain notebook
+    assert "nbgrader" not in notebooks.build_notebook("# %%\nx = 1\n", "scratch").cells[0].metadata

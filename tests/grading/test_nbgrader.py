@@ -276,3 +276,12 @@ def test_a_course_without_lightlabs_cells_is_refused(tmp_path):
     p = lightlab("grade", course / "submitted", "--nbgrader", course, *WEAK_OK)
     assert p.returncode == 2 and "answer cell" in p.stderr and "diffuse" in p.stderr, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_an_unknown_assignment_is_one_line(course):
+    (course / "submitted").mkdir(exist_ok=True)
+    p = lightlab("grade", course / "submitted", "--nbgrader", course, "--assignment", "nope",
+                 *WEAK_OK)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "nope" in p.stderr and ASSIGNMENT in p.stderr
