@@ -168,16 +168,22 @@ def _pid_alive(pid: int) -> bool:
 @functools.lru_cache(maxsize=1)
 def sweep_stale() -> int:
     """Remove groups left by graders that are gone (killed with ``kill -9``): their name
-    carries the grader's pid. Once per process; returns how many were removed."""
+    carries the grader's pid. Only empty groups are removed (a grader in another pid
+    namespace looks dead from here, but its groups hold live workers). Once per process;
+    returns how many were removed."""
     removed = 0
     for mount, _, _ in _mounts():
         for current, dirs, _ in os.walk(mount):
             for name in [d for d in dirs if d.startswith(PREFIX)]:
                 pid = name[len(PREFIX):].split("-", 1)[0]
-                if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
-                    directory = os.path.join(current, name)
-                    Group(v2=directory).remove()
-                    removed += not os.path.exists(directory)
+                directory = os.path.join(current, name)
+                if (pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid))
+                        and not (_read(os.path.join(directory, "cgroup.procs")) or "").split()):
+                    try:
+                        os.rmdir(directory)
+                        removed += 1
+                    except OSError:
+                        pass
             dirs[:] = [d for d in dirs if not d.startswith(PREFIX)]
     return removed
 

@@ -329,6 +329,11 @@ def test_no_user_namespace_no_mount_no_writing_past_the_caps(mode):
 from autograder.sandbox import tmpfs  # noqa: E402
 
 
+def _own_runs() -> str:
+    """The path prefix of this process's run folders (other graders may run meanwhile)."""
+    return os.path.join(tempfile.gettempdir(), f"{tmpfs.RUN_PREFIX}{os.getpid()}-")
+
+
 def _memory_capped() -> bool:
     group = cgroup.create(1 << 30, 64)
     try:
@@ -364,7 +369,7 @@ def test_the_sandbox_tmp_caps_inodes_as_well_as_bytes():
                  isolation=BUBBLEWRAP)
     (made,) = result.calls[0].values[0].tolist()
     assert made < SANDBOX_TMP_INODES
-    assert not tmpfs.mounted_under(tempfile.gettempdir() + "/lightlab-run-")
+    assert not tmpfs.mounted_under(_own_runs())
 
 
 # --------------------------------------------------------------------------- the kernel after
@@ -407,7 +412,6 @@ def test_nothing_is_left_in_the_kernel_after_a_run(mode):
     marker = f"lightlab-leftover-{secrets.token_hex(8)}"
     limits = Limits(call_timeout_s=10.0, call_cpu_s=2.0, total_timeout_s=60.0)
     keys_before = set(_keyrings_owned_by_private_uids())
-    mounts_before = set(tmpfs.mounted_under("/"))
     serials_before = _serials()
     seen = run("keyring_channel", [Call("donate"), Call("visible_keyrings")], module="color",
                limits=limits, isolation=mode)
@@ -419,7 +423,7 @@ def test_nothing_is_left_in_the_kernel_after_a_run(mode):
     run("userns_mount", [Call("unshare_and_mount", (4,))], limits=limits, isolation=mode)
     assert _processes_with(marker) == []
     assert not cgroup.leftovers()
-    assert set(tmpfs.mounted_under("/")) <= mounts_before
+    assert not tmpfs.mounted_under(_own_runs())
     assert not _keys_with(b"lightlab-attack-answer")
     deadline = time.monotonic() + 5.0  # the kernel collects dead keyrings asynchronously
     while workers_own & _serials() and time.monotonic() < deadline:
