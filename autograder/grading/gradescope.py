@@ -436,6 +436,6 @@ def main(*, out: Path, allow_weak_isolation: bool = False) -> int:
     write_bytes_atomic(out, data)
     weak = " (grades under weak isolation too)" if allow_weak_isolation else ""
     print(f"lightlab gradescope: wrote {out} ({len(data) // 1024} KiB){weak}; upload it as the "
-          f"assignment's autograder")
+          f"assignment's autograder, on the Ubuntu 24.04 (or 22.04) base image")
     return 0
 
