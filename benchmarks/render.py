@@ -14,26 +14,21 @@ rasterizer plugged into the course renderer (``solutions.pipeline`` with ``raste
 - ``numba``: the compiled kernel (``autograder.render.compiled``);
 
 and the fused fast path ``compiled.render(scene, srgb8=True)`` (rasterizer, resolve,
-interpolation, shading and the sRGB8 encode all compiled; no full-frame G-buffer), whose
-total is printed alone, with a check that its sRGB8 image is the reference path's (how many
-pixels differ and by how many codes at most). It prints the median milliseconds per frame
-and their split: raster (inside the rasterizer),
-resolve (the rest of ``gbuffer``: transform, clipping, projection, perspective-correct
-interpolation, G-buffer fill), shade (``shade_gbuffer``) and encode (``color.encode_srgb8``).
-Next to them, Mesa llvmpipe through moderngl/EGL (``autograder.render.opengl``: draw, GLSL shading
-and sRGB encode, 8-bit readback) where EGL is available, and each row's ratio to llvmpipe. The numba
-kernel's compile time is reported apart (a cold compile and a cache load, each in a fresh process).
+interpolation, shading and the sRGB8 encode all compiled, band by band of rows in parallel with
+numba's ``prange``; no full-frame G-buffer) on one thread and on all of numba's threads, with a
+check that its sRGB8 image is the reference path's (how many pixels differ). It prints the
+milliseconds per frame and, for the reference, their split: raster (inside the rasterizer),
+resolve (the rest of ``gbuffer``), shade (``shade_gbuffer``) and encode
+(``color.encode_srgb8``). Next to them, Mesa llvmpipe through moderngl/EGL
+(``autograder.render.opengl``: draw, GLSL shading and sRGB encode, 8-bit readback) on all its
+threads and on one, and each row's ratio to llvmpipe (below 1: faster than llvmpipe). The numba
+kernels' compile time is reported apart (a cold compile and a cache load, each in a fresh
+process). The speed/accuracy trade is ``lightlab tradeoff`` (autograder/authoring/tradeoff.py).
 
-Part 2, speed against accuracy. Per-pixel, Gouraud and fused (per-pixel, compiled) shading with
-1, 4 and 16 samples per pixel on the subdivision-5 sphere: milliseconds and the CIE ΔE2000
-(colour-science) mean and 99th percentile against an analytic reference, a ray-cast *exact*
-sphere with its exact normals, 16 samples per pixel on the renderer's own sample grid, shaded
-with the same ``specular.shade``, box-filtered in linear light and encoded the same way. The
-statistics run over the pixels the reference sphere touches, dilated by one pixel (so aliasing
-on the outline counts).
-
-Timings are medians of several runs in one process; the machine may be shared, so they are
-noisy, and the load average is printed before and after. This is a measurement script, never
+Timings are the best of several frames in one process, the renderers taking turns frame by
+frame so that they share the machine's load alike; wall-clock and CPU milliseconds are both
+printed (CPU time counts every thread of the process: llvmpipe's too). The load average is
+printed before and after. This is a measurement script, never
 a test.
 """
 
@@ -42,7 +37,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -55,10 +49,12 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import numba  # noqa: E402
+
 from autograder.render import compiled  # noqa: E402
 from autograder.render import opengl as glref  # noqa: E402
 from autograder.render import scene as S  # noqa: E402
-from solutions import color, pipeline, specular  # noqa: E402
+from solutions import color, pipeline  # noqa: E402
 
 #: The standard scene's material and light.
 ALBEDO = (0.8, 0.3, 0.2)
@@ -135,7 +131,7 @@ class _TimedRasterizer:
 
 
 def time_lightlab(scene, rasterize, repeats):
-    """Median ms of (raster, resolve, shade, encode, total) over ``repeats`` frames."""
+    """Best ms of (raster, resolve, shade, encode, total) over ``repeats`` frames."""
     rows = []
     for _ in range(repeats):
         timed = _TimedRasterizer(rasterize)
@@ -150,32 +146,65 @@ def time_lightlab(scene, rasterize, repeats):
         raster = timed.seconds
         rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
         del gb, image
-    return [1e3 * statistics.median(column) for column in zip(*rows, strict=True)]
+    best = min(rows, key=lambda r: r[-1])
+    return [1e3 * x for x in best]
 
 
-def time_fused(scene, repeats):
-    """Median ms per frame of ``compiled.render(scene, srgb8=True)``, and the image."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        image = compiled.render(scene, srgb8=True)
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times), image
+class _Clock:
+    """Best wall-clock and CPU ms of a function over the frames it was given."""
+
+    def __init__(self, fn):
+        self.fn, self.wall, self.cpu, self.out = fn, [], [], None
+
+    def frame(self):
+        w, c = time.perf_counter(), time.process_time()
+        self.out = self.fn()
+        self.wall.append(1e3 * (time.perf_counter() - w))
+        self.cpu.append(1e3 * (time.process_time() - c))
+
+    @property
+    def ms(self):
+        return min(self.wall), min(self.cpu)
+
+
+def fused(scene, threads):
+    """``compiled.render(scene, srgb8=True)`` on ``threads`` numba threads."""
+    def go():
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            return compiled.render(scene, srgb8=True)
+        finally:
+            numba.set_num_threads(before)
+    return go
+
+
+class GLFrames:
+    """llvmpipe frames of one scene: draw + GLSL shading + 8-bit readback (the scene's buffers
+    uploaded once, outside the timing, as a real-time renderer keeps them)."""
+
+    def __init__(self, scene):
+        self.renderer = glref.GLRenderer(scene).__enter__()
+        self()  # first frame: shader compilation, allocation
+
+    def __call__(self):
+        self.renderer.draw(srgb8=True)
+        return self.renderer.read_srgb8()
+
+    def close(self):
+        self.renderer.__exit__(None, None, None)
 
 
 def time_gl(scene, repeats):
-    """Median ms per frame of llvmpipe: draw + GLSL shading + 8-bit readback (the scene's
-    buffers uploaded once, outside the timing, as a real-time renderer keeps them)."""
-    with glref.GLRenderer(scene) as renderer:
-        renderer.draw(srgb8=True)
-        renderer.read_srgb8()  # first frame: shader compilation, allocation
-        times = []
+    """Best ms per frame of llvmpipe."""
+    frames = GLFrames(scene)
+    try:
+        clock = _Clock(frames)
         for _ in range(repeats):
-            start = time.perf_counter()
-            renderer.draw(srgb8=True)
-            renderer.read_srgb8()
-            times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+            clock.frame()
+        return clock.ms[0]
+    finally:
+        frames.close()
 
 
 CONFIGS = [(5, 512), (5, 1024), (6, 512), (6, 1024)]
@@ -210,71 +239,13 @@ def numba_compile_times():
     return tuple(out)
 
 
-# --------------------------------------------------------------------------- accuracy
-
-
-def analytic_sphere(scene, k=4):
-    """Linear image of the exact unit sphere, ray cast on a k x k sample grid per pixel."""
-    cam = scene.camera
-    width, height = cam.width, cam.height
-    eye = np.asarray(cam.eye, dtype=np.float64)
-    forward = np.asarray(cam.target, dtype=np.float64) - eye
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, np.asarray(cam.up, dtype=np.float64))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    tan_half = math.tan(math.radians(cam.fov_y_deg) / 2)
-    # Sample positions in pixels: j + (s + 0.5) / k, as the renderer's k-times-larger grid.
-    xs = (np.arange(width * k) + 0.5) / k
-    ys = (np.arange(height * k) + 0.5) / k
-    px, py = np.meshgrid(xs, ys)
-    ndc_x = 2 * px / width - 1
-    ndc_y = 1 - 2 * py / height
-    d = (ndc_x[..., None] * tan_half * cam.width / cam.height * right
-         + ndc_y[..., None] * tan_half * up + forward)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    # |eye + t d| = 1: t^2 + 2 (eye.d) t + |eye|^2 - 1 = 0
-    b = d @ eye
-    disc = b * b - (eye @ eye - 1.0)
-    hit = disc >= 0
-    t = -b - np.sqrt(np.where(hit, disc, 0.0))
-    points = eye + t[..., None] * d
-    normals = points  # unit sphere at the origin
-    material = scene.objects[0].material
-    light = scene.lights[0]
-    l = -np.asarray(light.direction, dtype=np.float64)
-    l = np.broadcast_to(l / np.linalg.norm(l), points.shape)
-    v = eye - points
-    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-    shaded = specular.shade(normals[hit], l[hit], v[hit], albedo=material.albedo,
-                            light_color=np.asarray(light.color) * light.intensity,
-                            ambient=material.ambient, ks=material.ks,
-                            shininess=material.shininess, model=material.model)
-    image = np.zeros(points.shape)
-    image[:] = np.asarray(scene.background, dtype=np.float64)
-    image[hit] = shaded
-    coverage = hit.reshape(height, k, width, k).any(axis=(1, 3))
-    box = image.reshape(height, k, width, k, 3).mean(axis=(1, 3))  # linear-light box filter
-    return box, coverage
-
-
-def delta_e_stats(srgb8, reference8, region):
-    import colour
-
-    def lab(c8):
-        return colour.XYZ_to_Lab(colour.sRGB_to_XYZ(c8.astype(np.float64) / 255.0))
-
-    delta = colour.delta_E(lab(srgb8[region]), lab(reference8[region]), method="CIE 2000")
-    return float(delta.mean()), float(np.percentile(delta, 99))
-
-
 # --------------------------------------------------------------------------- main
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
-                        help="fewer repeats, the naive loop run once, accuracy at 256^2")
+                        help="fewer repeats, the naive loop run once")
     parser.add_argument("--repeats", type=int, default=None, help="frames per configuration")
     parser.add_argument("--gl-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -290,8 +261,8 @@ def main(argv=None) -> int:
           f"{compiled.BACKEND}, {os.cpu_count()} cpus, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     print(f"OpenGL: {gl_reason if gl_ok else 'unavailable: ' + gl_reason}")
-    print(f"medians of {repeats} frames ({naive_repeats} for the naive loop); shared machine: "
-          "numbers are noisy\n")
+    print(f"best of {max(repeats, 5)} frames ({repeats} for the reference, {naive_repeats} for "
+          "the naive loop); shared machine: numbers are noisy\n")
 
     compile_times = numba_compile_times()
     compiled.warmup()
@@ -300,68 +271,52 @@ def main(argv=None) -> int:
               f"{compile_times[1]:.2f} s (fresh processes; not in the frame times)\n")
 
     gl_one = gl_single_thread_times(repeats) if gl_ok else {}
-    header = (f"{'mesh':>10} {'size':>5} {'renderer':>22} {'raster':>8} {'resolve':>8} "
-              f"{'shade':>8} {'encode':>8} {'total ms':>9} {'x llvmpipe':>10} {'x 1 thread':>10}")
+    threads = compiled.threads()
+    header = (f"{'mesh':>10} {'size':>5} {'renderer':>24} {'raster':>7} {'resolve':>7} "
+              f"{'shade':>7} {'encode':>7} {'ms':>8} {'cpu ms':>8} {'÷ llvmpipe':>10}")
     print(header)
     print("-" * len(header))
-    fused_checks = []
+    checks = []
     for subdivisions, size in CONFIGS:
         scene = standard_scene(subdivisions, size)
         mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
-        gl_ms = time_gl(scene, repeats) if gl_ok else None
-        one = gl_one.get((subdivisions, size))
+        gl = GLFrames(scene) if gl_ok else None
+        clocks = {"fused, 1 thread": _Clock(fused(scene, 1)),
+                  f"fused, {threads} threads": _Clock(fused(scene, threads))}
+        if gl:
+            clocks[f"llvmpipe ({os.cpu_count()} threads)"] = _Clock(gl)
+        for clock in clocks.values():
+            clock.frame()  # warm
+        for _ in range(max(repeats, 5)):  # taking turns: the same load for each
+            for clock in clocks.values():
+                clock.frame()
+        if gl:
+            gl.close()
+        gl_ms = clocks[f"llvmpipe ({os.cpu_count()} threads)"].ms[0] if gl else None
 
-        def ratios(total, gl_ms=gl_ms, one=one):
-            return "".join(f"{total / ms:10.1f}" if ms else f"{'-':>10}" for ms in (gl_ms, one))
+        def ratio(ms, gl_ms=gl_ms):
+            return f"{ms / gl_ms:10.2f}" if gl_ms else f"{'-':>10}"
 
-        rows = [("lightlab + naive loop", naive_rasterize, naive_repeats),
-                ("lightlab + reference", pipeline.rasterize, repeats),
-                ("lightlab + numba", compiled.rasterize, repeats)]
+        rows = [("reference + naive loop", naive_rasterize, naive_repeats),
+                ("reference (NumPy)", pipeline.rasterize, repeats),
+                ("reference + numba raster", compiled.rasterize, repeats)]
         for name, rasterize, n in rows:
             raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
-            print(f"{mesh:>10} {size:>5} {name:>22} {raster:8.1f} {resolve:8.1f} {shade:8.1f} "
-                  f"{encode:8.1f} {total:9.1f}{ratios(total)}")
-        fused_ms, fused8 = time_fused(scene, max(repeats, 5))
-        print(f"{mesh:>10} {size:>5} {'fused (numba)':>22} {'':>8} {'':>8} {'':>8} {'':>8} "
-              f"{fused_ms:9.1f}{ratios(fused_ms)}")
-        reference8 = color.encode_srgb8(pipeline.render(scene, rasterizer=compiled.rasterize))
-        off = np.abs(fused8.astype(np.int64) - reference8)
-        fused_checks.append(f"ico{subdivisions} {size}^2: {int(np.any(off, axis=-1).sum())} "
-                            f"pixels differ, by at most {int(off.max())} codes")
-        for name, ms in (("llvmpipe (moderngl)", gl_ms), ("llvmpipe, 1 thread", one)):
-            if ms:
-                print(f"{mesh:>10} {size:>5} {name:>22} {'':>8} {'':>8} {'':>8} {'':>8} "
-                      f"{ms:9.1f}{ratios(ms)}")
-    print("\nfused sRGB8 against the reference path's: " + "; ".join(fused_checks) + "\n")
-
-    size = 256 if args.quick else 512
-    scene = standard_scene(5, size)
-    reference, coverage = analytic_sphere(scene, k=4)
-    reference8 = color.encode_srgb8(reference)
-    from scipy import ndimage
-
-    region = ndimage.binary_dilation(coverage, iterations=1)
-    print(f"speed / accuracy: ico5 at {size}^2, numba rasterizer; ΔE2000 against a ray-cast "
-          f"exact sphere (16 spp), over {int(region.sum())} pixels (sphere + 1 px)")
-    header = f"{'shading':>8} {'spp':>4} {'ms':>9} {'ΔE mean':>8} {'ΔE p99':>8}"
-    print(header)
-    print("-" * len(header))
-    for shading in ("pixel", "gouraud", "fused"):
-        for samples in (1, 4, 16):
-            n = max(1, repeats // (2 if samples == 16 else 1))
-            times = []
-            for _ in range(n):
-                start = time.perf_counter()
-                if shading == "fused":  # per pixel, compiled.render
-                    out = compiled.render(scene, samples=samples, srgb8=True)
-                else:
-                    image = pipeline.render(scene, samples=samples, shading=shading,
-                                            rasterizer=compiled.rasterize)
-                    out = color.encode_srgb8(image)
-                times.append(time.perf_counter() - start)
-            mean, p99 = delta_e_stats(out, reference8, region)
-            print(f"{shading:>8} {samples:>4} {1e3 * statistics.median(times):9.1f} "
-                  f"{mean:8.3f} {p99:8.3f}")
+            print(f"{mesh:>10} {size:>5} {name:>24} {raster:7.1f} {resolve:7.1f} {shade:7.1f} "
+                  f"{encode:7.1f} {total:8.1f} {'':>8}{ratio(total)}")
+        for name, clock in clocks.items():
+            wall, cpu = clock.ms
+            print(f"{mesh:>10} {size:>5} {name:>24} {'':>7} {'':>7} {'':>7} {'':>7} "
+                  f"{wall:8.1f} {cpu:8.1f}{ratio(wall)}")
+        one = gl_one.get((subdivisions, size))
+        if one:
+            print(f"{mesh:>10} {size:>5} {'llvmpipe, 1 thread':>24} {'':>7} {'':>7} {'':>7} "
+                  f"{'':>7} {one:8.1f} {'':>8}{ratio(one)}")
+        reference8 = color.encode_srgb8(pipeline.render(scene))
+        fused8 = clocks[f"fused, {threads} threads"].out
+        differ = int(np.any(fused8 != reference8, axis=-1).sum())
+        checks.append(f"ico{subdivisions} {size}^2: {differ} pixels differ")
+    print("\nfused sRGB8 against the NumPy reference's: " + "; ".join(checks))
     print(f"\nload average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

@@ -48,7 +48,11 @@ class Row:
     setting: str
     default: bool
     renderer: str
+    #: wall-clock ms per frame, best of several
     ms: float
+    #: CPU ms per frame (all threads of the process), best of several: on a shared machine it
+    #: moves far less than the wall clock
+    cpu_ms: float
     peak_mb: float
     de_mean: float
     de_p99: float
@@ -202,14 +206,15 @@ def _material(scene, **changes):
 
 
 def _best_ms(fn, repeats):
-    """Best of ``repeats`` in ms, and the result: on a shared machine the best run is the one
-    least disturbed by the others."""
-    times, out = [], None
+    """Best wall-clock and best CPU ms of ``repeats`` frames, and the result: on a shared
+    machine the best frame is the one least disturbed by the others."""
+    wall, cpu, out = [], [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         out = fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * min(times), out
+        wall.append(time.perf_counter() - w)
+        cpu.append(time.process_time() - c)
+    return 1e3 * min(wall), 1e3 * min(cpu), out
 
 
 def _peak_mb(fn):
@@ -260,22 +265,52 @@ class _Run:
                                              *self.truth[key])
         self.rows.append(Row(spec.name, knob, setting, default, renderer, *self.done[config]))
 
-    def _render(self, scene, samples, shading, renderer, full, truth8, truth_cov):
+    def plan_pair(self, spec):
+        """Planned against full (unplanned), their frames taking turns (the same load)."""
+        scene, samples = spec.scene, spec.samples
+        obj = scene.objects[0]
+        key = (spec.name, scene.camera.width, scene.camera.height, obj.material)
+        if key not in self.truth:
+            linear, cov = ground_truth(spec.exact, scene)
+            self.truth[key] = color.encode_srgb8(linear), cov
+        runs = [[], []]
+        for _ in range(self.repeats):
+            for full, times in ((False, runs[0]), (True, runs[1])):
+                times.append(_best_ms(lambda f=full: self._frame(scene, samples, "pixel",
+                                                                 "numpy", f), 1))
+        for (full, setting), times in zip(((True, "full (unplanned)"), (False, "planned")),
+                                          (runs[1], runs[0]), strict=True):
+            srgb8 = times[0][2]
+            peak = _peak_mb(lambda f=full: self._frame(scene, samples, "pixel", "numpy", f))
+            rest = self._coverage_errors(scene, samples, srgb8, *self.truth[key])
+            self.rows.append(Row(spec.name, "plan", setting, not full, "numpy",
+                                 min(t[0] for t in times), min(t[1] for t in times), peak,
+                                 *rest))
+
+    @staticmethod
+    def _frame(scene, samples, shading, renderer, full):
         if renderer == "compiled":
-            def go():
-                return compiled.render(scene, samples=samples, shading=shading, srgb8=True)
-        else:
-            def go():
-                return color.encode_srgb8(pipeline.render(scene, samples=samples,
-                                                          shading=shading, full=full))
-        go()  # warm (numba kernels, caches)
-        ms, srgb8 = _best_ms(go, self.repeats)
-        peak = _peak_mb(go)
+            return compiled.render(scene, samples=samples, shading=shading, srgb8=True)
+        return color.encode_srgb8(pipeline.render(scene, samples=samples, shading=shading,
+                                                  full=full))
+
+    @staticmethod
+    def _coverage_errors(scene, samples, srgb8, truth8, truth_cov):
         k = pipeline.SUPERSAMPLING[samples]
         mask = pipeline.gbuffer(scene, samples=samples, buffers=()).mask
         h, w = scene.camera.height, scene.camera.width
         coverage = mask.reshape(h, k, w, k).mean(axis=(1, 3))
-        return (ms, peak, *errors(srgb8, coverage, truth8, truth_cov))
+        return errors(srgb8, coverage, truth8, truth_cov)
+
+    def _render(self, scene, samples, shading, renderer, full, truth8, truth_cov):
+        def go():
+            return self._frame(scene, samples, shading, renderer, full)
+
+        go()  # warm (numba kernels, caches)
+        ms, cpu_ms, srgb8 = _best_ms(go, self.repeats)
+        peak = _peak_mb(go)
+        return (ms, cpu_ms, peak, *self._coverage_errors(scene, samples, srgb8, truth8,
+                                                         truth_cov))
 
 
 def measure(*, quick=False, size=None, progress=print):
@@ -310,8 +345,7 @@ def measure(*, quick=False, size=None, progress=print):
         run.measure(sphere, "renderer", f"compiled, {samples} spp", False, samples=samples,
                     renderer="compiled")
         run.measure(sphere, "renderer", f"numpy, {samples} spp", samples == 1, samples=samples)
-    run.measure(sphere, "plan", "full (unplanned)", False, full=True)
-    run.measure(sphere, "plan", "planned", True)
+    run.plan_pair(sphere)
     for sub, samples in ((3, 4), (4, 4), (6, 16)):
         run.measure(sphere, "combination", f"icosphere {sub}, {samples} spp", False,
                     _with(base, sc.icosphere(sub, material=mat)), samples=samples)
@@ -333,8 +367,7 @@ def measure(*, quick=False, size=None, progress=print):
                         shading == "pixel" and shininess == 10.0, scene, shading=shading)
     for renderer in ("numpy", "compiled"):
         run.measure(floor, "renderer", renderer, renderer == "numpy", renderer=renderer)
-    run.measure(floor, "plan", "full (unplanned)", False, full=True)
-    run.measure(floor, "plan", "planned", True)
+    run.plan_pair(floor)
 
     torus = torus_spec(size)
     progress(f"torus ({size}^2)")
@@ -346,8 +379,7 @@ def measure(*, quick=False, size=None, progress=print):
                     sections == (48, 24), _with(torus.scene, mesh))
     for samples in (1, 4, 16):
         run.measure(torus, "samples", f"{samples} spp", samples == 1, samples=samples)
-    run.measure(torus, "plan", "full (unplanned)", False, full=True)
-    run.measure(torus, "plan", "planned", True)
+    run.plan_pair(torus)
     return run.rows
 
 
@@ -371,18 +403,19 @@ def write_csv(rows, path):
 
 
 def write_markdown(rows, path):
-    out = [f"Measured on {machine()}. ms: best of several frames; peak MB: the largest "
+    out = [f"Measured on {machine()}. ms (wall clock) and CPU ms (all threads): best of "
+           "several frames; peak MB: the largest "
            "NumPy/Python heap during one frame (tracemalloc); ΔE00 against the exact surface "
            "over the covered pixels plus one, and inside (away from the outline); silhouette: "
            "the mean outline error in pixels. The renderer runs in float64 throughout, so "
            "there is no float32 path to measure.", "",
-           "| scene | knob | setting | renderer | ms | peak MB | ΔE00 mean | ΔE00 p99 | "
-           "ΔE00 inside | silhouette px |", "|---|---|---|---|---|---|---|---|---|---|"]
+           "| scene | knob | setting | renderer | ms | CPU ms | peak MB | ΔE00 mean | ΔE00 p99 | "
+           "ΔE00 inside | silhouette px |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         star = " **(default)**" if r.default else ""
         out.append(f"| {r.scene} | {r.knob} | {r.setting}{star} | {r.renderer} | {r.ms:.1f} | "
-                   f"{r.peak_mb:.1f} | {r.de_mean:.3f} | {r.de_p99:.2f} | {r.de_inside:.3f} | "
-                   f"{r.silhouette_px:.3f} |")
+                   f"{r.cpu_ms:.1f} | {r.peak_mb:.1f} | {r.de_mean:.3f} | {r.de_p99:.2f} | "
+                   f"{r.de_inside:.3f} | {r.silhouette_px:.3f} |")
     write_text_atomic(path, "\n".join(out) + "\n")
 
 
@@ -412,18 +445,18 @@ def write_figure(rows, path):
         for knob in knobs:
             pts = [r for r in mine if r.knob == knob]
             if pts:
-                ax.scatter([r.ms for r in pts], [r.de_mean for r in pts], color=colours[knob],
+                ax.scatter([r.cpu_ms for r in pts], [r.de_mean for r in pts], color=colours[knob],
                            label=knob, s=28, alpha=0.85)
-        front = [mine[i] for i in pareto([(r.ms, r.de_mean) for r in mine])]
-        ax.plot([r.ms for r in front], [r.de_mean for r in front], color="0.4", lw=1,
+        front = [mine[i] for i in pareto([(r.cpu_ms, r.de_mean) for r in mine])]
+        ax.plot([r.cpu_ms for r in front], [r.de_mean for r in front], color="0.4", lw=1,
                 ls="--", label="Pareto front")
         defaults = [r for r in mine if r.default]
-        ax.scatter([r.ms for r in defaults], [r.de_mean for r in defaults], marker="*",
+        ax.scatter([r.cpu_ms for r in defaults], [r.de_mean for r in defaults], marker="*",
                    s=160, facecolors="none", edgecolors="k", label="default")
         ax.axhline(1.0, color="r", lw=0.8, ls=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("ms per frame")
+        ax.set_xlabel("CPU ms per frame (all threads)")
         ax.set_ylabel("mean ΔE00 against the exact surface")
         ax.set_title(name)
         ax.grid(True, which="both", alpha=0.3)
