@@ -102,6 +102,10 @@ def _grade(p):
                    help="the folder inside each submission that holds the modules, where "
                         "they hand in several; with --nbgrader: the assignment to grade "
                         "(default: the only one)")
+    p.add_argument("--dask", default=None, metavar="SCHEDULER_ADDRESS",
+                   help="grade on this Dask cluster (e.g. tcp://host:8786; default: the "
+                        "LIGHTLAB_DASK environment variable, else this machine); needs "
+                        "pip install 'lightlab[dask]'")
     _isolation(p)
 
 

@@ -119,6 +119,15 @@ class Check:
     def __repr__(self) -> str:
         return f"Check({self.id!r}, points={self.points}, public={self.public})"
 
+    def __getstate__(self) -> dict:  # a prepared check travels (Dask scatters it once)
+        state = dict(self.__dict__)
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
 
 #: section -> checks, filled by the ``@check`` decorator as the section modules are imported
 REGISTRY: dict[str, list[Check]] = {}

@@ -24,7 +24,8 @@ from autograder import MODULES
 from autograder.checks.base import Check, More, Outcome
 from autograder.grading import rubric
 from autograder.grading.diagnose import diagnose
-from autograder.sandbox import Limits
+from autograder.sandbox import Limits, SandboxError, forkserver, process
+from autograder.sandbox import run_module as plain_run_module
 
 
 @dataclass(frozen=True)
@@ -112,9 +113,27 @@ def _diagnosis(triples):
 def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                run_module: Callable | None = None) -> SubmissionRun:
     """Grade ``submission_dir`` (a clean flat folder) with ``checks``; never raises for the
-    student's sake (a grader bug still raises)."""
+    student's sake (a grader bug still raises).
+
+    Without ``run_module``, every module run of the submission is forked from one sandbox
+    (:class:`~autograder.sandbox.forkserver.ForkServer`) where that is possible (bubblewrap,
+    as root), else each starts a sandbox of its own (:func:`autograder.sandbox.run_module`).
+    """
+    if run_module is None and forkserver.usable():
+        try:
+            server = forkserver.ForkServer(submission_dir)
+        except ValueError:  # not copyable: the plain runner reports why, call by call
+            server = None
+        except SandboxError:  # no zygote here: a sandbox per run, which says what fails
+            if process.interrupted():
+                raise
+            server = None
+        if server is not None:
+            with server:
+                return run_checks(submission_dir, checks, limits=limits,
+                                  run_module=server.run_module)
     if run_module is None:
-        from autograder.sandbox import run_module
+        run_module = plain_run_module
     if limits is None:
         limits = grading_limits()
     start = time.perf_counter()

@@ -40,10 +40,11 @@ from pathlib import Path
 
 from autograder.checks import CheckResult, SubmissionRun, all_checks, prepare, run_checks
 from autograder.errors import LightlabError
-from autograder.fileio import png_bytes, write_bytes_atomic, write_text_atomic
-from autograder.grading import intake
+from autograder.fileio import write_bytes_atomic, write_text_atomic
+from autograder.grading import distributed, intake
 from autograder.grading import nbgrader as nbgrader_course
 from autograder.grading import results as results_mod
+from autograder.grading import report as report_mod
 from autograder.grading.report import write_report
 from autograder.grading.results import is_complete, write_grades_csv
 from autograder.sandbox import (
@@ -56,6 +57,8 @@ from autograder.sandbox import process as sandbox_process
 from autograder.sandbox.limits import Limits
 from autograder.sandbox.policy import weakness
 
+#: Environment variable naming a Dask scheduler (the default of ``--dask``).
+DASK_VAR = "LIGHTLAB_DASK"
 #: Entries of the submissions folder that were not graded, one ``name: reason`` line each.
 REJECTED = "rejected.txt"
 
@@ -136,9 +139,9 @@ def write_student(out_dir: Path, student: str, run, *, error: str | None = None,
     sdir = results_mod.student_dir(out_dir, student)
     images: dict[str, dict[str, str]] = {}
     for r in run.results:
-        for kind, img in sorted(r.images.items()):
+        for kind, data in report_mod.encode_images(r.images).items():  # bytes kept as they are
             rel = f"images/{r.id}.{kind}.png"
-            write_bytes_atomic(sdir / rel, png_bytes(img, compress_level=6))
+            write_bytes_atomic(sdir / rel, data)
             images.setdefault(r.id, {})[kind] = rel
     results = results_mod.build_results(student, run, images=images, error=error,
                                         fingerprint=fingerprint)
@@ -243,8 +246,13 @@ def _stale_students(out: Path, ids) -> list[str]:
 
 def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool = False,
                 checks=None, limits=None, progress: bool = True, warn=None,
-                students=None, assignment: str | None = None) -> ClassRun:
+                students=None, assignment: str | None = None, dask: str | None = None,
+                allow_weak_isolation: bool = False) -> ClassRun:
     """Grade every submission in ``subs`` into ``out``.
+
+    ``dask``: a scheduler address; the checks then run on that Dask cluster
+    (:mod:`autograder.grading.distributed`) instead of in ``jobs`` local threads, and
+    ``allow_weak_isolation`` goes to its workers.
 
     ``students``: ``(accepted, rejected)`` as :func:`autograder.grading.intake.discover` returns
     them, for a layout other than one entry per student (nbgrader's ``submitted/``).
@@ -291,13 +299,19 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
     bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
                file=sys.stderr, desc="grading")
     try:
-        futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits,
-                               assignment=assignment): sid
-                   for sid, p in todo}
-        for fut in as_completed(futures):
-            sid = futures[fut]
+        if dask is None:
+            futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits,
+                                   assignment=assignment): sid
+                       for sid, p in todo}
+            done = ((futures[fut], fut.result) for fut in as_completed(futures))
+        else:  # the same loop over a Dask cluster's results (written here, by the client)
+            done = distributed.dispatch(dask, todo, checks, out, limits=limits,
+                                        allow_weak_isolation=allow_weak_isolation,
+                                        write_student=write_student, zero_run=zero_run,
+                                        assignment=assignment)
+        for sid, result in done:
             try:
-                if not fut.result()["extra_data"]["lightlab"]["error"]:
+                if not result()["extra_data"]["lightlab"]["error"]:
                     run.graded += 1
             except Interrupted:
                 continue
@@ -335,7 +349,7 @@ def _warn(msg: str) -> None:
 
 def main(*, submissions: Path, out: Path | None = None, jobs: int | None = None,
          force: bool = False, allow_weak_isolation: bool = False, nbgrader: Path | None = None,
-         assignment: str | None = None) -> int:
+         assignment: str | None = None, dask: str | None = None) -> int:
     """``lightlab grade``: grade every submission in ``submissions`` into ``out``; with
     ``nbgrader`` (a course folder) ``submissions`` is its ``submitted/<student>/<assignment>/``
     layout and the scores and feedback also go to the course (:mod:`autograder.grading.nbgrader`).
@@ -358,7 +372,9 @@ def main(*, submissions: Path, out: Path | None = None, jobs: int | None = None,
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
         run = grade_class(subs, out, jobs=jobs, force=force, warn=_warn, students=students,
-                          assignment=assignment if course is None else None)
+                          assignment=assignment if course is None else None,
+                          dask=dask or os.environ.get(DASK_VAR) or None,
+                          allow_weak_isolation=allow_weak_isolation)
     finally:
         signal.signal(signal.SIGTERM, previous)
     csv_path = out / results_mod.GRADES

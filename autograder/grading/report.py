@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import base64
 import csv
+import hashlib
 import html
 import io
+import threading
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +46,38 @@ pre { background: #f4f4f4; padding: 0.6em; overflow-x: auto; max-height: 20em; }
 
 IMAGE_ORDER = (("reference", "reference"), ("student", "your render"),
                ("difference", "difference (ΔE00 heatmap)"))
+
+
+#: PNGs already encoded in this process, by image content: the reference renders (and the
+#: images of every student who matches them) are the same for a whole class.
+_PNG_CACHE: OrderedDict[tuple, bytes] = OrderedDict()
+_PNG_CACHE_SIZE = 512
+_PNG_LOCK = threading.Lock()
+
+
+def image_png(image) -> bytes:
+    """PNG bytes of an srgb8 image (``fileio.png_bytes`` at level 6); bytes already encoded
+    are returned as they are, and an image seen before is not encoded again."""
+    if isinstance(image, bytes):
+        return image
+    array = np.ascontiguousarray(image, dtype=np.uint8)
+    key = (array.shape, hashlib.blake2b(array.data, digest_size=20).digest())
+    with _PNG_LOCK:
+        data = _PNG_CACHE.get(key)
+        if data is not None:
+            _PNG_CACHE.move_to_end(key)
+            return data
+    data = png_bytes(array, compress_level=6)
+    with _PNG_LOCK:
+        _PNG_CACHE[key] = data
+        while len(_PNG_CACHE) > _PNG_CACHE_SIZE:
+            _PNG_CACHE.popitem(last=False)
+    return data
+
+
+def encode_images(images) -> dict[str, bytes]:
+    """``{kind: PNG bytes}`` of a check's images (arrays or PNG bytes)."""
+    return {str(kind): image_png(img) for kind, img in sorted(images.items())}
 
 
 def _esc(text) -> str:

@@ -228,7 +228,8 @@ def _final_cpu(worker: Worker, start: float, limit: float) -> float:
 
 
 def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
-               limits: Limits = DEFAULT_LIMITS, isolation: str | None = None) -> RunResult:
+               limits: Limits = DEFAULT_LIMITS, isolation: str | None = None,
+               start_worker=None) -> RunResult:
     """Import ``module`` from a private copy of ``submission_dir`` in a fresh sandboxed worker
     and run ``calls`` one at a time.
 
@@ -246,6 +247,10 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         Force a level ("bubblewrap", "uid-drop", "rlimits+unshare", "rlimits") instead of the best
         available one; used by tests and benchmarks. Asking for more than is available raises
         :class:`SandboxError`.
+    start_worker : callable, optional
+        Starts each worker instead of :class:`~autograder.sandbox.process.Worker` (same
+        arguments); :class:`autograder.sandbox.forkserver.ForkServer` forks them from one
+        sandbox per submission.
 
     Returns
     -------
@@ -295,7 +300,7 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         results: list[CallResult] = []
         import_error = None
         while True:
-            worker = Worker(mode, run_dir, sub_dir, limits, uid, run.token)
+            worker = (start_worker or Worker)(mode, run_dir, sub_dir, limits, uid, run.token)
             try:
                 failure = _start(run, worker, module, limits, total_deadline)
                 if failure is not None:

@@ -271,16 +271,24 @@ def _to_blobs(result, np, max_bytes=None, reason=""):
 
 def main(argv):
     config = json.loads(argv[1])
+    if config.get("zygote"):
+        return _zygote(config)
     req_fd, res_fd = config["req"], config["res"]
     _apply_limits(config)
     sys.dont_write_bytecode = True
     sys.path.append(config["site"])
-    import importlib
 
     import numpy as np
 
     sys.path.insert(0, config["path"])
     _STUDENT_DIR[0] = os.path.realpath(config["path"])
+    return _serve(req_fd, res_fd, np)
+
+
+def _serve(req_fd, res_fd, np):
+    """Say hello, then answer requests one at a time until the request pipe closes."""
+    import importlib
+
     _send(res_fd, 0, STATUS_HELLO, [])
     module = None
     while True:
@@ -331,6 +339,193 @@ def main(argv):
         else:
             _send(res_fd, request_id, STATUS_VALUES, out, len(caught))
 
+
+# ---- fork-server mode (the grader's side is autograder/sandbox/forkserver.py) --------------
+#
+# One bubblewrap sandbox per submission runs this file as the *zygote*: it imports NumPy once
+# and never runs student code. For every module run it forks, on request, a fresh process tree:
+#
+#   zygote ── M (throw-away) : unshare(mount, IPC, pid namespaces), a fresh private /tmp
+#                └─ I  (pid 1 of the new pid namespace, trusted): mounts its /proc, tells the
+#                   grader it is ready (the kernel adds its host pid, SO_PASSCRED), waits
+#                   until the grader has moved it into the run's cgroup, then
+#                   └─ S (the module's worker): own session, rlimits, private uid, no new
+#                      privileges, seccomp, then the ordinary request loop (_serve).
+#
+# I reaps everything in its namespace and writes S's wait status to the grader's status pipe;
+# killing I (SIGKILL from the zygote) ends every process of that module run at once, as
+# killing bubblewrap's pid 1 does for a sandbox of its own. Nothing survives from one module
+# run to the next: new pid, IPC (SysV, POSIX queues) and mount namespaces, a new /tmp, a new uid.
+
+_CLONE_NEWNS, _CLONE_NEWIPC, _CLONE_NEWPID = 0x00020000, 0x08000000, 0x20000000
+_MS_NOSUID, _MS_NODEV, _MS_NOEXEC, _MS_REC, _MS_PRIVATE = 2, 4, 8, 1 << 14, 1 << 18
+_PR_SET_CHILD_SUBREAPER = 36
+
+
+def _checked(result, libc, what):
+    if result != 0:
+        import ctypes
+
+        raise OSError(ctypes.get_errno(), f"{what} failed")
+
+
+def _mount(libc, source, target, fstype, flags, data=None):
+    _checked(libc.mount(source, target, fstype, flags, data), libc, f"mount {target!r}")
+
+
+def _zygote(config):
+    import array
+    import ctypes
+    import socket
+
+    sys.dont_write_bytecode = True
+    sys.path.append(config["site"])
+    import numpy as np
+
+    sys.path.insert(0, config["path"])
+    _STUDENT_DIR[0] = os.path.realpath(config["path"])
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong,
+                           ctypes.c_char_p]
+    _checked(libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0), libc, "PR_SET_CHILD_SUBREAPER")
+    ctl = socket.socket(fileno=config["ctl"])
+    inits = {}
+    ctl.send(json.dumps({"hello": os.getpid()}).encode())
+    while True:
+        try:
+            msg, ancdata, _, _ = ctl.recvmsg(1 << 16, socket.CMSG_SPACE(8 * 4))
+        except InterruptedError:
+            continue
+        if not msg:
+            return 0
+        fds = array.array("i")
+        for level, kind, data in ancdata:
+            if level == socket.SOL_SOCKET and kind == socket.SCM_RIGHTS:
+                fds.frombytes(data[:len(data) - len(data) % fds.itemsize])
+        request = json.loads(msg)
+        if request["op"] == "fork" and len(fds) == 5:
+            error = _fork_module(ctl, request, list(fds), libc, np, config, inits)
+            if error:
+                ctl.send(json.dumps({"id": request["id"], "error": error}).encode())
+        elif request["op"] == "kill":
+            for fd in fds:
+                os.close(fd)
+            pid = inits.pop(request["id"], None)
+            if pid is not None:
+                try:
+                    os.kill(pid, 9)
+                except ProcessLookupError:
+                    pass
+                os.waitpid(pid, 0)  # returns once every process of its namespace is gone
+            ctl.send(json.dumps({"id": request["id"], "killed": True}).encode())
+        else:
+            for fd in fds:
+                os.close(fd)
+            ctl.send(json.dumps({"id": request.get("id"), "error": "bad request"}).encode())
+
+
+def _fork_module(ctl, request, fds, libc, np, config, inits):
+    """Fork M, which makes the namespaces and forks I; the error text, or None."""
+    r, w = os.pipe()
+    pid_m = os.fork()
+    if pid_m == 0:
+        code = 1
+        try:
+            os.close(r)
+            _checked(libc.unshare(_CLONE_NEWNS | _CLONE_NEWIPC | _CLONE_NEWPID), libc, "unshare")
+            _mount(libc, None, b"/", None, _MS_REC | _MS_PRIVATE)
+            tmp = f"size={config['tmp_bytes']},mode=1777".encode()
+            _mount(libc, b"tmpfs", b"/tmp", b"tmpfs", _MS_NOSUID | _MS_NODEV, tmp)
+            pid_i = os.fork()
+            if pid_i == 0:
+                os.close(w)
+                _module_init(ctl, request, fds, libc, np, config)
+            os.write(w, str(pid_i).encode())
+            code = 0
+        except BaseException as exc:  # noqa: BLE001 - reported by the zygote
+            try:
+                os.write(w, f"!{type(exc).__name__}: {exc}".encode())
+            except OSError:
+                pass
+        os._exit(code)
+    os.close(w)
+    for fd in fds:
+        os.close(fd)
+    os.waitpid(pid_m, 0)
+    text = os.read(r, 4096).decode("utf-8", "replace")
+    os.close(r)
+    if not text or text.startswith("!"):
+        return f"could not fork a module process: {text[1:] or 'no answer'}"
+    inits[request["id"]] = int(text)
+    return None
+
+
+def _module_init(ctl, request, fds, libc, np, config):
+    """I: pid 1 of the module's pid namespace (trusted code only). Never returns."""
+    import signal
+
+    req_r, res_w, out_w, status_w, go_r = fds
+    try:
+        _mount(libc, b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC)
+        ctl.send(json.dumps({"id": request["id"], "ready": True}).encode())
+        ctl.close()
+        if os.read(go_r, 1) != b"1":  # the grader has put this process in the run's cgroup
+            os._exit(1)
+        os.close(go_r)
+        pid_s = os.fork()
+        if pid_s == 0:
+            _module_process(request, req_r, res_w, out_w, status_w, np, config)
+        for fd in (req_r, res_w, out_w):
+            os.close(fd)
+    except BaseException:  # noqa: BLE001 - no ready message: the grader reports it
+        os._exit(1)
+    while True:
+        try:
+            pid, status = os.waitpid(-1, 0)
+        except ChildProcessError:
+            signal.pause()  # nothing left; the zygote kills this process at the run's end
+            continue
+        except InterruptedError:
+            continue
+        if pid == pid_s and status_w is not None:
+            os.write(status_w, struct.pack("<i", status))
+            os.close(status_w)
+            status_w = None
+
+
+def _module_process(request, req_r, res_w, out_w, status_w, np, config):
+    """S: the module's worker, forked from I. Never returns."""
+    code = 70
+    try:
+        os.setsid()
+        os.dup2(out_w, 1)
+        os.dup2(out_w, 2)
+        keep = {0, 1, 2, req_r, res_w}
+        for name in os.listdir("/proc/self/fd"):
+            if int(name) not in keep:
+                try:
+                    os.close(int(name))
+                except OSError:
+                    pass
+        limits = request["limits"]
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+        resource.setrlimit(resource.RLIMIT_CPU, (limits["cpu_s"], limits["cpu_s"] + 1))
+        resource.setrlimit(resource.RLIMIT_AS, (limits["memory_bytes"],) * 2)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limits["file_bytes"],) * 2)
+        if len(os.listdir("/proc/self/task")) != 1:
+            raise RuntimeError("the module process must be single-threaded (seccomp)")
+        _apply_limits({**request["config"], "seccomp": config.get("seccomp")})
+        code = _serve(req_r, res_w, np)
+    except BaseException:  # noqa: BLE001 - the traceback goes to the output pipe
+        import traceback
+
+        traceback.print_exc()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:  # noqa: BLE001
+        pass
+    os._exit(code if isinstance(code, int) else 70)
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))

@@ -1,0 +1,401 @@
+"""A fork server: one bubblewrap sandbox per submission whose worker has imported NumPy once
+and forks a fresh process tree for every module run.
+
+Starting a worker costs bubblewrap, an interpreter and the NumPy import (about 85 ms of CPU);
+grading one submission starts eleven or more. A :class:`ForkServer` starts one sandbox for the
+submission (the same bubblewrap command line as a worker's, the submission's private copy at
+``/submission``) running :mod:`autograder.sandbox.worker` as a *zygote* that imports NumPy and
+then waits for requests. :meth:`ForkServer.run_module` is :func:`~autograder.sandbox.run_module`
+with that sandbox: every worker it would have started is instead forked from the zygote, and
+the exchange loop, the per-call CPU accounting, the limits and every verdict are the runner's
+own, unchanged.
+
+What every module run still gets, as with a sandbox of its own (see the zygote's notes at the
+end of ``worker.py``):
+
+* its own process tree: a throw-away child of the zygote creates new mount, IPC and pid
+  namespaces and a fresh 64 MiB ``/tmp``, and forks the tree's init (pid 1 of the new pid
+  namespace, trusted code), which forks the module's worker. The worker then sets its own
+  session, ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), drops to
+  the run's private uid, sets no-new-privileges, loads the seccomp filter and
+  ``RLIMIT_NPROC``, exactly as a worker started by bubblewrap does;
+* its own cgroup (:mod:`autograder.sandbox.cgroup`, where one can be made): the grader moves
+  the tree's init into it before the worker is forked, so ``cpu.stat``, the memory and pids caps
+  and ``cgroup.kill`` cover every process of the run, as for a worker of its own; elsewhere
+  the CPU time is sampled from ``/proc`` over the tree under its init, which reaps every
+  orphan of the namespace;
+* a kill that ends everything at once: the zygote SIGKILLs the init, the kernel kills its whole
+  pid namespace, and the zygote's ``waitpid`` returns only when it is empty, before the next
+  module run starts. Nothing of one module run (a process, a file in ``/tmp``, a SysV or POSIX
+  IPC object) is there for the next, so the check groups that keep one check's inputs away from
+  another's worker stay apart.
+
+The zygote runs as root inside the sandbox with ``CAP_SETUID``, ``CAP_SETGID`` and (to make
+the namespaces) ``CAP_SYS_ADMIN``, in bubblewrap's own pid, network and IPC namespaces; it
+never imports or runs student code, and the module workers, under another uid with no
+capabilities and the seccomp filter, cannot signal, trace or see it. It is used only where
+that holds: bubblewrap, started as root (:func:`usable`); elsewhere
+:func:`~autograder.sandbox.run_module` starts a worker per run as before.
+"""
+
+from __future__ import annotations
+
+import array
+import itertools
+import json
+import os
+import resource
+import selectors
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from autograder.sandbox import cgroup, process
+from autograder.sandbox import isolation as iso
+from autograder.sandbox.limits import Call, Limits, RunResult, SandboxError
+from autograder.sandbox.process import _SIGNAL_HINTS, STARTUP_TIMEOUT_S, Worker, _signal_name
+from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, nproc_limit
+from autograder.sandbox.protocol import ReplyReader
+from autograder.sandbox.runner import DEFAULT_LIMITS
+from autograder.sandbox.runner import run_module as _run_module
+from autograder.sandbox.staging import copy_submission
+
+#: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID.
+ZYGOTE_CAPS = ("CAP_SYS_ADMIN",)
+_UCRED = struct.Struct("3i")  # pid, uid, gid of SCM_CREDENTIALS
+
+
+def usable() -> bool:
+    """Whether module runs can be forked from a zygote here: bubblewrap works and the grader is
+    root, so every run gets a private uid (the uid drop is what keeps student code away from
+    the zygote), and no tree the sandbox binds lies below ``/tmp``."""
+    if os.geteuid() != 0 or iso.isolation_available() != iso.BUBBLEWRAP:
+        return False
+    # every module run mounts a fresh /tmp, which would hide a tree bound below it
+    return not any(iso._under(os.path.realpath(root), "/tmp")
+                   for root in iso.layout().bound_roots())
+
+
+class ForkServer:
+    """One sandbox for one submission folder; use as a context manager.
+
+    Parameters
+    ----------
+    submission_dir : Path
+        The flat student folder; its private copy is made once, at start.
+
+    Raises
+    ------
+    SandboxError
+        When the sandbox cannot start (not the student's fault). A submission that cannot be
+        copied raises ``ValueError`` with the reason (the caller grades it without the server,
+        which reports the reason per call as always).
+    """
+
+    def __init__(self, submission_dir: Path) -> None:
+        self.submission_dir = Path(submission_dir)
+        self.run_dir = Path(tempfile.mkdtemp(prefix="lightlab-forkserver-"))
+        self._ids = itertools.count(1)
+        self._lock = threading.Lock()
+        self.proc: subprocess.Popen | None = None
+        self.ctl: socket.socket | None = None
+        try:
+            sub_dir = self.run_dir / "submission"
+            problem = copy_submission(self.submission_dir, sub_dir)
+            if problem is not None:
+                raise ValueError(problem)
+            os.chmod(self.run_dir, 0o711)
+            if process.interrupted():
+                raise SandboxError("grading was interrupted")
+            self._start(sub_dir)
+            with process._LIVE_LOCK:  # an interrupted grader kills it with the workers
+                process._LIVE[self] = ""
+            if process.interrupted():
+                raise SandboxError("grading was interrupted")
+        except BaseException:
+            self.close()
+            raise
+
+    # -- the zygote ----------------------------------------------------------------------
+    def _start(self, sub_dir: Path) -> None:
+        lay = iso.layout()
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        ours.setsockopt(socket.SOL_SOCKET, socket.SO_PASSCRED, 1)
+        self.ctl = ours
+        info_r, info_w = os.pipe2(os.O_CLOEXEC)
+        prefix = iso.bwrap_prefix(shutil.which("bwrap") or "bwrap", str(sub_dir),
+                                  info_fd=info_w, as_root=True)
+        at = prefix.index("--cap-drop") + 2
+        prefix[at:at] = [a for cap in ZYGOTE_CAPS for a in ("--cap-add", cap)]
+        config = {"zygote": True, "ctl": theirs.fileno(), "site": iso.SANDBOX_SITE,
+                  "path": iso.SANDBOX_SUBMISSION, "tmp_bytes": iso.SANDBOX_TMP_BYTES,
+                  "seccomp": iso.seccomp_filter()}
+        env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8",
+               "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+               "NUMEXPR_NUM_THREADS": "1", "MPLBACKEND": "Agg", "HOME": "/tmp", "TMPDIR": "/tmp"}
+        self.log = open(self.run_dir / "zygote.log", "wb")  # noqa: SIM115 - closed in close()
+        command = [*prefix, lay.python, "-I", "-S", "-B", "-u", iso.SANDBOX_WORKER,
+                   json.dumps(config)]
+        try:
+            self.proc = subprocess.Popen(
+                command, stdin=subprocess.DEVNULL, stdout=self.log, stderr=self.log,
+                pass_fds=[theirs.fileno(), info_w], env=env, cwd=str(sub_dir),
+                start_new_session=True,
+                preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_CORE, (0, 0)))
+        except OSError as exc:
+            raise SandboxError(f"could not start the fork server: {exc}") from None
+        finally:
+            theirs.close()
+            os.close(info_w)
+        self.inner_pid = _read_child_pid(info_r)
+        hello, _ = self._receive(STARTUP_TIMEOUT_S)
+        if hello is None or "hello" not in hello:
+            raise SandboxError(f"the fork server did not start; its output: {self._log()!r}")
+
+    def _log(self) -> str:
+        try:
+            return (self.run_dir / "zygote.log").read_text(errors="replace")[-500:]
+        except OSError:
+            return ""
+
+    def _receive(self, timeout: float) -> tuple[dict | None, int | None]:
+        """One message from the zygote or a module init, and the sender's host pid."""
+        sel = selectors.DefaultSelector()
+        sel.register(self.ctl, selectors.EVENT_READ)
+        try:
+            if not sel.select(timeout):
+                return None, None
+        finally:
+            sel.close()
+        msg, ancdata, _, _ = self.ctl.recvmsg(1 << 16, socket.CMSG_SPACE(_UCRED.size))
+        pid = None
+        for level, kind, data in ancdata:
+            if level == socket.SOL_SOCKET and kind == socket.SCM_CREDENTIALS:
+                pid = _UCRED.unpack(data[:_UCRED.size])[0]
+        if not msg:
+            return None, pid
+        return json.loads(msg), pid
+
+    def _request(self, request: dict, fds: Sequence[int] = ()) -> None:
+        ancdata = [(socket.SOL_SOCKET, socket.SCM_RIGHTS, array.array("i", fds))] if fds else []
+        self.ctl.sendmsg([json.dumps(request).encode()], ancdata)
+
+    def fork(self, limits: Limits, uid: int) -> ForkedWorker:
+        """A fresh module process tree (the hook's ``start_worker``); one at a time."""
+        if process.interrupted():
+            raise SandboxError("grading was interrupted")
+        if self.proc is None or self.proc.poll() is not None:
+            raise SandboxError("the fork server is not running")
+        return ForkedWorker(self, limits, uid)
+
+    def _start_worker(self, mode, run_dir, sub_dir, limits, uid, token):
+        if mode != iso.BUBBLEWRAP or uid is None:  # no private uid: a sandbox of its own
+            return Worker(mode, run_dir, sub_dir, limits, uid, token)
+        return self.fork(limits, uid)
+
+    def run_module(self, submission_dir: Path, module: str, calls: Sequence[Call], *,
+                   limits: Limits = DEFAULT_LIMITS) -> RunResult:
+        """:func:`autograder.sandbox.run_module` for this server's submission, every worker
+        forked from the zygote (``submission_dir`` must be the server's own folder)."""
+        if Path(submission_dir) != self.submission_dir:
+            raise ValueError(f"this fork server serves {self.submission_dir}, "
+                             f"not {submission_dir}")
+        with self._lock:
+            return _run_module(self.submission_dir, module, calls, limits=limits,
+                               isolation=iso.BUBBLEWRAP, start_worker=self._start_worker)
+
+    def kill(self, token: str = "") -> None:
+        """Kill the whole sandbox now: its pid 1, and with it the zygote and every module
+        process (what :func:`autograder.sandbox.process.interrupt` calls)."""
+        if self.proc is None or self.proc.poll() is not None:
+            return
+        try:
+            if self.inner_pid:
+                os.kill(self.inner_pid, signal.SIGKILL)
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    def close(self) -> None:
+        """Kill the whole sandbox (every module process with it) and remove its files."""
+        with process._LIVE_LOCK:
+            process._LIVE.pop(self, None)
+        if self.proc is not None:
+            if self.proc.poll() is None and getattr(self, "inner_pid", None):
+                try:
+                    os.kill(self.inner_pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            try:
+                self.proc.wait(timeout=REAP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.ctl is not None:
+            self.ctl.close()
+        if getattr(self, "log", None) is not None:
+            self.log.close()
+        shutil.rmtree(self.run_dir, ignore_errors=True)
+
+    def __enter__(self) -> ForkServer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _read_child_pid(info_r: int) -> int | None:
+    """bwrap's --info-fd JSON: the outer pid of the sandbox's pid 1."""
+    data = b""
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    try:
+        while time.monotonic() < deadline:
+            try:
+                return int(json.loads(data)["child-pid"])
+            except (ValueError, KeyError):
+                pass
+            sel = selectors.DefaultSelector()
+            sel.register(info_r, selectors.EVENT_READ)
+            ready = sel.select(max(deadline - time.monotonic(), 0))
+            sel.close()
+            if not ready:
+                break
+            chunk = os.read(info_r, 4096)
+            if not chunk:
+                break
+            data += chunk
+    finally:
+        os.close(info_r)
+    try:
+        return int(json.loads(data)["child-pid"])
+    except (ValueError, KeyError):
+        return None
+
+
+class ForkedWorker:
+    """One module process tree forked by a :class:`ForkServer`; the interface of
+    :class:`autograder.sandbox.process.Worker` that the runner uses."""
+
+    def __init__(self, server: ForkServer, limits: Limits, uid: int) -> None:
+        self.server = server
+        self.uid = uid
+        self.reader = ReplyReader()
+        self.id = next(server._ids)
+        self.pid: int | None = None
+        self._status: int | None = None
+        req_r, self.req_w = os.pipe2(os.O_CLOEXEC)
+        self.res_r, res_w = os.pipe2(os.O_CLOEXEC)
+        self.out_r, out_w = os.pipe2(os.O_CLOEXEC)
+        self.status_r, status_w = os.pipe2(os.O_CLOEXEC)
+        go_r, go_w = os.pipe2(os.O_CLOEXEC)
+        self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
+        self.sampler: TreeSampler | None = None
+        request = {"op": "fork", "id": self.id,
+                   "limits": {"cpu_s": limits.cpu_s, "memory_bytes": limits.memory_bytes,
+                              "file_bytes": limits.file_bytes},
+                   "config": {"uid": uid,
+                              "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}}
+        try:
+            server._request(request, [req_r, res_w, out_w, status_w, go_r])
+        finally:
+            for fd in (req_r, res_w, out_w, status_w, go_r):
+                os.close(fd)
+        try:
+            reply, pid = server._receive(STARTUP_TIMEOUT_S)
+            if reply is None or reply.get("id") != self.id or not reply.get("ready") or not pid:
+                why = reply.get("error") if reply else "no answer"
+                raise SandboxError(f"the fork server could not start a module process: {why}; "
+                                   f"its output: {server._log()!r}")
+            self.pid = pid
+            self.sampler = TreeSampler(pid)
+            if self.group is not None:  # the tree's init, before it forks the worker
+                for directory in self.group.dirs():
+                    with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
+                        fh.write(str(pid))
+            os.write(go_w, b"1")
+        except BaseException:
+            self.kill("")
+            self.close()
+            raise
+        finally:
+            os.close(go_w)
+        for fd in (self.req_w, self.res_r, self.out_r):
+            os.set_blocking(fd, False)
+
+    def _wait_status(self, wait_s: float) -> int | None:
+        if self._status is None:
+            sel = selectors.DefaultSelector()
+            sel.register(self.status_r, selectors.EVENT_READ)
+            ready = sel.select(wait_s)
+            sel.close()
+            if ready:
+                data = os.read(self.status_r, 4)
+                if len(data) == 4:
+                    self._status = struct.unpack("<i", data)[0]
+        return self._status
+
+    def exit_text(self, wait_s: float) -> str:
+        status = self._wait_status(wait_s)
+        if status is None:
+            return "closed its results pipe"
+        if os.WIFSIGNALED(status):
+            name = _signal_name(os.WTERMSIG(status))
+            return f"was killed by {name}{_SIGNAL_HINTS.get(name, '')}"
+        return f"exited with status {os.waitstatus_to_exitcode(status)}"
+
+    def kill(self, token: str) -> None:
+        """Kill the module's whole process tree and wait until it is gone (the zygote kills
+        the tree's init; its pid namespace dies with it)."""
+        if self.group is not None:
+            self.group.kill()
+        if self.pid is None:
+            return
+        self.pid = None
+        try:
+            self.server._request({"op": "kill", "id": self.id})
+            reply, _ = self.server._receive(REAP_TIMEOUT_S)
+        except OSError:
+            reply = None
+        if not reply or reply.get("id") != self.id or not reply.get("killed"):
+            self.server.close()  # the zygote did not answer: the whole sandbox goes
+
+    def cpu_seconds(self) -> float:
+        """CPU seconds used so far by the module's process tree."""
+        if self.group is not None and self.group.counts_cpu:
+            return self.group.cpu_seconds()
+        return self.sampler.ticks() / CLK_TCK if self.sampler is not None else 0.0
+
+    def close(self) -> None:
+        if self.group is not None:
+            self.group.remove()
+            self.group = None
+        for fd in (self.req_w, self.res_r, self.out_r, self.status_r):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
+               limits: Limits = DEFAULT_LIMITS, isolation: str | None = None) -> RunResult:
+    """:func:`autograder.sandbox.run_module` through a fork server of its own (where
+    :func:`usable` and no weaker ``isolation`` is asked for; else the plain runner)."""
+    if not usable() or isolation not in (None, iso.BUBBLEWRAP):
+        return _run_module(submission_dir, module, calls, limits=limits, isolation=isolation)
+    try:
+        server = ForkServer(submission_dir)
+    except ValueError:
+        return _run_module(submission_dir, module, calls, limits=limits, isolation=isolation)
+    with server:
+        return server.run_module(submission_dir, module, calls, limits=limits)

@@ -1,0 +1,90 @@
+"""The fork server (autograder/sandbox/forkserver.py) keeps what a sandbox per run gives: the
+whole attack corpus of test_sandbox.py and test_seccomp.py is run again with every module run
+forked from a zygote (slow), and the properties only the fork server could break are tested
+here directly: one module run's processes, /tmp files and IPC objects are gone before the next
+starts, a crash or hang costs only that module, and each run has its own uid and limits."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from autograder.sandbox import Call, Limits, forkserver
+
+HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.skipif(not forkserver.usable(),
+                                reason="the fork server needs bubblewrap and root")
+FAST = Limits(call_timeout_s=3.0, total_timeout_s=60.0)
+
+
+def _again_through_the_fork_server(name: str):
+    """Load test file ``name`` as a second module whose run_module is the fork server's."""
+    spec = importlib.util.spec_from_file_location(f"{name}_forked", HERE / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    module.run_module = forkserver.run_module
+    found = {}
+    for key, value in vars(module).items():
+        if key.startswith("test_") and callable(value):
+            found[f"{key}_forked"] = pytest.mark.slow(value)
+        elif "Fixture" in type(value).__name__ and key not in globals():
+            found[key] = value  # the file's own fixtures (listener, ...)
+    return found
+
+
+for _name in ("test_sandbox", "test_seccomp", "test_hardening"):
+    globals().update(_again_through_the_fork_server(_name))
+
+
+ATTACK = HERE.parent / "attacks" / "module_leftovers"
+
+
+def test_nothing_of_one_module_run_reaches_the_next():
+    with forkserver.ForkServer(ATTACK) as server:
+        first = server.run_module(ATTACK, "diffuse", [Call("plant"), Call("probe")], limits=FAST)
+        second = server.run_module(ATTACK, "diffuse", [Call("probe")], limits=FAST)
+    planted = first.calls[0].values[0]
+    # control: within one run the probe sees everything it planted (so it can see them)
+    assert list(planted[:2]) == [1, 1], first.calls[0]
+    same = first.calls[1].values[0]
+    assert list(same[:4]) == [1, 1, int(planted[1]), 1], same
+    # a later run of the same submission: a fresh /tmp, IPC and pid namespace, another uid
+    later = second.calls[0].values[0]
+    assert list(later[:4]) == [0, 0, 0, 0], later
+    assert later[4] != same[4] and later[4] != 0
+    assert later[5] <= 2  # its own pid namespace: its init and itself
+
+
+def test_a_crash_or_hang_costs_only_that_module(tmp_path):
+    (tmp_path / "color.py").write_text("def luminance(c):\n    return 0.5\n")
+    (tmp_path / "normals.py").write_text("while True:\n    pass\n")
+    (tmp_path / "diffuse.py").write_text("import os\nos._exit(3)\n")
+    (tmp_path / "cel.py").write_text("def f():\n    return 1\n")
+    with forkserver.ForkServer(tmp_path) as server:
+        runs = {m: server.run_module(tmp_path, m, [Call(fn)], limits=FAST)
+                for m, fn in (("color", "luminance"), ("normals", "f"), ("diffuse", "f"),
+                              ("cel", "f"))}
+    assert "timed out" in runs["normals"].import_error
+    assert "exited with status 3" in runs["diffuse"].import_error
+    assert runs["cel"].calls[0].ok and runs["cel"].calls[0].values[0] == 1
+    assert runs["color"].calls[0].error  # a missing argument: an error of its own
+
+
+def test_limits_are_per_module_run(tmp_path):
+    (tmp_path / "diffuse.py").write_text(
+        "import resource\n"
+        "def limits():\n"
+        "    return [resource.getrlimit(r)[0] for r in (resource.RLIMIT_AS, "
+        "resource.RLIMIT_FSIZE, resource.RLIMIT_CPU, resource.RLIMIT_NPROC)]\n")
+    small = Limits(call_timeout_s=3.0, total_timeout_s=60.0, memory_bytes=1 << 30,
+                   file_bytes=1 << 20, cpu_s=30, max_procs=16)
+    with forkserver.ForkServer(tmp_path) as server:
+        a = server.run_module(tmp_path, "diffuse", [Call("limits")], limits=small)
+        b = server.run_module(tmp_path, "diffuse", [Call("limits")], limits=FAST)
+    assert list(a.calls[0].values[0]) == [1 << 30, 1 << 20, 30, 16]
+    assert list(b.calls[0].values[0]) == [FAST.memory_bytes, FAST.file_bytes, FAST.cpu_s,
+                                          FAST.max_procs]
