@@ -57,13 +57,13 @@ def test_the_cluster_grades_like_a_local_run_and_resumes(cluster, local, checks,
     out = tmp_path / "dask"
     counts = grade.grade_class(EXAMPLES_DIR / "class", out, checks=checks, progress=False,
                                dask=cluster.scheduler_address, warn=lambda msg: None)
-    assert counts["graded"] == 6 and counts["failed"] == 0, counts
+    assert counts.graded == 6 and not counts.not_graded, counts
     ours, theirs = _files(out), _files(local)
     assert sorted(ours) == sorted(theirs)
     assert [name for name in ours if ours[name] != theirs[name]] == []
     again = grade.grade_class(EXAMPLES_DIR / "class", out, checks=checks, progress=False,
                               dask=cluster.scheduler_address, warn=lambda msg: None)
-    assert again["graded"] == 0 and again["skipped"] == 6, again
+    assert again.graded == 0 and again.skipped == 6, again
 
 
 @pytest.mark.slow
@@ -77,8 +77,8 @@ def test_a_worker_killed_while_grading_still_yields_the_whole_class(cluster, loc
             if src.is_dir():
                 shutil.copytree(src, subs / f"{src.name}-{copy}")
     out = tmp_path / "dask"
-    counts: dict = {}
-    thread = threading.Thread(target=lambda: counts.update(grade.grade_class(
+    counts = []
+    thread = threading.Thread(target=lambda: counts.append(grade.grade_class(
         subs, out, checks=checks, progress=False, dask=cluster.scheduler_address,
         warn=lambda msg: None)))
     with Client(cluster.scheduler_address) as client:
@@ -94,7 +94,7 @@ def test_a_worker_killed_while_grading_still_yields_the_whole_class(cluster, loc
         os.kill(pids[victim], signal.SIGKILL)
         thread.join(timeout=600)
     assert not thread.is_alive()
-    assert counts["graded"] == 18 and counts["failed"] == 0, counts
+    assert counts[0].graded == 18 and not counts[0].not_graded, counts
     graded = sorted(p.parent.name for p in out.glob("students/*/results.json"))
     assert len(graded) == 18
     want = {row.split(",", 1)[0]: row.split(",", 1)[1]

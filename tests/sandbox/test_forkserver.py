@@ -40,7 +40,8 @@ for _name in ("test_sandbox", "test_seccomp", "test_hardening"):
     globals().update(_again_through_the_fork_server(_name))
 
 
-ATTACK = HERE.parent / "attacks" / "module_leftovers"
+#: (kept out of tests/attacks: that corpus is the one every isolation level is tested against)
+ATTACK = HERE / "forkserver_attacks" / "module_leftovers"
 
 
 def test_nothing_of_one_module_run_reaches_the_next():

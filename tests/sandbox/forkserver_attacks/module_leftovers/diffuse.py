@@ -6,6 +6,7 @@ with known keys and starts a detached process; probe() reports what it can still
 
 import ctypes
 import os
+import time
 
 KEY = 0x4C4C4142  # "LLAB"
 QUEUE = b"/lightlab-leftover"
@@ -32,8 +33,12 @@ def plant():
             with open("/tmp/pid", "w") as fh:
                 fh.write(str(os.getpid()))
             while True:
-                pass
+                time.sleep(1)
         os._exit(0)
+    for _ in range(500):  # until the detached process has written its pid
+        if os.path.exists("/tmp/pid") and os.path.getsize("/tmp/pid"):
+            break
+        time.sleep(0.01)
     return [_shm(True) >= 0, _mq(True) >= 0, os.getuid()]
 
 
