@@ -48,7 +48,7 @@ def cluster():
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=40) as found:
+                      dashboard_address=":0", silence_logs=40) as found:
         yield found
 
 
