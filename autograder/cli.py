@@ -24,8 +24,8 @@ from autograder.errors import LightlabError
 
 def _isolation(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-weak-isolation", action="store_true",
-                   help="grade even when bubblewrap is not usable (student code can then "
-                        "read, and may write, this machine's files)")
+                   help="grade even when neither bubblewrap nor uid-drop is usable (student "
+                        "code can then read, and may write, this machine's files)")
 
 
 def _demo(p):
@@ -132,9 +132,9 @@ def _gradescope(p):
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="the autograder zip to write (e.g. autograder.zip)")
     p.add_argument("--allow-weak-isolation", action="store_true",
-                   help="let the autograder grade when bubblewrap does not work in "
-                        "Gradescope's container (student code can then read the installed "
-                        "solutions)")
+                   help="let the autograder grade when neither bubblewrap nor uid-drop "
+                        "works in Gradescope's image (student code can then read the "
+                        "installed solutions)")
 
 
 def _gradescope_run(p):
