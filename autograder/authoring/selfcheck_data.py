@@ -40,6 +40,7 @@ from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
 from autograder.checks.base import GRADE, SELFCHECK, Case, tolerance
 from autograder.sandbox import Call
 from autograder.fileio import deterministic_zip
+from autograder.grading import rubric
 
 #: Bumped when the JSON layout changes; the student script refuses a format it does not know.
 FORMAT = 1
@@ -174,7 +175,8 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                 skipped.append({"section": section, "check": function, "title": function,
                                 "reason": reason})
     return {"format": FORMAT, "cases": cases, "skipped": skipped,
-            "depends": dependencies() if own else {}}, arrays
+            "depends": dependencies() if own else {},
+            "allowed_imports": list(rubric.ALLOWED_PACKAGES)}, arrays
 
 
 # --------------------------------------------------------------------------- own cases

@@ -192,10 +192,59 @@ def load():
     return spec, data
 
 
-def import_section(name):
+# ---- the grader's rule for imports (a copy of autograder/checks/imports.py, kept identical)
+
+
+def foreign_imports(source, allowed, local=()):
+    """Top-level packages that ``source`` imports (``import x``, ``from x import y``,
+    ``__import__("x")``, ``importlib.import_module("x")``) and that are neither the standard
+    library nor in ``allowed`` nor one of ``local``, in order of appearance; [] for source that
+    does not parse (the import itself reports that)."""
+    import ast
+
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return []
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [alias.name.split(".")[0] for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.append(node.module.split(".")[0])
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant) \
+                and isinstance(node.args[0].value, str):
+            func = node.func
+            called = func.id if isinstance(func, ast.Name) else \
+                func.attr if isinstance(func, ast.Attribute) else ""
+            if called in ("__import__", "import_module"):
+                names.append(node.args[0].value.split(".")[0])
+    known = set(sys.stdlib_module_names) | set(allowed) | set(local)
+    out = []
+    for name in names:
+        if name and name not in known and name not in out:
+            out.append(name)
+    return out
+
+
+def import_message(module, names, allowed):
+    """The one-line message: ``color.py imports colour, which the grader does not provide:
+    only the standard library and numpy are available``."""
+    return (f"{module}.py imports {', '.join(names)}, which the grader does not provide: only "
+            f"the standard library and {', '.join(allowed)} are available")
+
+
+def import_section(name, allowed=("numpy",)):
     """The student's module, or (None, one-line reason)."""
     if not (HERE / f"{name}.py").is_file():
         return None, f"{name}.py not found in {HERE}"
+    try:
+        source = (HERE / f"{name}.py").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        source = ""
+    foreign = foreign_imports(source, allowed, SECTIONS)
+    if foreign:
+        return None, import_message(name, foreign, allowed)
     try:
         return importlib.import_module(name), None
     except Exception as exc:  # noqa: BLE001 - the student's import error, in one line
@@ -240,7 +289,7 @@ def main(argv=None) -> int:
         if not cases:
             continue
         print(f"\n{section}.py")
-        module, problem = import_section(section)
+        module, problem = import_section(section, tuple(spec.get("allowed_imports", ["numpy"])))
         if module is None:
             print(f"  error  {problem}")
             totals["error"] += sum(1 for _ in cases)

@@ -22,6 +22,7 @@ import numpy as np
 
 from autograder import MODULES
 from autograder.checks.base import Check, More, Outcome
+from autograder.checks.imports import foreign_imports, import_message
 from autograder.grading import rubric
 from autograder.grading.diagnose import diagnose
 from autograder.sandbox import Limits, SandboxError, forkserver, process
@@ -160,6 +161,17 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                 for c in group:
                     outcomes[c.id] = Outcome(0.0, f"{module}.py is missing, so this check "
                                                   f"could not run")
+            continue
+        try:
+            source = (submission_dir / f"{module}.py").read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            source = ""  # unreadable: the import in the sandbox reports it
+        foreign = foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES)
+        if foreign:
+            errors[module] = import_message(module, foreign, rubric.ALLOWED_PACKAGES)
+            for group in by_module[module].values():
+                for c in group:
+                    outcomes[c.id] = Outcome(0.0, errors[module])
             continue
         for (_, _, budget), group in by_module[module].items():
             glimits = limits

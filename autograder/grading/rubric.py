@@ -292,6 +292,12 @@ GRADER_CPU_S = 120.0
 #: Characters of a student's captured output kept in results.json and the HTML report.
 OUTPUT_CHARS = 4000
 
+#: The course setting of what student code may import besides the standard library and the
+#: chapter's own modules (top-level package names). The grader, ``lightlab check`` and the
+#: students' selfcheck.py all refuse a module importing anything else, up front and in one
+#: line (autograder.checks.imports); add a package here only where the sandbox provides it.
+ALLOWED_PACKAGES: tuple[str, ...] = ("numpy",)
+
 # --------------------------------------------------------------------------------------------
 # Gradescope visibility
 # --------------------------------------------------------------------------------------------
