@@ -491,6 +491,12 @@ def _samples_factor(samples):
     return SUPERSAMPLING[samples]
 
 
+def _check_dtype(dtype):
+    if np.dtype(dtype) not in (np.dtype(np.float64), np.dtype(np.float32)):
+        raise ValueError(f"dtype: expected float64 or float32, got {dtype!r}")
+    return np.dtype(dtype).type
+
+
 def _check_shading(shading):
     if not isinstance(shading, str) or shading not in SHADING_MODES:
         valid = ", ".join(repr(s) for s in SHADING_MODES)
@@ -628,16 +634,19 @@ def plan(scene, *, samples=1, shading="pixel", full=False):
                       bool(full))
 
 
-def scene_geometry(scene, mvp):
-    """All objects' triangles, clipped against the near plane, in one :class:`Geometry`."""
+def scene_geometry(scene, mvp, dtype=np.float64):
+    """All objects' triangles, clipped against the near plane, in one :class:`Geometry`;
+    positions, normals and clip coordinates in ``dtype`` (float64 or float32)."""
+    mvp = np.asarray(mvp, dtype=np.float64).astype(dtype)
     clips, tris, srcs, weights = [], [], [], []
     objects, locals_, gfaces, worlds, normals, flat, face_normal = [], [], [], [], [], [], []
     n_clip = n_world = n_faces = 0
     any_clipped = False
     for index, obj in enumerate(scene.objects):
         vertices = _finite(obj.vertices, f"objects[{index}].vertices").reshape(-1, 3)
+        vertices = vertices.astype(dtype, copy=False)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
-        clip = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1) @ mvp.T
+        clip = np.concatenate([vertices, np.ones((len(vertices), 1), dtype)], axis=1) @ mvp.T
         behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
         if not behind.any():
             tri, src, w = faces + n_clip, np.arange(len(faces)), None
@@ -648,7 +657,8 @@ def scene_geometry(scene, mvp):
             new = n_clip + len(vertices) + np.arange(3 * len(cut)).reshape(-1, 3)
             tri = np.concatenate([faces[kept] + n_clip, new])
             src = np.concatenate([kept, crossing[source]])
-            w = np.concatenate([np.broadcast_to(np.eye(3), (kept.size, 3, 3)), cut_weights])
+            w = np.concatenate([np.broadcast_to(np.eye(3, dtype=dtype), (kept.size, 3, 3)),
+                                cut_weights])
             order = np.argsort(src, kind="stable")
             tri, src, w = tri[order], src[order], w[order]
             clip = np.concatenate([clip, cut.reshape(-1, 4)])
@@ -663,19 +673,20 @@ def scene_geometry(scene, mvp):
         flat.append(obj.normals is None)
         if obj.normals is None:
             normals.append(np.zeros_like(vertices))
-            face_normal.append(_face_normals(vertices, faces))
+            face_normal.append(np.asarray(_face_normals(vertices, faces), dtype))
         else:
-            normals.append(_finite(obj.normals, f"objects[{index}].normals").reshape(-1, 3))
-            face_normal.append(np.zeros((len(faces), 3)))
+            normal = _finite(obj.normals, f"objects[{index}].normals").reshape(-1, 3)
+            normals.append(normal.astype(dtype, copy=False))
+            face_normal.append(np.zeros((len(faces), 3), dtype))
         n_clip += len(clip)
         n_world += len(vertices)
         n_faces += len(faces)
 
-    def join(parts, shape, dtype=np.float64):
-        return np.concatenate(parts) if parts else np.zeros(shape, dtype=dtype)
+    def join(parts, shape, kind=dtype):
+        return np.concatenate(parts) if parts else np.zeros(shape, dtype=kind)
 
     if any_clipped:
-        weights = [np.broadcast_to(np.eye(3), (len(t), 3, 3)) if w is None else w
+        weights = [np.broadcast_to(np.eye(3, dtype=dtype), (len(t), 3, 3)) if w is None else w
                    for t, w in zip(tris, weights, strict=True)]
     return Geometry(
         clip=join(clips, (0, 4)),
@@ -698,7 +709,7 @@ def _interpolate(weights, values, corners):
         corners[:, 1]]) + weights[:, 2, None] * values[corners[:, 2]]
 
 
-def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
+def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64):
     """Rasterize a scene into the geometry of its covered pixels (the G-buffer).
 
     Parameters
@@ -712,6 +723,10 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
         A function with the arguments and results of :func:`rasterize` (default: it).
     buffers : iterable of str, optional
         The channels to compute (names in :data:`CHANNELS`); all of them by default.
+    dtype : {numpy.float64, numpy.float32}
+        The precision of the whole path before the rasterizer and after it (clip space, the
+        viewport, interpolation, the buffers); the rasterizer itself works in float64, as
+        :func:`rasterize` promises (its input is snapped to 1/256 pixel).
 
     Returns
     -------
@@ -726,7 +741,8 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
             raise ValueError(f"buffers: expected names among {valid}, got {name!r}")
     camera = scene.camera
     width, height = int(camera.width) * k, int(camera.height) * k
-    geo = scene_geometry(scene, camera_matrix(camera))
+    dtype = _check_dtype(dtype)
+    geo = scene_geometry(scene, camera_matrix(camera), dtype)
     ndc, w = perspective_divide(geo.clip)
     xy, depth = viewport(ndc, width, height)
     raster = rasterize if rasterizer is None else rasterizer
@@ -738,7 +754,8 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
     face = geo.face[t]
     out = dict.fromkeys(CHANNELS)
     if {"position", "normal", "bary"} & set(wanted):
-        weights = perspective_correct(np.asarray(bary).reshape(-1, 3)[pixels], w[geo.tri[t]])
+        weights = perspective_correct(np.asarray(bary).reshape(-1, 3)[pixels].astype(dtype),
+                                      w[geo.tri[t]])
         if geo.weights is not None:  # back from clipped pieces to their source faces
             weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
         corners = geo.faces[face]
@@ -757,7 +774,7 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None):
     if "face_id" in wanted:
         out["face_id"] = geo.face_local[face]
     if "depth" in wanted:
-        out["depth"] = zbuf.reshape(-1)[pixels]
+        out["depth"] = zbuf.reshape(-1)[pixels].astype(dtype)
     return GBuffer(mask, pixels, **out)
 
 
@@ -780,7 +797,8 @@ def view_vectors(scene, position, mask=None):
     from diffuse import normalize
 
     position = _as_array(position, "position", last=3)
-    v = normalize(np.asarray(scene.camera.eye, dtype=np.float64) - position)
+    v = normalize(np.asarray(scene.camera.eye, dtype=np.float64).astype(position.dtype)
+                  - position)
     if mask is not None:
         v = np.where(np.asarray(mask, dtype=bool)[..., None], v, 0.0)
     return v
@@ -812,18 +830,23 @@ def light_vectors(light, position):
     from diffuse import directional_light_vector, point_light_vector, spot_light_factor
 
     position = _as_array(position, "position", last=3)
-    strength = np.asarray(light.color, dtype=np.float64) * float(light.intensity)
+    dtype = position.dtype  # the light's own values in the points' precision
+
+    def vec(value):
+        return np.asarray(value, dtype=np.float64).astype(dtype)
+
+    strength = vec(np.asarray(light.color, dtype=np.float64) * float(light.intensity))
     kind = getattr(light, "kind", None)
     if kind == "directional":
-        l = directional_light_vector(light.direction, position)
+        l = directional_light_vector(vec(light.direction), position)
         return l, np.broadcast_to(strength, l.shape).copy()
     if kind == "point":
-        l = point_light_vector(light.position, position)
+        l = point_light_vector(vec(light.position), position)
         return l, np.broadcast_to(strength, l.shape).copy()
     if kind == "spot":
-        l = point_light_vector(light.position, position)
-        factor = spot_light_factor(l, light.direction, light.inner_deg, light.outer_deg)
-        return l, strength * factor[..., None]
+        l = point_light_vector(vec(light.position), position)
+        factor = spot_light_factor(l, vec(light.direction), light.inner_deg, light.outer_deg)
+        return l, strength * np.asarray(factor, dtype)[..., None]
     raise ValueError(f"light.kind: expected 'directional', 'point' or 'spot', got {kind!r}")
 
 
@@ -843,11 +866,11 @@ def _shade_material(scene, index, material, position, normal, planned):
         if per_pixel:
             lights.append(light_vectors(light, position))
         else:  # a directional light: one l and one radiance for every point (no buffer)
-            l, radiance = light_vectors(light, np.zeros(3))
+            l, radiance = light_vectors(light, np.zeros(3, n.dtype))
             lights.append((np.broadcast_to(l, n.shape), np.broadcast_to(radiance, n.shape)))
     # The lambert model has no specular term and never reads v, so n stands in for it there.
     v = view_vectors(scene, position) if m.model != "lambert" or planned.full else n
-    albedo = np.asarray(m.albedo, dtype=np.float64)
+    albedo = np.asarray(m.albedo, dtype=np.float64).astype(n.dtype)
     if m.model == "cel":
         if len(lights) != 1:
             raise ValueError(f"objects[{index}].material: a 'cel' material needs exactly one "
@@ -948,7 +971,8 @@ def _downsample(image, k):
     return image.reshape(h, k, w, k, *image.shape[2:]).mean(axis=(1, 3))
 
 
-def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
+def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False,
+           dtype=np.float64):
     """Render a scene to a linear RGB image.
 
     Transform, clip against the near plane, rasterize, interpolate (perspective-correct),
@@ -969,6 +993,9 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
         Replacement for :func:`rasterize`, with its arguments and results.
     full : bool
         Compute every buffer and every vector per pixel (the same image, more work).
+    dtype : {numpy.float64, numpy.float32}
+        Precision of the geometry, the G-buffer and the vectors (see :func:`gbuffer`); the
+        section functions then combine float32 buffers with the float64 material constants.
 
     Returns
     -------
@@ -978,6 +1005,6 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False):
     k = _samples_factor(samples)
     _check_shading(shading)
     p = plan(scene, samples=samples, shading=shading, full=full)
-    gb = gbuffer(scene, samples=samples, rasterizer=rasterizer, buffers=p.buffers)
+    gb = gbuffer(scene, samples=samples, rasterizer=rasterizer, buffers=p.buffers, dtype=dtype)
     image = shade_gbuffer(scene, gb, p) if shading == "pixel" else _gouraud(scene, gb, p)
     return _downsample(image, k) if k > 1 else image

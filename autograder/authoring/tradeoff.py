@@ -251,7 +251,7 @@ class _Run:
         self.rows = []
 
     def measure(self, spec, knob, setting, default, scene=None, *, samples=None,
-                shading="pixel", renderer="numpy", full=False):
+                shading="pixel", renderer="numpy", full=False, dtype=np.float64):
         scene = spec.scene if scene is None else scene
         samples = spec.samples if samples is None else samples
         obj = scene.objects[0]
@@ -259,9 +259,10 @@ class _Run:
         if key not in self.truth:
             linear, cov = ground_truth(spec.exact, scene)
             self.truth[key] = color.encode_srgb8(linear), cov
-        config = key + (len(obj.vertices), len(obj.faces), samples, shading, renderer, full)
+        config = key + (len(obj.vertices), len(obj.faces), samples, shading, renderer, full,
+                        np.dtype(dtype).name)
         if config not in self.done:
-            self.done[config] = self._render(scene, samples, shading, renderer, full,
+            self.done[config] = self._render(scene, samples, shading, renderer, full, dtype,
                                              *self.truth[key])
         self.rows.append(Row(spec.name, knob, setting, default, renderer, *self.done[config]))
 
@@ -288,11 +289,11 @@ class _Run:
                                  *rest))
 
     @staticmethod
-    def _frame(scene, samples, shading, renderer, full):
+    def _frame(scene, samples, shading, renderer, full, dtype=np.float64):
         if renderer == "compiled":
             return compiled.render(scene, samples=samples, shading=shading, srgb8=True)
         return color.encode_srgb8(pipeline.render(scene, samples=samples, shading=shading,
-                                                  full=full))
+                                                  full=full, dtype=dtype))
 
     @staticmethod
     def _coverage_errors(scene, samples, srgb8, truth8, truth_cov):
@@ -302,9 +303,9 @@ class _Run:
         coverage = mask.reshape(h, k, w, k).mean(axis=(1, 3))
         return errors(srgb8, coverage, truth8, truth_cov)
 
-    def _render(self, scene, samples, shading, renderer, full, truth8, truth_cov):
+    def _render(self, scene, samples, shading, renderer, full, dtype, truth8, truth_cov):
         def go():
-            return self._frame(scene, samples, shading, renderer, full)
+            return self._frame(scene, samples, shading, renderer, full, dtype)
 
         go()  # warm (numba kernels, caches)
         ms, cpu_ms, srgb8 = _best_ms(go, self.repeats)
@@ -341,6 +342,11 @@ def measure(*, quick=False, size=None, progress=print):
     for px in sorted({size // 2, size, 2 * size}):
         run.measure(sphere, "image size", f"{px}^2", px == size,
                     base.with_camera(width=px, height=px))
+    for dtype in (np.float64, np.float32):
+        run.measure(sphere, "precision", np.dtype(dtype).name, dtype is np.float64,
+                    dtype=dtype)
+        run.measure(sphere, "precision", f"{np.dtype(dtype).name}, 16 spp", False,
+                    samples=16, dtype=dtype)
     for samples in (1, 4):
         run.measure(sphere, "renderer", f"compiled, {samples} spp", False, samples=samples,
                     renderer="compiled")
@@ -407,8 +413,8 @@ def write_markdown(rows, path):
            "several frames; peak MB: the largest "
            "NumPy/Python heap during one frame (tracemalloc); ΔE00 against the exact surface "
            "over the covered pixels plus one, and inside (away from the outline); silhouette: "
-           "the mean outline error in pixels. The renderer runs in float64 throughout, so "
-           "there is no float32 path to measure.", "",
+           "the mean outline error in pixels. precision: the geometry, G-buffer and vectors in "
+           "float32 or float64 (the rasterizer snaps in float64 by contract).", "",
            "| scene | knob | setting | renderer | ms | CPU ms | peak MB | ΔE00 mean | ΔE00 p99 | "
            "ΔE00 inside | silhouette px |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

@@ -341,3 +341,59 @@ def test_nan_in_the_scene_model_is_refused_at_construction():
         sc.PointLight(position=(0, 0, 1), intensity=math.inf)
     with pytest.raises(ValueError, match="Camera.eye"):
         sc.Camera(eye=(math.nan, 0, 3), target=(0, 0, 0))
+
+
+# --------------------------------------------------------------------------- float32
+
+
+def _sphere_scene(at=(0.0, 0.0, 0.0), shininess=30.0):
+    at = np.asarray(at, dtype=float)
+    m = sc.Material(albedo=(0.7, 0.3, 0.2), ks=0.5, shininess=shininess, model="blinn")
+    return sc.Scene(_camera(eye=tuple(at + [0, 0, 5.0]), target=tuple(at)),
+                    (sc.icosphere(3, material=m, transform=sc.compose(center=tuple(at))),),
+                    (sc.PointLight(position=tuple(at + [2.0, 3.0, 4.0])),))
+
+
+@pytest.mark.parametrize("shininess", [0.0, 1.0, 1e6])
+def test_float32_path_renders_like_float64(shininess):
+    """The whole path in float32 (clip space, viewport, interpolation, G-buffer, light and
+    view vectors; the rasterizer snaps to 1/256 pixel in float64 as its contract says) gives
+    the float64 image but for a few pixels by a code or two, at the shininess extremes too;
+    the G-buffer really is float32."""
+    scene = _sphere_scene(shininess=shininess)
+    gb = pipeline.gbuffer(scene, dtype=np.float32)
+    assert gb.normal.dtype == gb.position.dtype == gb.bary.dtype == np.float32
+    f32 = pipeline.render(scene, dtype=np.float32)
+    assert np.all(np.isfinite(f32))
+    f64 = color.encode_srgb8(pipeline.render(scene))
+    off = np.abs(color.encode_srgb8(f32).astype(int) - f64)
+    assert off.max() <= 2 and np.mean(np.any(off > 0, axis=-1)) < 0.02
+
+
+def test_float32_loses_a_mesh_far_from_the_origin():
+    """float32 has 1/16 of a unit between neighbours at 1e6: a sphere 1e6 from the origin,
+    seen from 5 units, falls apart (most of it differs), while float64 draws it right (see
+    test_mesh_far_from_the_origin). This is why the renderer's default is float64."""
+    near8 = color.encode_srgb8(pipeline.render(_sphere_scene()))
+    far32 = color.encode_srgb8(pipeline.render(_sphere_scene(at=(1e6, -1e6, 1e6)),
+                                               dtype=np.float32))
+    assert np.mean(np.any(near8 != far32, axis=-1)) > 0.05
+
+
+def test_float32_cannot_order_close_surfaces_under_a_wide_depth_range():
+    """With near = 1e-4 and far = 1e4, surfaces 1e-3 apart at distance 50 are 4e-14 apart in
+    depth: float64 keeps them apart, float32 (1.2e-7 between neighbours near 1) cannot, so
+    the winner is whichever comes first, not the nearer one."""
+    red = sc.Material(albedo=(1.0, 0.0, 0.0), ambient=1.0, model="lambert")
+    blue = sc.Material(albedo=(0.0, 0.0, 1.0), ambient=1.0, model="lambert")
+    front = sc.quad((10.0, 10.0), material=red, transform=sc.compose(center=(0, 0, -50.0)))
+    back = sc.quad((20.0, 20.0), material=blue, transform=sc.compose(center=(0, 0, -50.001)))
+    camera = _camera(eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), near=1e-4, far=1e4,
+                     fov_y_deg=20.0)
+    red_pixels = []
+    for objects in ((front, back), (back, front)):
+        linear = pipeline.render(sc.Scene(camera, objects, ()), dtype=np.float32)
+        red_pixels.append(int(np.sum(linear[..., 0] == 1.0)))
+    assert red_pixels[0] != red_pixels[1]
+    with pytest.raises(ValueError, match="dtype"):
+        pipeline.render(sc.Scene(camera, (front,), ()), dtype=np.float16)

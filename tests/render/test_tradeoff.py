@@ -83,7 +83,7 @@ def test_command_writes_the_csv_table_and_figure(tmp_path):
     with open(tmp_path / "tradeoff.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert {r["scene"] for r in rows} == {"sphere", "floor", "torus"}
-    assert {"tessellation", "samples", "shading", "image size", "renderer", "plan",
+    assert {"tessellation", "samples", "shading", "image size", "precision", "renderer", "plan",
             "combination"} <= {r["knob"] for r in rows}
     for scene in ("sphere", "floor", "torus"):
         assert any(r["default"] == "True" for r in rows if r["scene"] == scene)
