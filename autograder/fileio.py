@@ -49,6 +49,18 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         raise
 
 
+def remove_stale_temporaries(folder: Path) -> int:
+    """Delete the temporary files that :func:`write_bytes_atomic` leaves when a process is
+    killed between writing and renaming (``.NAME.XXXX.tmp``) anywhere under ``folder``;
+    return how many. Call it only where no other writer is at work."""
+    removed = 0
+    for path in Path(folder).rglob(".*.tmp"):
+        if path.is_file() and not path.is_symlink():
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
 def write_text_atomic(path: Path, text: str) -> None:
     """:func:`write_bytes_atomic` of ``text`` in UTF-8."""
     write_bytes_atomic(path, text.encode("utf-8"))

@@ -40,7 +40,7 @@ from pathlib import Path
 
 from autograder.checks import CheckResult, SubmissionRun, all_checks, prepare, run_checks
 from autograder.errors import LightlabError
-from autograder.fileio import write_bytes_atomic, write_text_atomic
+from autograder.fileio import remove_stale_temporaries, write_bytes_atomic, write_text_atomic
 from autograder.grading import distributed, intake
 from autograder.grading import nbgrader as nbgrader_course
 from autograder.grading import results as results_mod
@@ -270,6 +270,7 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
     if problem:
         raise LightlabError(problem)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # left by a run that was killed mid-write
     keep_private(subs, out)  # the uid-drop level makes these unreadable to student code
     ids = [sid for sid, _ in students]
     run = ClassRun(students=ids, entries=len(ids) + len(rejected), not_graded=list(rejected))

@@ -181,3 +181,18 @@ def test_assignment_picks_the_folder_when_a_submission_has_several(tmp_path):
     p = lightlab("grade", subs, "--out", tmp_path / "out3", "--assignment", "hw3", *WEAK_OK)
     reasons = (tmp_path / "out3" / "rejected.txt").read_text()
     assert p.returncode == 1 and "no folder 'hw3'" in reasons and "'hw1'" in reasons
+
+
+def test_a_rerun_removes_what_a_killed_run_left_half_written(tmp_path):
+    """``kill -9`` between writing a temporary file and renaming it leaves ``.NAME.XXXX.tmp``;
+    the next run removes every such file and nothing else."""
+    subs, out = tmp_path / "subs", tmp_path / "out"
+    _student(subs, "ann", GOOD)
+    assert lightlab("grade", subs, "--out", out, *WEAK_OK).returncode == 0
+    stale = [out / ".grades.csv.k2j3.tmp", out / "students" / "ann" / ".report.html.x1.tmp"]
+    for path in stale:
+        path.write_text("half")
+    keep = out / "students" / "ann" / "notes.tmp"  # not one of ours: left alone
+    keep.write_text("mine")
+    assert lightlab("grade", subs, "--out", out, *WEAK_OK).returncode == 0
+    assert not any(p.exists() for p in stale) and keep.exists()
