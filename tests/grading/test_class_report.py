@@ -46,8 +46,9 @@ def graded(tmp_path_factory) -> Path:
     (subs / "bad name!").mkdir()  # rejected at intake: listed as not graded, with the reason
     (subs / "bad name!" / "color.py").write_text("x = 1\n")
     out = root / "out"
+    # exit 1: graded, with one entry not graded (the rejected one)
     assert cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2",
-                     "--allow-weak-isolation"]) == 0
+                     "--allow-weak-isolation"]) == 1
     assert cli_main(["report", str(out)]) == 0
     assert (out / "class.html").exists()
     return out
