@@ -1,4 +1,5 @@
-"""A compiled rasterizer with exactly the reference's contract and arithmetic.
+"""The compiled renderer: a rasterizer and a fused per-pixel renderer with exactly the
+reference's results, in numba, on all of numba's threads.
 
 :func:`rasterize` is a drop-in replacement for ``solutions.pipeline.rasterize`` (the course's
 NumPy reference): the same arguments, the same returns, and the same ``face_id``, ``zbuf``
@@ -13,7 +14,10 @@ The reference is vectorised over batches of (triangle, pixel) pairs; this module
 GPU runs instead, compiled with numba: for every triangle, in index order, walk the pixel
 centres of its bounding box, evaluate the three edge functions, and keep the fragment if it is
 nearer than what the z-buffer holds. Going through the triangles in index order and replacing
-only on a strictly smaller depth is what makes equal depths go to the lower face index.
+only on a strictly smaller depth is what makes equal depths go to the lower face index. The
+work is shared out with ``prange``: the per-triangle set-up triangle by triangle, the pixels
+band by band of rows (each band walks all triangles in index order and owns its rows, so the
+result does not depend on the number of threads).
 
 Bit-for-bit agreement comes from repeating the reference's arithmetic operation for operation
 (see its docstring): vertices snapped to 1/256 pixel, each edge's endpoints in one canonical
@@ -31,8 +35,9 @@ and returns the seconds it took, so benchmarks can report compilation apart from
 
 :func:`render` goes further: the whole per-pixel renderer (resolve, perspective-correct
 interpolation, Lambert / Phong / Blinn-Phong shading, and optionally the sRGB8 encode) in
-compiled loops over the pixels, with the reference's arithmetic, handing every scene it does
-not cover to the reference renderer; :func:`encode_srgb8` is ``color.encode_srgb8`` exactly,
+compiled loops, band by band (each band rasterized into a small z-buffer and shaded at once),
+with the reference's arithmetic, handing every scene it does not cover to the reference
+renderer; :func:`encode_srgb8` is ``color.encode_srgb8`` exactly,
 by counting the 255 thresholds where the reference's output steps up.
 """
 
@@ -346,14 +351,14 @@ def warmup() -> float:
 #
 # ``render`` below is the whole per-pixel renderer of ``solutions.pipeline.render`` for the
 # common scenes (Lambert / Phong / Blinn-Phong materials, directional / point / spot lights,
-# per-pixel shading), with everything after the geometry set-up in compiled loops: the
-# rasterizer above, then one pass over the pixels that does the G-buffer resolve,
-# perspective-correct interpolation and shading at once, writing the linear image directly
-# (no full-frame G-buffer is ever made), then an exact sRGB8 encoder. Every step repeats the
-# reference's float64 arithmetic operation for operation (``diffuse.normalize``'s scaling by
-# the largest component, ``np.sum``'s left-to-right order of three terms, ...), so the images
-# agree with the reference to the last bit in almost every pixel; tests/render/test_compiled.py
-# measures how many sRGB8 codes differ on the benchmark scenes.
+# per-pixel shading), with everything after the geometry set-up in compiled loops: per band of
+# rows, the rasterizer above into the band's own z-buffer, then one pass over the band's pixels
+# that does the resolve, perspective-correct interpolation and shading at once, writing the
+# linear image (or its sRGB8 codes) directly; no full-frame G-buffer is ever made. Every step
+# repeats the reference's float64 arithmetic operation for operation (``diffuse.normalize``'s
+# scaling by the largest component, ``np.sum``'s left-to-right order of three terms, ...), so
+# the linear images agree with the reference to the last bit in almost every value and the
+# sRGB8 images are identical; tests/render/test_compiled.py checks both on varied scenes.
 
 #: Material models the fused kernel shades (anything else goes through the reference renderer).
 _FAST_MODELS = {"lambert": 0, "phong": 1, "blinn": 2}

@@ -76,6 +76,7 @@ def test_pareto_front():
     assert tradeoff.pareto(points) == [5, 0, 1, 3]
 
 
+@pytest.mark.slow  # about 15 s: every knob, tiny images
 def test_command_writes_the_csv_table_and_figure(tmp_path):
     """A small run (32 x 32 images) through the module's main: every knob and scene is in the
     CSV, each scene has its defaults marked, the figure is a PNG."""
