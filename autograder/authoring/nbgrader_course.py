@@ -29,6 +29,7 @@ read-only, and its last cell is a read-only *task* cell worth the section's poin
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 from autograder import CHAPTERS_DIR, SOLUTIONS_DIR
@@ -131,19 +132,27 @@ def init_course(course: Path, assignment: str = DEFAULT_ASSIGNMENT) -> dict:
     if wrote_config:
         config.write_text(CONFIG.format(course_id=COURSE_ID), encoding="utf-8")
     source.mkdir(parents=True)
-    for name, data in files:
-        (source / name).write_bytes(data)
-
-    with scripts_on_path():
-        result = nbgrader_api(course).generate_assignment(assignment, force=True, create=True)
-    if not result.get("success"):
-        detail = _one_line(f"{result.get('log') or ''}\n{result.get('error') or ''}")
-        raise LightlabError(f"nbgrader generate_assignment {assignment} failed: {detail}")
-    problems = released_problems(released, release.solution_fingerprints(SOLUTIONS_DIR,
-                                                                         CHAPTERS_DIR))
-    if problems:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise LightlabError(f"{released} must not be handed out: {problems[0]}{more}")
+    try:
+        for name, data in files:
+            (source / name).write_bytes(data)
+        with scripts_on_path():
+            result = nbgrader_api(course).generate_assignment(assignment, force=True,
+                                                              create=True)
+        if not result.get("success"):
+            detail = _one_line(f"{result.get('log') or ''}\n{result.get('error') or ''}")
+            raise LightlabError(f"nbgrader generate_assignment {assignment} failed: {detail}")
+        problems = released_problems(released, release.solution_fingerprints(SOLUTIONS_DIR,
+                                                                             CHAPTERS_DIR))
+        if problems:
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            raise LightlabError(f"{released} must not be handed out, removed: {problems[0]}"
+                                f"{more}")
+    except BaseException:
+        # nothing half-made stays behind: a rerun starts clean, and a release that failed
+        # the scan cannot be handed out by mistake
+        for folder in (released, source):
+            shutil.rmtree(folder, ignore_errors=True)
+        raise
     return {"course": course, "assignment": assignment, "source": source,
             "release": released, "files": len(release.folder_files(released)),
             "config": config if wrote_config else None}

@@ -22,6 +22,7 @@ import pytest
 
 from autograder import CHAPTERS_DIR, EXAMPLES_DIR, MODULES, SECTIONS, SOLUTIONS_DIR
 from autograder.authoring import nbgrader_course, release
+from autograder.errors import LightlabError
 from autograder.grading import nbgrader as nbg
 from autograder.grading.rubric import SECTION_MAX
 
@@ -285,3 +286,17 @@ def test_an_unknown_assignment_is_one_line(course):
                  *WEAK_OK)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "nope" in p.stderr and ASSIGNMENT in p.stderr
+
+
+@pytest.mark.slow
+def test_init_refuses_and_removes_a_release_that_leaks(tmp_path, monkeypatch, fingerprints):
+    """nbgrader copies non-notebook files as they are: a source .py with solution text (here a
+    planted reference line) reaches release/, and init must refuse it and leave no release."""
+    real = nbgrader_course.source_files()
+    leak = f"def helper():\n    {sorted(fingerprints)[0]}\n".encode()
+    monkeypatch.setattr(nbgrader_course, "source_files", lambda: [*real, ("helper.py", leak)])
+    course = tmp_path / "course"
+    with pytest.raises(LightlabError, match="helper.py"):
+        nbgrader_course.init_course(course, ASSIGNMENT)
+    assert not (course / "release" / ASSIGNMENT).exists()
+    assert not (course / "source" / ASSIGNMENT).exists()
