@@ -101,8 +101,8 @@ def _timing(module, names, totals):
 
 def profile(folder: Path, checks, out: Path, *, baseline: bool) -> dict:
     """Where one submission's grading goes (wall seconds)."""
-    from autograder.checks import run_checks
     from autograder.grading import compare, grade, report
+    from autograder.grading.engine import run_checks
     from autograder.sandbox import forkserver
     from autograder.sandbox import run_module as plain
 
@@ -134,7 +134,7 @@ def profile(folder: Path, checks, out: Path, *, baseline: bool) -> dict:
 
 
 def _suite(folder, checks, repeat, baseline):
-    from autograder.checks import run_checks
+    from autograder.grading.engine import run_checks
 
     times = []
     with _baseline(baseline):

@@ -55,7 +55,23 @@ def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
                     t = t.rpartition(".")[0]
                 if t and t != mod:
                     graph[mod].add(t)
+    # importing a module runs its packages' __init__ first: those are edges too (this is how
+    # ``checks/__init__`` re-exporting the engine, which imports ``checks.base``, is a cycle)
+    for deps in graph.values():
+        for dep in list(deps):
+            parent = dep.rpartition(".")[0]
+            while parent:
+                if parent in files:
+                    deps.add(parent)
+                parent = parent.rpartition(".")[0]
+    for mod in graph:
+        graph[mod] -= {p for p in _parents(mod)}  # a package's own modules run inside it
     return graph
+
+
+def _parents(mod: str) -> set[str]:
+    parts = mod.split(".")
+    return {".".join(parts[:i]) for i in range(1, len(parts))} | {mod}
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -102,6 +118,19 @@ def test_the_cycle_finder_finds_a_planted_cycle(tmp_path):
     (tmp_path / "autograder" / "sub" / "b.py").write_text("from autograder.sub.a import f\n")
     (tmp_path / "autograder" / "c.py").write_text("import autograder.sub.a\n")
     assert cycles(import_graph(tmp_path)) == [["autograder.sub.a", "autograder.sub.b"]]
+
+
+def test_the_cycle_finder_sees_a_package_that_re_exports_its_importer(tmp_path):
+    """``pkg/__init__`` imports ``eng``, which imports ``pkg.base``: importing ``eng`` first
+    runs ``pkg/__init__``, which needs ``eng`` half-imported: a cycle."""
+    for d in ("autograder", "autograder/pkg", "solutions"):
+        (tmp_path / d).mkdir(parents=True, exist_ok=True)
+        (tmp_path / d / "__init__.py").write_text("")
+    (tmp_path / "autograder" / "pkg" / "__init__.py").write_text(
+        "from autograder.eng import run\n")
+    (tmp_path / "autograder" / "pkg" / "base.py").write_text("X = 1\n")
+    (tmp_path / "autograder" / "eng.py").write_text("from autograder.pkg.base import X\n")
+    assert cycles(import_graph(tmp_path)) == [["autograder.eng", "autograder.pkg"]]
 
 
 def test_the_import_graph_is_acyclic():

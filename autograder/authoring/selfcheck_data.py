@@ -38,9 +38,9 @@ import numpy as np
 
 from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
 from autograder.checks.base import GRADE, SELFCHECK, Case, tolerance
-from autograder.sandbox import Call
 from autograder.fileio import deterministic_zip
 from autograder.grading import rubric
+from autograder.sandbox import Call
 
 #: Bumped when the JSON layout changes; the student script refuses a format it does not know.
 FORMAT = 1

@@ -3,7 +3,8 @@
 ``all_checks()`` imports the section modules (they import the reference ``solutions`` and
 numpy, so this is done lazily, not when ``autograder`` is imported) and returns every check in
 the chapter's order; ``public_checks()`` is the subset ``lightlab check`` runs on a student's
-own machine. :func:`run_checks` grades one submission folder with any list of checks.
+own machine. :func:`autograder.grading.engine.run_checks` grades one submission folder with
+any list of checks.
 
 Each check is a :class:`Check` (section, name, points from :mod:`autograder.grading.rubric`, public,
 the Calls to send, an evaluate function); see :mod:`autograder.checks.base`.
@@ -15,10 +16,8 @@ import importlib
 
 from autograder import MODULES
 from autograder.checks.base import REGISTRY, Check, Outcome, Plan
-from autograder.grading.engine import CheckResult, SubmissionRun, grading_limits, run_checks
 
-__all__ = ["Check", "CheckResult", "Outcome", "Plan", "SubmissionRun", "all_checks",
-           "grading_limits", "public_checks", "run_checks", "prepare"]
+__all__ = ["Check", "Outcome", "Plan", "all_checks", "public_checks", "prepare"]
 
 
 def all_checks(sections=None) -> tuple[Check, ...]:

@@ -25,7 +25,6 @@ import numpy as np
 
 from autograder.grading import rubric
 
-
 #: The grader's inputs, and the self-check pack's (:meth:`Check.plan`).
 GRADE, SELFCHECK = "grade", "selfcheck"
 DRAWS = (GRADE, SELFCHECK)

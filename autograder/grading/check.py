@@ -18,11 +18,11 @@ import tempfile
 from pathlib import Path
 
 from autograder import MODULES, SECTIONS
-from autograder.checks import public_checks, run_checks
+from autograder.checks import public_checks
 from autograder.errors import LightlabError
 from autograder.grading import intake
+from autograder.grading.engine import run_checks
 from autograder.grading.grade import require_isolation
-
 
 #: The one vocabulary of ``lightlab check`` and the student's ``selfcheck.py``.
 PASSED, STUB, WRONG, ERROR = "passed", "stub", "wrong", "error"

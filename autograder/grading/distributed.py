@@ -61,7 +61,7 @@ def grade_files(student: str, files: dict[str, bytes], checks, limits=None,
                 allow_weak_isolation: bool = False) -> dict:
     """The task run on a worker: grade one submission given as ``{module file name: bytes}``
     and return :func:`run_to_data` of the run."""
-    from autograder.checks import run_checks
+    from autograder.grading.engine import run_checks
     from autograder.sandbox import require_strong_isolation
 
     require_strong_isolation(allow_weak_isolation)  # a worker without bubblewrap refuses
@@ -92,7 +92,7 @@ def run_to_data(run) -> dict:
 def run_from_data(data: dict, checks: Sequence):
     """The run a task returned, checked against the client's own ``checks`` (same ids in the
     same order, scores within each check's points, images as PNG bytes)."""
-    from autograder.checks import CheckResult, SubmissionRun
+    from autograder.grading.engine import CheckResult, SubmissionRun
 
     results = data["results"]
     if [r["id"] for r in results] != [c.id for c in checks]:

@@ -38,13 +38,14 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from autograder.checks import CheckResult, SubmissionRun, all_checks, prepare, run_checks
+from autograder.checks import all_checks, prepare
 from autograder.errors import LightlabError
 from autograder.fileio import remove_stale_temporaries, write_bytes_atomic, write_text_atomic
 from autograder.grading import distributed, intake
 from autograder.grading import nbgrader as nbgrader_course
-from autograder.grading import results as results_mod
 from autograder.grading import report as report_mod
+from autograder.grading import results as results_mod
+from autograder.grading.engine import CheckResult, SubmissionRun, run_checks
 from autograder.grading.report import write_report
 from autograder.grading.results import is_complete, write_grades_csv
 from autograder.sandbox import (

@@ -14,8 +14,8 @@ import errno
 import hashlib
 import os
 import re
-import unicodedata
 import stat
+import unicodedata
 import zipfile
 from pathlib import Path, PurePosixPath
 

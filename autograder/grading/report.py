@@ -24,8 +24,8 @@ from autograder.errors import LightlabError
 from autograder.fileio import png_bytes, write_text_atomic
 from autograder.grading import compare, rubric
 from autograder.grading.results import GRADES, RESULTS, STUDENTS, load_results
-from autograder.grading.results import student_dir as student_folder
 from autograder.grading.results import fmt_points as fmt
+from autograder.grading.results import student_dir as student_folder
 
 CSS = """
 body { font-family: system-ui, sans-serif; margin: 2em; color: #222; max-width: 70em; }

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+
 def _fail(where: str, expected: str, got: Any, exc: type[Exception] = ValueError):
     raise exc(f"{where}: expected {expected}, got {_show(got)}")
 

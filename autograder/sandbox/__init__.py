@@ -12,8 +12,8 @@ from autograder.sandbox.isolation import (
     UNSHARE,
     isolation_available,
 )
-from autograder.sandbox.policy import STRONG, WeakIsolationError, require_strong_isolation
 from autograder.sandbox.limits import Call, CallResult, Limits, RunResult, SandboxError
+from autograder.sandbox.policy import STRONG, WeakIsolationError, require_strong_isolation
 from autograder.sandbox.runner import run_module
 from autograder.sandbox.uiddrop import keep_private
 

@@ -15,9 +15,8 @@ import threading
 import time
 from pathlib import Path
 
-from autograder.sandbox import cgroup, keyring, tmpfs
+from autograder.sandbox import cgroup, keyring, tmpfs, uiddrop
 from autograder.sandbox import isolation as iso
-from autograder.sandbox import uiddrop
 from autograder.sandbox.limits import Limits, SandboxError
 from autograder.sandbox.proctree import (
     CLK_TCK,

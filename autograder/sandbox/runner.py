@@ -13,8 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from autograder.sandbox import isolation as iso
-from autograder.sandbox import tmpfs
-from autograder.sandbox import uiddrop
+from autograder.sandbox import tmpfs, uiddrop
 from autograder.sandbox.limits import (
     _MODULE_NAME,
     Call,

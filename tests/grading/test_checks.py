@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 from autograder import EXAMPLES_DIR, MODULES
-from autograder.checks import all_checks, public_checks, run_checks
+from autograder.checks import all_checks, public_checks
 from autograder.checks.base import REGISTRY
 from autograder.grading import rubric
+from autograder.grading.engine import run_checks
 
 PERFECT = EXAMPLES_DIR / "class" / "perfect"
 

@@ -19,8 +19,9 @@ from pathlib import Path
 import pytest
 
 from autograder import MODULES
-from autograder.checks import all_checks, run_checks
+from autograder.checks import all_checks
 from autograder.checks.misconceptions import BY_ID, CATALOGUE, all_misconceptions
+from autograder.grading.engine import run_checks
 from autograder.grading.results import build_results
 
 WRONG_SOURCE = (Path(__file__).resolve().parents[2] / "autograder" / "checks"
@@ -259,8 +260,9 @@ def test_the_report_shows_the_named_mistake_above_the_check_images(tmp_path):
             "checks": [{"id": "specular.render_blinn", "public": True,
                         "images": {"difference": "d.png"}}]}},
     }
-    from autograder.fileio import png_bytes
     import numpy as np
+
+    from autograder.fileio import png_bytes
 
     (tmp_path / "d.png").write_bytes(png_bytes(np.zeros((4, 4, 3), np.uint8)))
     page = render_html(results, tmp_path)

@@ -13,10 +13,10 @@ import pytest
 from helpers import options
 
 from autograder import EXAMPLES_DIR, ROOT, fileio
-from autograder.checks import CheckResult, SubmissionRun
 from autograder.errors import LightlabError
 from autograder.grading import grade, rubric
 from autograder.grading import results as res
+from autograder.grading.engine import CheckResult, SubmissionRun
 
 LIGHTLAB = [sys.executable, "-c", "import sys; from autograder.cli import main; sys.exit(main())"]
 GRADESCOPE_VISIBILITY = {"hidden", "after_due_date", "after_published", "visible"}

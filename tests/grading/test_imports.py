@@ -10,9 +10,10 @@ import sys
 
 from autograder import MODULES
 from autograder.authoring import selfcheck_data, selfcheck_script
-from autograder.checks import all_checks, run_checks
+from autograder.checks import all_checks
 from autograder.checks import imports as rule
 from autograder.grading import rubric
+from autograder.grading.engine import run_checks
 
 MESSAGE = ("color.py imports colour, which the grader does not provide: only the standard "
            "library and numpy are available")

@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 
 from autograder import MODULES
-from autograder.checks import all_checks, run_checks
-from autograder.checks.base import case_function, credited, close_case
+from autograder.checks import all_checks
+from autograder.checks.base import case_function, close_case, credited
+from autograder.grading.engine import run_checks
 
 WRAP = '''
 

@@ -12,13 +12,14 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from autograder import MODULES
 import numpy as np
 import pytest
 
-from autograder.checks import all_checks, run_checks
+from autograder import MODULES
+from autograder.checks import all_checks
 from autograder.checks.base import Fail, digits_to_tell, expect_array
 from autograder.grading import rubric
+from autograder.grading.engine import run_checks
 
 #: check id -> why float32 arithmetic cannot pass it (the contract's own demand)
 FLOAT64_REQUIRED = {

@@ -12,8 +12,16 @@ from pathlib import Path
 import pytest
 from helpers import cgroup_counts_cpu
 
-from autograder.sandbox import BUBBLEWRAP, RLIMITS, UNSHARE, Call, Limits, isolation_available
-from autograder.sandbox import cgroup, run_module
+from autograder.sandbox import (
+    BUBBLEWRAP,
+    RLIMITS,
+    UNSHARE,
+    Call,
+    Limits,
+    cgroup,
+    isolation_available,
+    run_module,
+)
 
 ATTACKS = Path(__file__).resolve().parent.parent / "attacks"
 BEST = isolation_available()
@@ -76,7 +84,8 @@ def _digest(value) -> str:
 
 
 def test_a_visible_message_never_carries_a_hidden_input():
-    from autograder.checks import all_checks, run_checks
+    from autograder.checks import all_checks
+    from autograder.grading.engine import run_checks
 
     checks = [c for c in all_checks() if c.section == "color"]
     assert {c.public for c in checks} == {True, False}
@@ -174,7 +183,7 @@ def lookup_modules(folder: Path, spec: dict, arrays: dict) -> Path:
 
 
 def _graded_points(folder: Path, checks) -> float:
-    from autograder.checks import run_checks
+    from autograder.grading.engine import run_checks
 
     return sum(r.score for r in run_checks(folder, checks).results)
 
@@ -221,7 +230,7 @@ def _clip_check():
 
 
 def test_an_amplifying_reply_is_refused_before_the_grader_checks_it():
-    from autograder.checks import run_checks
+    from autograder.grading.engine import run_checks
 
     run = run_checks(ATTACKS / "clip_amplifier", [_clip_check()])
     (result,) = run.results
@@ -256,8 +265,9 @@ def test_pieces_beyond_what_clipping_makes_are_refused_before_any_per_piece_work
 
 def test_the_graders_cpu_budget_per_submission(monkeypatch):
     from autograder import EXAMPLES_DIR
-    from autograder.checks import all_checks, run_checks
+    from autograder.checks import all_checks
     from autograder.grading import rubric
+    from autograder.grading.engine import run_checks
 
     checks = [c for c in all_checks() if c.section == "color"]
     monkeypatch.setattr(rubric, "GRADER_CPU_S", 0.0)

@@ -418,7 +418,8 @@ def test_unwaited_children_count_against_the_call():
 
 def test_grader_level_attacks_hold_under_uid_drop(tmp_path):
     from autograder.authoring.selfcheck_data import build_pack
-    from autograder.checks import all_checks, prepare, public_checks, run_checks
+    from autograder.checks import all_checks, prepare, public_checks
+    from autograder.grading.engine import run_checks
 
     # hidden_echo: no worker serves a visible and a hidden check at once
     checks = [c for c in all_checks() if c.section == "color"]

@@ -17,9 +17,8 @@
 # %%
 # %load_ext autoreload
 # %autoreload 2
-import numpy as np
-
 import color
+import numpy as np
 import plots
 from nbhelpers import SelfCheck, stub_guard
 

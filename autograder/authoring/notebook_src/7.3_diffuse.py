@@ -15,9 +15,8 @@
 # %%
 # %load_ext autoreload
 # %autoreload 2
-import numpy as np
-
 import diffuse
+import numpy as np
 import plots
 from nbhelpers import SelfCheck, stub_guard, try_call
 

@@ -15,9 +15,8 @@
 # %%
 # %load_ext autoreload
 # %autoreload 2
-import numpy as np
-
 import color
+import numpy as np
 import plots
 import specular
 from nbhelpers import SelfCheck, display_encoder, stub_guard

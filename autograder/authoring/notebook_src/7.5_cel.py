@@ -19,11 +19,10 @@
 # %%
 # %load_ext autoreload
 # %autoreload 2
-import numpy as np
-
 import cel
 import color
 import diffuse
+import numpy as np
 import plots
 from nbhelpers import SelfCheck, display_encoder, stub_guard
 

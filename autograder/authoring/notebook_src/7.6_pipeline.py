@@ -30,7 +30,6 @@
 # %load_ext autoreload
 # %autoreload 2
 import numpy as np
-
 import pipeline
 import plots
 from nbhelpers import SelfCheck, stub_guard

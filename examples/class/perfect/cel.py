@@ -1,6 +1,5 @@
 """7.5 cel shading (sample class: 'perfect')."""
 import numpy as np
-
 from diffuse import lambert
 
 

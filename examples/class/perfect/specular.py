@@ -1,6 +1,5 @@
 """7.4 specular lighting (sample class: 'perfect')."""
 import numpy as np
-
 from diffuse import lambert, normalize
 
 
