@@ -399,6 +399,15 @@ def machine():
             f"numpy {np.__version__}")
 
 
+def read_csv(path):
+    """The rows of a ``tradeoff.csv`` (to redraw the figure without measuring again)."""
+    types = {f.name: f.type for f in fields(Row)}
+    with open(path, newline="") as f:
+        return [Row(**{k: (v == "True") if types[k] in (bool, "bool") else
+                       float(v) if types[k] in (float, "float") else v
+                       for k, v in r.items()}) for r in csv.DictReader(f)]
+
+
 def write_csv(rows, path):
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
@@ -441,6 +450,7 @@ def write_figure(rows, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib import ticker
 
     scenes = list(dict.fromkeys(r.scene for r in rows))
     knobs = list(dict.fromkeys(r.knob for r in rows))
@@ -462,6 +472,9 @@ def write_figure(rows, path):
         ax.axhline(1.0, color="r", lw=0.8, ls=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers, no crowded minor labels
+            axis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+            axis.set_minor_formatter(ticker.NullFormatter())
         ax.set_xlabel("CPU ms per frame (all threads)")
         ax.set_ylabel("mean ΔE00 against the exact surface")
         ax.set_title(name)

@@ -99,3 +99,14 @@ def test_cli_refuses_a_file_as_out(tmp_path, capsys):
     target.write_text("x")
     assert cli(["tradeoff", "--out", str(target)]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_csv_round_trip(tmp_path):
+    """A setting with a comma survives (the CSV is quoted), and the figure can be redrawn from
+    the file without measuring again."""
+    rows = [tradeoff.Row("sphere", "renderer", "compiled, 4 spp", True, "compiled", 1.5, 2.5,
+                         3.0, 0.25, 4.0, 0.01, 0.2)]
+    tradeoff.write_csv(rows, tmp_path / "t.csv")
+    assert tradeoff.read_csv(tmp_path / "t.csv") == rows
+    tradeoff.write_figure(rows, tmp_path / "t.png")
+    assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
