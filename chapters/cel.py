@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 #: Upper bound on ``n_tones``. Intensities are at best float64, and the index is computed as
 #: ``floor(intensity * n_tones)`` in float64, exact for products below 2**53; far fewer tones
 #: than that can ever be told apart, so 2**31 is a generous, safe cap.

@@ -31,7 +31,6 @@ import math
 import numpy as np
 
 
-
 def _as_vectors(x, name):
     """``x`` as a float array of shape ``(..., 3)``; integers become float64, float32 stays."""
     a = np.asarray(x)
