@@ -642,17 +642,20 @@ def scene_geometry(scene, mvp, dtype=np.float64):
     objects, locals_, gfaces, worlds, normals, flat, face_normal = [], [], [], [], [], [], []
     n_clip = n_world = n_faces = 0
     any_clipped = False
+    any_flat = any(obj.normals is None for obj in scene.objects)
     for index, obj in enumerate(scene.objects):
         vertices = _finite(obj.vertices, f"objects[{index}].vertices").reshape(-1, 3)
         vertices = vertices.astype(dtype, copy=False)
         faces = np.asarray(obj.faces, dtype=np.int64).reshape(-1, 3)
         clip = np.concatenate([vertices, np.ones((len(vertices), 1), dtype)], axis=1) @ mvp.T
-        behind = (clip[:, 2] + clip[:, 3] < 0)[faces].any(axis=1)
-        if not behind.any():
+        behind = clip[:, 2] + clip[:, 3] < 0  # per vertex: behind the near plane
+        # per face: has a vertex behind it (only looked up when some vertex is)
+        reaching = behind[faces].any(axis=1) if behind.any() else np.zeros(len(faces), bool)
+        if not reaching.any():
             tri, src, w = faces + n_clip, np.arange(len(faces)), None
         else:
             any_clipped = True
-            kept, crossing = np.flatnonzero(~behind), np.flatnonzero(behind)
+            kept, crossing = np.flatnonzero(~reaching), np.flatnonzero(reaching)
             cut, source, cut_weights = clip_near(clip[faces[crossing]])
             new = n_clip + len(vertices) + np.arange(3 * len(cut)).reshape(-1, 3)
             tri = np.concatenate([faces[kept] + n_clip, new])
@@ -677,12 +680,15 @@ def scene_geometry(scene, mvp, dtype=np.float64):
         else:
             normal = _finite(obj.normals, f"objects[{index}].normals").reshape(-1, 3)
             normals.append(normal.astype(dtype, copy=False))
-            face_normal.append(np.zeros((len(faces), 3), dtype))
+            if any_flat:  # a placeholder, so that the face normals line up with the faces
+                face_normal.append(np.zeros((len(faces), 3), dtype))
         n_clip += len(clip)
         n_world += len(vertices)
         n_faces += len(faces)
 
     def join(parts, shape, kind=dtype):
+        if len(parts) == 1:  # one object: its arrays as they are (no copy)
+            return parts[0]
         return np.concatenate(parts) if parts else np.zeros(shape, dtype=kind)
 
     if any_clipped:
@@ -699,7 +705,7 @@ def scene_geometry(scene, mvp, dtype=np.float64):
         world=join(worlds, (0, 3)),
         normals=join(normals, (0, 3)),
         flat=np.array(flat, dtype=bool),
-        face_normal=join(face_normal, (0, 3)) if any(flat) else None,
+        face_normal=join(face_normal, (0, 3)) if any_flat else None,
     )
 
 
