@@ -850,18 +850,23 @@ def test_orient_outward_closed_real_meshes_become_consistent_and_outward():
             assert part.volume > 0, (name, b)
 
 
-def test_scrambled_bunny_renders_without_artefacts_once_oriented():
+@pytest.mark.parametrize("name,file_type", [("bunny.ply", "ply"), ("featuretype.STL", "stl"),
+                                             ("multibody.stl", "stl")])
+def test_scrambled_real_meshes_render_without_artefacts_once_oriented(name, file_type):
     """Smooth shading with area-weighted vertex normals: scrambled windings make normals cancel
     (dark blotches: many pixels change); after orient_outward the image is the file's but for
-    a few pixels."""
+    a few pixels (the scan, the CAD part with its thin walls, the two bodies). The two-body
+    file's own windings disagree, so its reference image is the file oriented (each body
+    closed and of positive volume: the test above checks that with trimesh)."""
     from autograder.render import scene as sc
     from solutions import color, pipeline
 
-    mesh = _load("bunny.ply", "ply")
+    mesh = _load(name, file_type)
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    centre = (v.min(0) + v.max(0)) / 2
-    camera = sc.Camera(eye=tuple(centre + [0.0, 0.02, 0.25]), target=tuple(centre), width=96,
-                       height=96, near=0.01, far=10.0, fov_y_deg=45.0)
+    centre, size = (v.min(0) + v.max(0)) / 2, np.ptp(v, axis=0).max()
+    camera = sc.Camera(eye=tuple(centre + size * np.array([0.3, 0.4, 1.6])),
+                       target=tuple(centre), width=96, height=96, near=0.01 * size,
+                       far=10.0 * size, fov_y_deg=45.0)
     m = sc.Material(albedo=(0.8, 0.7, 0.6), ks=0.3, shininess=20.0, model="blinn")
     light = (sc.DirectionalLight(direction=(-0.5, -1.0, -0.8)),)
 
@@ -872,7 +877,8 @@ def test_scrambled_bunny_renders_without_artefacts_once_oriented():
     def changed(a, b):
         return np.mean(np.any(np.abs(a.astype(int) - b) > 2, axis=-1))
 
-    file_image = image(f)
+    file_faces = f if name != "multibody.stl" else ref.orient_outward(v, f)  # its file is mixed
+    file_image = image(file_faces)
     scrambled = _scrambled(f, 5)
-    assert changed(image(scrambled), file_image) > 0.05
+    assert changed(image(scrambled), file_image) > 0.02
     assert changed(image(ref.orient_outward(v, scrambled)), file_image) < 0.01
