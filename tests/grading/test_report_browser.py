@@ -55,7 +55,7 @@ def report(tmp_path_factory) -> Path:
     # our own sample student: the weaker fallback is acceptable where bubblewrap is missing
     args = ["grade", str(subs), "--out", str(root / "out"), "--jobs", "1", "--allow-weak-isolation"]
     assert cli_main(args) == 0
-    path = root / "out" / "gamma_shortcuts" / "report.html"
+    path = root / "out" / "students" / "gamma_shortcuts" / "report.html"
     assert path.exists()
     return path
 
