@@ -54,14 +54,14 @@ def weakness(level: str) -> str:
                else " and it can reach the network")
     if os.geteuid() != 0:
         who = (f"student code runs as your user (uid {os.getuid()}) and can READ AND WRITE your "
-               "files, solutions/, the hidden checks and OUT/*/results.json included")
+               "files, solutions/, the hidden checks and OUT/students/*/results.json included")
     elif iso.private_uid_possible():
         who = ("student code runs as a private uid and can read every world-readable file, "
                "solutions/ and the hidden checks included if their permissions allow")
     else:
         who = ("student code runs as root (the interpreter is not readable by other users, so "
                "no private uid is possible) and can READ AND WRITE every file on this machine, "
-               "OUT/*/results.json included")
+               "OUT/students/*/results.json included")
     return who + network
 
 

@@ -681,7 +681,7 @@ def test_weak_isolation_is_refused_unless_allowed(monkeypatch):
         require_strong_isolation(False)
     text = str(info.value)
     assert "\n" not in text and "'rlimits'" in text and "apt-get install bubblewrap" in text
-    assert "READ AND WRITE your files" in text and "OUT/*/results.json" in text
+    assert "READ AND WRITE your files" in text and "OUT/students/*/results.json" in text
     assert "network" in text and isinstance(info.value, SandboxError)
     monkeypatch.setattr(isolation, "isolation_available", lambda: UNSHARE)
     monkeypatch.setattr(os, "geteuid", lambda: 0)
