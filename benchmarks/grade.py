@@ -197,7 +197,12 @@ def main(argv=None) -> int:
         print(f"one-time preparation (inputs, reference values and renders of {len(checks)} "
               f"checks): {prep:.2f} s")
 
-        # -- profile of one submission
+        # -- profile of one submission (colour-science imported first: once per process)
+        import numpy as np
+
+        from autograder.grading import compare
+
+        compare.compare_images(np.zeros((2, 2, 3), np.uint8), np.ones((2, 2, 3), np.uint8))
         print("\nprofile of one submission (examples/class/perfect), wall seconds:")
         rows = {name: profile(EXAMPLES_DIR / "class" / "perfect", checks, tmp / f"p-{name}",
                               baseline=base) for name, base in reversed(modes)}
@@ -257,7 +262,7 @@ def main(argv=None) -> int:
         # -- the class
         subs = make_class(args.class_size, "class")
         walls = {}
-        for name, base in reversed(modes):
+        for name, base in reversed(modes if args.class_size else []):
             print(f"\nclass of {args.class_size}, {name}, --jobs {jobs}; {_load()}")
             wall, run = _class(subs, tmp / f"out-{name}", checks, jobs, baseline=base)
             walls[name] = wall

@@ -357,18 +357,17 @@ class ForkedWorker:
     def kill(self, token: str) -> None:
         """Kill the module's whole process tree and wait until it is gone (the zygote kills
         the tree's init; its pid namespace dies with it)."""
-        if self.group is not None:
+        if self.pid is not None:
+            self.pid = None
+            try:
+                self.server._request({"op": "kill", "id": self.id})
+                reply, _ = self.server._receive(REAP_TIMEOUT_S)
+            except OSError:
+                reply = None
+            if not reply or reply.get("id") != self.id or not reply.get("killed"):
+                self.server.close()  # the zygote did not answer: the whole sandbox goes
+        if self.group is not None:  # empty by now, unless the zygote failed
             self.group.kill()
-        if self.pid is None:
-            return
-        self.pid = None
-        try:
-            self.server._request({"op": "kill", "id": self.id})
-            reply, _ = self.server._receive(REAP_TIMEOUT_S)
-        except OSError:
-            reply = None
-        if not reply or reply.get("id") != self.id or not reply.get("killed"):
-            self.server.close()  # the zygote did not answer: the whole sandbox goes
 
     def cpu_seconds(self) -> float:
         """CPU seconds used so far by the module's process tree."""
