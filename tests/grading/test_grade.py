@@ -430,7 +430,7 @@ def test_check_takes_the_folder_in_like_grade(tmp_path):
         "    return np.maximum(dot(n, l), 0.0)\n")
     checked = lightlab("check", sub, "--section", "diffuse", *WEAK_OK)
     assert checked.returncode == 1, checked.stderr  # not everything passed
-    assert "No module named 'vecutil'" in checked.stdout
+    assert "diffuse.py imports vecutil, which the grader does not provide" in checked.stdout
     graded = lightlab("grade", tmp_path / "subs", "--out", tmp_path / "out", *WEAK_OK)
     assert graded.returncode == 0, graded.stderr
     row = dict(zip(*read_csv(tmp_path / "out" / "grades.csv"), strict=True))
