@@ -13,8 +13,10 @@ Properties:
 * **deterministic**: inputs come from the rubric's seed and nothing time-dependent is written,
   so grading the same class twice gives identical grades (and results.json files).
 * **parallel**: ``--jobs N`` grades N submissions at once in threads; each check's student
-  code runs in its own sandbox worker process, and the grader's comparisons release the GIL
-  in NumPy for most of their time.
+  code runs in its own sandbox worker process (forked from one sandbox per submission where
+  :mod:`autograder.sandbox.forkserver` works), and the grader's comparisons release the GIL
+  in NumPy for most of their time. ``--dask SCHEDULER_ADDRESS`` (or ``LIGHTLAB_DASK``) grades
+  on a Dask cluster instead, writing the same files here (:mod:`autograder.grading.distributed`).
 * **robust**: a submission that cannot be taken in, crashes, hangs or returns garbage scores
   zero where it fails and never stops the class. An entry of the submissions folder that
   cannot be accepted at all (unsafe name, symlink pointing outside, two entries for one id) is
