@@ -16,7 +16,8 @@ end of ``worker.py``):
 * its own process tree: a throw-away child of the zygote creates new mount, IPC and pid
   namespaces and a fresh 64 MiB ``/tmp``, and forks the tree's init (pid 1 of the new pid
   namespace, trusted code), which forks the module's worker. The worker then sets its own
-  session, ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), drops to
+  session, ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), joins a
+  fresh session keyring (:mod:`autograder.sandbox.keyring`), drops to
   the run's private uid, sets no-new-privileges, loads the seccomp filter and
   ``RLIMIT_NPROC``, exactly as a worker started by bubblewrap does;
 * its own cgroup (:mod:`autograder.sandbox.cgroup`, where one can be made): the grader moves
@@ -44,6 +45,7 @@ import array
 import itertools
 import json
 import os
+import platform
 import resource
 import selectors
 import shutil
@@ -57,7 +59,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from autograder.sandbox import cgroup, process
+from autograder.sandbox import cgroup, keyring, process, tmpfs
 from autograder.sandbox import isolation as iso
 from autograder.sandbox.limits import Call, Limits, RunResult, SandboxError
 from autograder.sandbox.process import _SIGNAL_HINTS, STARTUP_TIMEOUT_S, Worker, _signal_name
@@ -136,7 +138,9 @@ class ForkServer:
         prefix[at:at] = [a for cap in ZYGOTE_CAPS for a in ("--cap-add", cap)]
         config = {"zygote": True, "ctl": theirs.fileno(), "site": iso.SANDBOX_SITE,
                   "path": iso.SANDBOX_SUBMISSION, "tmp_bytes": iso.SANDBOX_TMP_BYTES,
-                  "seccomp": iso.seccomp_filter()}
+                  "tmp_inodes": tmpfs.SANDBOX_TMP_INODES, "seccomp": iso.seccomp_filter(),
+                  "keyctl": keyring.KEYCTL_NR.get(platform.machine())
+                  if keyring.session_keyring_id() is not None else None}
         env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8",
                "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                "NUMEXPR_NUM_THREADS": "1", "MPLBACKEND": "Agg", "HOME": "/tmp", "TMPDIR": "/tmp"}

@@ -434,7 +434,8 @@ def _fork_module(ctl, request, fds, libc, np, config, inits):
             os.close(r)
             _checked(libc.unshare(_CLONE_NEWNS | _CLONE_NEWIPC | _CLONE_NEWPID), libc, "unshare")
             _mount(libc, None, b"/", None, _MS_REC | _MS_PRIVATE)
-            tmp = f"size={config['tmp_bytes']},mode=1777".encode()
+            tmp = (f"size={config['tmp_bytes']},nr_inodes={config['tmp_inodes']},"
+                   "mode=1777").encode()
             _mount(libc, b"tmpfs", b"/tmp", b"tmpfs", _MS_NOSUID | _MS_NODEV, tmp)
             pid_i = os.fork()
             if pid_i == 0:
@@ -512,6 +513,13 @@ def _module_process(request, req_r, res_w, out_w, status_w, np, config):
         resource.setrlimit(resource.RLIMIT_CPU, (limits["cpu_s"], limits["cpu_s"] + 1))
         resource.setrlimit(resource.RLIMIT_AS, (limits["memory_bytes"],) * 2)
         resource.setrlimit(resource.RLIMIT_FSIZE, (limits["file_bytes"],) * 2)
+        if config.get("keyctl") is not None:  # a fresh, empty session keyring of its own
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.syscall.restype = ctypes.c_long
+            if libc.syscall(config["keyctl"], 1, None, 0, 0, 0) < 0:  # JOIN_SESSION_KEYRING
+                raise OSError(ctypes.get_errno(), "keyctl(KEYCTL_JOIN_SESSION_KEYRING) failed")
         if len(os.listdir("/proc/self/task")) != 1:
             raise RuntimeError("the module process must be single-threaded (seccomp)")
         _apply_limits({**request["config"], "seccomp": config.get("seccomp")})
