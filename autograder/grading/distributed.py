@@ -29,6 +29,7 @@ and bubblewrap. ``--jobs`` does not apply: the cluster's threads decide what run
 
 from __future__ import annotations
 
+import json
 import math
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
@@ -78,14 +79,16 @@ def grade_files(student: str, files: dict[str, bytes], checks, limits=None,
 
 def run_to_data(run) -> dict:
     """A :class:`~autograder.checks.SubmissionRun` as plain data (numbers, strings, PNG
-    bytes): what a task sends back."""
+    bytes, the diagnosis as JSON text): what a task sends back."""
     return {
         "isolation": str(run.isolation),
         "outputs": {str(k): str(v) for k, v in run.outputs.items()},
         "module_errors": {str(k): str(v) for k, v in run.module_errors.items()},
         "seconds": float(run.seconds),
         "results": [{"id": r.id, "score": float(r.score), "message": str(r.message),
-                     "images": encode_images(r.images)} for r in run.results],
+                     "images": encode_images(r.images), "diagnosis": str(r.diagnosis),
+                     # plain JSON data (id, title, explanation, hint, parts) or None
+                     "misconception": json.dumps(r.misconception)} for r in run.results],
     }
 
 
@@ -106,8 +109,11 @@ def run_from_data(data: dict, checks: Sequence):
         if not all(isinstance(v, bytes) and v.startswith(b"\x89PNG\r\n\x1a\n")
                    for v in images.values()):
             raise ValueError(f"{c.id}: an image is not PNG bytes")
+        misconception = json.loads(r["misconception"])
+        if misconception is not None and not isinstance(misconception, dict):
+            raise ValueError(f"{c.id}: the misconception is not an object")
         out.append(CheckResult(c.id, c.section, c.name, c.title, c.public, c.points, score,
-                               str(r["message"]), images))
+                               str(r["message"]), images, misconception, str(r["diagnosis"])))
     return SubmissionRun(tuple(out), str(data["isolation"]), dict(data["outputs"]),
                          dict(data["module_errors"]), float(data["seconds"]))
 
