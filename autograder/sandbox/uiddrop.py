@@ -127,9 +127,19 @@ def _close(path: str) -> None:
         os.chmod(path, stat.S_IMODE(info.st_mode) & ~0o007)
 
 
+def _close_listing(path: str) -> None:
+    """``chmod o-rw`` a folder on the way to the interpreter: other users may still pass
+    through it (``x``) to reach the interpreter, but not list or change it (a checkout whose
+    ``.venv`` is inside it must not show its ``solutions/`` to student code)."""
+    info = os.lstat(path)
+    if stat.S_ISDIR(info.st_mode) and info.st_mode & 0o006:
+        os.chmod(path, stat.S_IMODE(info.st_mode) & ~0o006)
+
+
 def protect(paths) -> None:
-    """``chmod o-rwx`` each path; one that holds the interpreter's folders is opened up
-    instead: its entries are protected, recursively, except the way down to those folders."""
+    """``chmod o-rwx`` each path; one that holds the interpreter's folders is only closed to
+    listing (``o-rw``, so the way down stays open) and its entries are protected,
+    recursively, except the way down to those folders."""
     keep = _keep()
     for path in paths:
         path = os.path.realpath(path)
@@ -142,6 +152,7 @@ def protect(paths) -> None:
                 names = sorted(os.listdir(path))
             except OSError:
                 continue
+            _close_listing(path)  # the way down stays open, the listing does not
             protect(os.path.join(path, n) for n in names)
             continue
         _close(path)

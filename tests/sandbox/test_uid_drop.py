@@ -214,11 +214,15 @@ def test_a_venv_inside_a_protected_folder_stays_usable(shared, monkeypatch):
         path.chmod(0o755 if path.is_dir() else 0o644)
     monkeypatch.setattr(uiddrop, "_keep", lambda: [str(keep)])
     uiddrop.protect([str(shared)])
-    assert shared.stat().st_mode & 0o005 == 0o005 and (shared / "venv").stat().st_mode & 0o005
+    # the way down is open (x) but not the listing (a checkout with its .venv inside must not
+    # show solutions/ to student code)
+    assert shared.stat().st_mode & 0o007 == 0o001
+    assert (shared / "venv").stat().st_mode & 0o007 == 0o001
     assert keep.stat().st_mode & 0o005 == 0o005
     assert (shared / "source").stat().st_mode & 0o007 == 0
     assert (shared / "results").stat().st_mode & 0o007 == 0
     assert uiddrop.exposed([str(shared / "source" / "secret.py"), str(keep)]) == [str(keep)]
+    assert uiddrop.exposed([str(shared), str(shared / "venv")]) == []
 
 
 # --------------------------------------------------------------------------- other students
