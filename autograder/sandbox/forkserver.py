@@ -55,14 +55,19 @@ import struct
 import subprocess
 import tempfile
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from autograder.sandbox import cgroup, keyring, process, tmpfs
 from autograder.sandbox import isolation as iso
 from autograder.sandbox.limits import Call, Limits, RunResult, SandboxError
-from autograder.sandbox.process import _SIGNAL_HINTS, STARTUP_TIMEOUT_S, Worker, _signal_name
+from autograder.sandbox.process import (
+    _SIGNAL_HINTS,
+    STARTUP_TIMEOUT_S,
+    Worker,
+    _signal_name,
+    read_child_pid,
+)
 from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, nproc_limit
 from autograder.sandbox.protocol import ReplyReader
 from autograder.sandbox.runner import DEFAULT_LIMITS
@@ -158,7 +163,7 @@ class ForkServer:
         finally:
             theirs.close()
             os.close(info_w)
-        self.inner_pid = _read_child_pid(info_r)
+        self.inner_pid = read_child_pid(info_r)
         hello, _ = self._receive(STARTUP_TIMEOUT_S)
         if hello is None or "hello" not in hello:
             raise SandboxError(f"the fork server did not start; its output: {self._log()!r}")
@@ -257,34 +262,6 @@ class ForkServer:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def _read_child_pid(info_r: int) -> int | None:
-    """bwrap's --info-fd JSON: the outer pid of the sandbox's pid 1."""
-    data = b""
-    deadline = time.monotonic() + STARTUP_TIMEOUT_S
-    try:
-        while time.monotonic() < deadline:
-            try:
-                return int(json.loads(data)["child-pid"])
-            except (ValueError, KeyError):
-                pass
-            sel = selectors.DefaultSelector()
-            sel.register(info_r, selectors.EVENT_READ)
-            ready = sel.select(max(deadline - time.monotonic(), 0))
-            sel.close()
-            if not ready:
-                break
-            chunk = os.read(info_r, 4096)
-            if not chunk:
-                break
-            data += chunk
-    finally:
-        os.close(info_r)
-    try:
-        return int(json.loads(data)["child-pid"])
-    except (ValueError, KeyError):
-        return None
 
 
 class ForkedWorker:

@@ -34,6 +34,34 @@ from autograder.sandbox.protocol import ReplyReader
 STARTUP_TIMEOUT_S = 30.0
 
 
+def read_child_pid(info_r: int) -> int | None:
+    """bwrap's --info-fd JSON: the outer pid of the sandbox's pid 1."""
+    data = b""
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    try:
+        while time.monotonic() < deadline:
+            try:
+                return int(json.loads(data)["child-pid"])
+            except (ValueError, KeyError):
+                pass
+            sel = selectors.DefaultSelector()
+            sel.register(info_r, selectors.EVENT_READ)
+            ready = sel.select(max(deadline - time.monotonic(), 0))
+            sel.close()
+            if not ready:
+                break
+            chunk = os.read(info_r, 4096)
+            if not chunk:
+                break
+            data += chunk
+    finally:
+        os.close(info_r)
+    try:
+        return int(json.loads(data)["child-pid"])
+    except (ValueError, KeyError):
+        return None
+
+
 #: Every worker started and not yet killed (with its run token), so that an interrupted grader
 #: can end them all at once; and whether grading was interrupted (then no worker starts).
 _LIVE: dict[Worker, str] = {}
@@ -174,37 +202,9 @@ class Worker:
         for fd in (self.req_w, self.res_r, self.out_r):
             os.set_blocking(fd, False)
         if info_r is not None:
-            self.inner_pid = self._read_info(info_r)
+            self.inner_pid = read_child_pid(info_r)
         elif mode == iso.UNSHARE:
             self.inner_pid = self._first_child()
-
-    def _read_info(self, info_r: int) -> int | None:
-        """bwrap's --info-fd JSON: the outer pid of the sandbox's pid 1."""
-        data = b""
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        try:
-            while time.monotonic() < deadline:
-                try:
-                    return int(json.loads(data)["child-pid"])
-                except (ValueError, KeyError):
-                    pass
-                left = deadline - time.monotonic()
-                sel = selectors.DefaultSelector()
-                sel.register(info_r, selectors.EVENT_READ)
-                ready = sel.select(max(left, 0))
-                sel.close()
-                if not ready:
-                    break
-                chunk = os.read(info_r, 4096)
-                if not chunk:
-                    break
-                data += chunk
-        finally:
-            os.close(info_r)
-        try:
-            return int(json.loads(data)["child-pid"])
-        except (ValueError, KeyError):
-            return None
 
     def _first_child(self) -> int | None:
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
