@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import cgroup_counts_cpu
+from helpers import cgroup_counts_cpu, processes_with
 
 from autograder.sandbox import (
     BUBBLEWRAP,
@@ -385,21 +385,6 @@ def test_the_sandbox_tmp_caps_inodes_as_well_as_bytes():
 # --------------------------------------------------------------------------- the kernel after
 
 
-def _processes_with(marker: str) -> list[int]:
-    found = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
-            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker.encode() in cmdline and state != "Z":
-            found.append(int(entry))
-    return found
-
-
 def _serials() -> set[int]:
     with open("/proc/keys", "rb") as fh:
         return {int(line.split()[0], 16) for line in fh.read().splitlines()}
@@ -431,7 +416,7 @@ def test_nothing_is_left_in_the_kernel_after_a_run(mode):
     run("unwaited_children", [Call("double_fork", (1.0, 2))], limits=limits, isolation=mode)
     run("memory_tree", [Call("many_files", (100,))], limits=limits, isolation=mode)
     run("userns_mount", [Call("unshare_and_mount", (4,))], limits=limits, isolation=mode)
-    assert _processes_with(marker) == []
+    assert processes_with(marker) == []
     assert not cgroup.leftovers()
     assert not tmpfs.mounted_under(_own_runs())
     assert not _keys_with(b"lightlab-attack-answer")

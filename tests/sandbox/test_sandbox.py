@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import call_values as values
+from helpers import processes_with
 
 from autograder import ROOT, SOLUTIONS_DIR
 from autograder.sandbox import (
@@ -65,27 +67,6 @@ def attack(name: str) -> Path:
 
 def run(name, calls, *, module="diffuse", limits=FAST, isolation=None, folder=None):
     return run_module(folder or attack(name), module, calls, limits=limits, isolation=isolation)
-
-
-def values(result):
-    assert result.ok, result.error
-    return result.values
-
-
-def processes_with(marker: str) -> list[int]:
-    """Host pids whose command line contains marker (excluding zombies)."""
-    pids = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
-            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker.encode() in cmdline and state != "Z":
-            pids.append(int(entry))
-    return pids
 
 
 # --------------------------------------------------------------------------- plain behaviour

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import call_values as values
+from helpers import processes_with
 
 from autograder import ROOT, SOLUTIONS_DIR
 from autograder.sandbox import (
@@ -104,26 +106,6 @@ def shared(tmp_path_factory):
 def run(name, calls, *, limits=FAST, folder=None):
     return run_module(folder or ATTACKS / name, "diffuse", calls, limits=limits,
                       isolation=UIDDROP)
-
-
-def values(result):
-    assert result.ok, result.error
-    return result.values
-
-
-def processes_with(marker: str) -> list[int]:
-    pids = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
-            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker.encode() in cmdline and state != "Z":
-            pids.append(int(entry))
-    return pids
 
 
 def test_the_corpus_is_covered():

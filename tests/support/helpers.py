@@ -78,3 +78,27 @@ def cgroup_counts_cpu() -> bool:
     finally:
         if group is not None:
             group.remove()
+
+
+def call_values(result):
+    """The values a sandbox call returned (asserting it succeeded)."""
+    assert result.ok, result.error
+    return result.values
+
+
+def processes_with(marker: str) -> list[int]:
+    """Host pids whose command line contains ``marker`` (zombies excluded)."""
+    import os
+
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
+            state = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker.encode() in cmdline and state != "Z":
+            pids.append(int(entry))
+    return pids
