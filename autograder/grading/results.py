@@ -53,8 +53,6 @@ def fmt_points(x: float) -> str:
     return format(round(float(x), 2), "g")
 
 
-fmt = fmt_points
-
 
 def build_results(student: str, run, *, images: dict | None = None,
                   error: str | None = None, fingerprint: str | None = None) -> dict:
@@ -88,8 +86,9 @@ def build_results(student: str, run, *, images: dict | None = None,
             # Gradescope keeps a test's extra_data; a report or an LMS export counts these
             entry["extra_data"] = {"misconception": dict(misconception)}
         tests.append(entry)
-    lines = [f"lightlab: {fmt(total)} / {fmt(sum(rubric.SECTION_MAX.values()))} points"]
-    lines += [f"  {SECTION_NUMBER[s]} {s}: {fmt(sections[s])} / {fmt(rubric.SECTION_MAX[s])}"
+    pts = fmt_points
+    lines = [f"lightlab: {pts(total)} / {pts(sum(rubric.SECTION_MAX.values()))} points"]
+    lines += [f"  {SECTION_NUMBER[s]} {s}: {pts(sections[s])} / {pts(rubric.SECTION_MAX[s])}"
               for s in rubric.SECTION_MAX]
     if error:
         lines.append(f"submission not graded: {error}")
@@ -165,7 +164,7 @@ def grades_rows(out_dir: Path, students) -> list[list[str]]:
             continue
         sec = data["extra_data"]["lightlab"]["sections"]
         vals = [float(sec[s]) for _, s in SECTIONS]
-        rows.append([student, *(fmt(v) for v in vals), fmt(sum(vals))])
+        rows.append([student, *(fmt_points(v) for v in vals), fmt_points(sum(vals))])
     return rows
 
 
