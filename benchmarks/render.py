@@ -17,9 +17,11 @@ and the fused fast path ``compiled.render(scene, srgb8=True)`` (rasterizer, reso
 interpolation, shading and the sRGB8 encode all compiled, band by band of rows in parallel with
 numba's ``prange``; no full-frame G-buffer) on one thread and on all of numba's threads, with a
 check that its sRGB8 image is the reference path's (how many pixels differ). It prints the
-milliseconds per frame and, for the reference, their split: raster (inside the rasterizer),
-resolve (the rest of ``gbuffer``), shade (``shade_gbuffer``) and encode
-(``color.encode_srgb8``). Next to them, Mesa llvmpipe through moderngl/EGL
+milliseconds per frame and, for the reference, their split along the path of
+``pipeline.render(scene, srgb8=True)``: raster (inside the rasterizer), resolve (the rest of
+``gbuffer``), shade (``shade_pixels``: the covered pixels only) and encode
+(``color.encode_srgb8`` of those pixels and of the background colour, the codes put into the
+frame). Next to them, Mesa llvmpipe through moderngl/EGL
 (``autograder.render.opengl``: draw, GLSL shading and sRGB encode, 8-bit readback) on all its
 threads and on one, and each row's ratio to llvmpipe (below 1: faster than llvmpipe). The numba
 kernels' compile time is reported apart (a cold compile and a cache load, each in a fresh
@@ -131,7 +133,12 @@ class _TimedRasterizer:
 
 
 def time_lightlab(scene, rasterize, repeats):
-    """Best ms of (raster, resolve, shade, encode, total) over ``repeats`` frames."""
+    """Best ms of (raster, resolve, shade, encode, total) over ``repeats`` frames, and the last
+    frame's sRGB8 image.
+
+    The steps of ``pipeline.render(scene, rasterizer=rasterize, srgb8=True)`` at one sample
+    per pixel, timed one by one.
+    """
     rows = []
     for _ in range(repeats):
         timed = _TimedRasterizer(rasterize)
@@ -139,15 +146,17 @@ def time_lightlab(scene, rasterize, repeats):
         planned = pipeline.plan(scene)
         gb = pipeline.gbuffer(scene, rasterizer=timed, buffers=planned.buffers)
         t1 = time.perf_counter()
-        image = pipeline.shade_gbuffer(scene, gb, planned)
+        colours = pipeline.shade_pixels(scene, gb, planned)
         t2 = time.perf_counter()
-        color.encode_srgb8(image)
+        image8 = np.empty(gb.mask.shape + (3,), dtype=np.uint8)
+        image8[:] = color.encode_srgb8(np.asarray(scene.background, dtype=np.float64))
+        image8.reshape(-1, 3)[gb.pixels] = color.encode_srgb8(colours)
         t3 = time.perf_counter()
         raster = timed.seconds
         rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
-        del gb, image
+        del gb, colours
     best = min(rows, key=lambda r: r[-1])
-    return [1e3 * x for x in best]
+    return [1e3 * x for x in best], image8
 
 
 class _Clock:
@@ -301,7 +310,9 @@ def main(argv=None) -> int:
                 ("reference (NumPy)", pipeline.rasterize, repeats),
                 ("reference + numba raster", compiled.rasterize, repeats)]
         for name, rasterize, n in rows:
-            raster, resolve, shade, encode, total = time_lightlab(scene, rasterize, n)
+            (raster, resolve, shade, encode, total), image8 = time_lightlab(scene, rasterize, n)
+            if rasterize is pipeline.rasterize:
+                timed8 = image8
             print(f"{mesh:>10} {size:>5} {name:>24} {raster:7.1f} {resolve:7.1f} {shade:7.1f} "
                   f"{encode:7.1f} {total:8.1f} {'':>8}{ratio(total)}")
         for name, clock in clocks.items():
@@ -315,8 +326,10 @@ def main(argv=None) -> int:
         reference8 = color.encode_srgb8(pipeline.render(scene))
         fused8 = clocks[f"fused, {threads} threads"].out
         differ = int(np.any(fused8 != reference8, axis=-1).sum())
-        checks.append(f"ico{subdivisions} {size}^2: {differ} pixels differ")
-    print("\nfused sRGB8 against the NumPy reference's: " + "; ".join(checks))
+        timed_differ = int(np.any(timed8 != reference8, axis=-1).sum())
+        checks.append(f"ico{subdivisions} {size}^2: {differ} (timed reference path: "
+                      f"{timed_differ}) pixels differ")
+    print("\nfused sRGB8 against encode_srgb8(pipeline.render(scene)): " + "; ".join(checks))
     print(f"\nload average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

@@ -24,9 +24,11 @@ The stages, in the order an image is made:
    screen-space barycentric weights.
 5. **Interpolation.** :func:`perspective_correct` turns screen-space weights into weights of the
    surface point itself, so positions and normals are interpolated correctly under perspective.
-6. **Shading.** :func:`gbuffer` stores, per pixel, what lighting needs (position, normal, which
-   object); :func:`shade_gbuffer` evaluates the 7.3-7.5 shading functions once on those whole
-   buffers (deferred shading). :func:`render` runs everything and returns a linear image.
+6. **Shading.** :func:`gbuffer` stores, for each covered pixel, what lighting needs (position,
+   normal, which object); :func:`shade_pixels` evaluates the 7.3-7.5 shading functions once on
+   those compact buffers (deferred shading) and :func:`shade_gbuffer` puts the colours into the
+   frame. :func:`render` runs everything and returns a linear image (or, with ``srgb8=True``,
+   encodes only the covered pixels and the background colour, and returns the 8-bit image).
 
 Conventions
 -----------
@@ -115,7 +117,10 @@ def _as_positive(x, name):
 
 def _unit(v):
     """Normalise along the last axis; zero stays zero (no warning)."""
-    length = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    # The sum of the squares written out: what np.sum(v * v, axis=-1) computes (left to right),
+    # without its slow reduction over a length-3 axis.
+    length = np.sqrt((x * x + y * y) + z * z)[..., None]
     return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
 
 
@@ -710,9 +715,17 @@ def scene_geometry(scene, mvp, dtype=np.float64):
 
 
 def _interpolate(weights, values, corners):
-    """``sum_k weights[:, k] * values[corners[:, k]]`` for per-vertex values ``(V, C)``."""
-    return (weights[:, 0, None] * values[corners[:, 0]] + weights[:, 1, None] * values[
-        corners[:, 1]]) + weights[:, 2, None] * values[corners[:, 2]]
+    """``sum_k weights[:, k] * values[corners[:, k]]`` for per-vertex values ``(V, C)``.
+
+    Computed one channel of ``values`` at a time on contiguous 1-D arrays (``take`` is NumPy's
+    fast 1-D gather), so each pass streams through memory instead of striding over ``(N, C)``.
+    """
+    w0, w1, w2 = np.ascontiguousarray(weights.T)
+    k0, k1, k2 = np.ascontiguousarray(corners.T)
+    out = np.empty((values.shape[1], len(weights)), dtype=np.result_type(weights, values))
+    for c, channel in enumerate(np.ascontiguousarray(values.T)):
+        out[c] = (w0 * channel.take(k0) + w1 * channel.take(k1)) + w2 * channel.take(k2)
+    return out.T
 
 
 def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64):
@@ -760,11 +773,13 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     face = geo.face[t]
     out = dict.fromkeys(CHANNELS)
     if {"position", "normal", "bary"} & set(wanted):
-        weights = perspective_correct(np.asarray(bary).reshape(-1, 3)[pixels].astype(dtype),
-                                      w[geo.tri[t]])
+        # (take(..., axis=0) gathers rows like indexing with [t], faster)
+        weights = perspective_correct(
+            np.asarray(bary).reshape(-1, 3)[pixels].astype(dtype, copy=False),
+            w.take(geo.tri.take(t, axis=0)))
         if geo.weights is not None:  # back from clipped pieces to their source faces
             weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
-        corners = geo.faces[face]
+        corners = geo.faces.take(face, axis=0)
         if "position" in wanted:
             out["position"] = _interpolate(weights, geo.world, corners)
         if "normal" in wanted:
@@ -893,21 +908,62 @@ def _shade_material(scene, index, material, position, normal, planned):
     return out
 
 
-def shade_gbuffer(scene, gb, planned=None):
-    """Deferred shading: light every covered pixel of a G-buffer with its object's material.
+def shade_pixels(scene, gb, planned=None):
+    """Deferred shading of the covered pixels only: their linear colours, compact.
 
     Per pixel, lights summed: ``ambient * albedo + sum radiance * (albedo * lambert + ks * spec)``
     through ``specular.shade`` (the ambient term once), or ``cel.cel_shade`` with the single
-    light for a "cel" material. Only the covered pixels are shaded, as compact (N, 3) arrays,
-    one material at a time; view vectors only for the materials that need them.
+    light for a "cel" material. The pixels are shaded as compact (N, 3) arrays, one material at
+    a time; view vectors only for the materials that need them.
+
+    Parameters
+    ----------
+    scene : Scene
+        Lights and materials (``scene.objects[i].material``).
+    gb : GBuffer
+        From :func:`gbuffer`: ``normal``, and ``position`` and ``object_id`` where the plan
+        needs them.
+    planned : RenderPlan, optional
+        From :func:`plan` (default: ``plan(scene)``).
+
+    Returns
+    -------
+    ndarray of shape (N, 3), float64
+        Linear RGB of the pixels ``gb.pixels``, in their order.
+    """
+    planned = plan(scene) if planned is None else planned
+    colours = np.empty((gb.pixels.size, 3))
+    if gb.pixels.size == 0:
+        return colours
+    groups = _material_groups(scene)
+    if len(groups) == 1:  # one material: no lookup
+        material, members = groups[0]
+        colours[:] = _shade_material(scene, members[0], material, gb.position, gb.normal,
+                                     planned)
+        return colours
+    if gb.object_id is None:
+        raise ValueError("gb.object_id: a scene with several materials needs the object ids")
+    for material, members in groups:  # every object is in one group: every row gets a colour
+        sel = np.isin(gb.object_id, members)
+        if not sel.any():
+            continue
+        position = None if gb.position is None else gb.position[sel]
+        colours[sel] = _shade_material(scene, members[0], material, position, gb.normal[sel],
+                                       planned)
+    return colours
+
+
+def shade_gbuffer(scene, gb, planned=None):
+    """Deferred shading: light every covered pixel of a G-buffer with its object's material.
+
+    :func:`shade_pixels` spread over the frame, the background colour everywhere else.
 
     Parameters
     ----------
     scene : Scene
         Lights, materials (``scene.objects[i].material``) and ``background`` (linear RGB).
     gb : GBuffer
-        From :func:`gbuffer`: ``normal``, and ``position`` and ``object_id`` where the plan
-        needs them.
+        From :func:`gbuffer` (see :func:`shade_pixels`).
     planned : RenderPlan, optional
         From :func:`plan` (default: ``plan(scene)``).
 
@@ -917,26 +973,9 @@ def shade_gbuffer(scene, gb, planned=None):
         Linear RGB; the background colour outside the mask.
     """
     planned = plan(scene) if planned is None else planned
-    image = np.zeros(gb.mask.shape + (3,))
+    image = np.empty(gb.mask.shape + (3,))
     image[:] = np.asarray(scene.background, dtype=np.float64)
-    if gb.pixels.size == 0:
-        return image
-    flat = image.reshape(-1, 3)
-    groups = _material_groups(scene)
-    if len(groups) == 1:  # one material: no lookup
-        material, members = groups[0]
-        flat[gb.pixels] = _shade_material(scene, members[0], material, gb.position, gb.normal,
-                                          planned)
-        return image
-    if gb.object_id is None:
-        raise ValueError("gb.object_id: a scene with several materials needs the object ids")
-    for material, members in groups:
-        sel = np.isin(gb.object_id, members)
-        if not sel.any():
-            continue
-        position = None if gb.position is None else gb.position[sel]
-        flat[gb.pixels[sel]] = _shade_material(scene, members[0], material, position,
-                                               gb.normal[sel], planned)
+    image.reshape(-1, 3)[gb.pixels] = shade_pixels(scene, gb, planned)
     return image
 
 
@@ -978,7 +1017,7 @@ def _downsample(image, k):
 
 
 def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False,
-           dtype=np.float64):
+           dtype=np.float64, srgb8=False):
     """Render a scene to a linear RGB image.
 
     Transform, clip against the near plane, rasterize, interpolate (perspective-correct),
@@ -1002,15 +1041,29 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False,
     dtype : {numpy.float64, numpy.float32}
         Precision of the geometry, the G-buffer and the vectors (see :func:`gbuffer`); the
         section functions then combine float32 buffers with the float64 material constants.
+    srgb8 : bool
+        Return the image encoded for output, ``color.encode_srgb8(render(scene, ...))``.
 
     Returns
     -------
-    ndarray of shape (camera.height, camera.width, 3), float64
-        Linear RGB (may exceed 1; encode with ``color.encode_srgb8``).
+    ndarray of shape (camera.height, camera.width, 3)
+        Linear RGB, float64 (may exceed 1; encode with ``color.encode_srgb8``), or with
+        ``srgb8=True`` the uint8 sRGB codes.
     """
+    from color import encode_srgb8
+
     k = _samples_factor(samples)
     _check_shading(shading)
     p = plan(scene, samples=samples, shading=shading, full=full)
     gb = gbuffer(scene, samples=samples, rasterizer=rasterizer, buffers=p.buffers, dtype=dtype)
+    if srgb8 and k == 1 and shading == "pixel":
+        # The encoding works value by value, so it need not see the whole frame: encode the
+        # covered pixels' colours and the background colour once, then fill the frame with
+        # the codes (3 bytes a pixel instead of 24).
+        image8 = np.empty(gb.mask.shape + (3,), dtype=np.uint8)
+        image8[:] = encode_srgb8(np.asarray(scene.background, dtype=np.float64))
+        image8.reshape(-1, 3)[gb.pixels] = encode_srgb8(shade_pixels(scene, gb, p))
+        return image8
     image = shade_gbuffer(scene, gb, p) if shading == "pixel" else _gouraud(scene, gb, p)
-    return _downsample(image, k) if k > 1 else image
+    image = _downsample(image, k) if k > 1 else image
+    return encode_srgb8(image) if srgb8 else image

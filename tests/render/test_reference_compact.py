@@ -1,0 +1,129 @@
+"""The reference renderer's compact paths give exactly what the whole-frame paths give.
+
+``pipeline.render(..., srgb8=True)`` encodes only the covered pixels and the background colour
+once (at one sample per pixel, per-pixel shading): its image must be, byte for byte,
+``color.encode_srgb8`` of the linear render, on every scene of the chapter. ``shade_pixels``
+returns the compact colours ``shade_gbuffer`` spreads over the frame. The vectorised helpers
+written for speed (``_unit`` without ``np.sum``, ``_interpolate`` channel by channel) must equal,
+bit for bit, the plain NumPy expressions they replace, which are written out here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autograder.checks import scenes as check_scenes
+from autograder.render import scene as sc
+from autograder.render.scenefile import load
+from solutions import color, pipeline
+
+SCENES_DIR = Path(__file__).resolve().parents[2] / "examples" / "scenes"
+CHECK_SCENES = ("lambert_directional", "lambert_point", "spot", "phong", "blinn", "shade", "cel",
+                "cel_two_tones")
+
+
+def _scenes():
+    for path in sorted(SCENES_DIR.glob("*.toml")):
+        spec = load(path)
+        c = spec.scene.camera  # a quarter of the pixels: a faster test
+        scene = spec.scene.with_camera(width=max(c.width // 2, 8), height=max(c.height // 2, 8))
+        yield f"file:{path.stem}", scene, spec.samples, spec.shading
+    for name in CHECK_SCENES:
+        yield f"check:{name}", getattr(check_scenes, name)(), 1, "pixel"
+
+
+SCENES = list(_scenes())
+
+
+def test_the_scene_list_is_not_empty():
+    assert len(SCENES) >= 12
+
+
+@pytest.mark.parametrize("name, scene, samples, shading", SCENES, ids=[s[0] for s in SCENES])
+def test_srgb8_render_is_the_encoded_linear_render(name, scene, samples, shading):
+    for smp, sh in {(1, "pixel"), (samples, shading)}:
+        expected = color.encode_srgb8(pipeline.render(scene, samples=smp, shading=sh))
+        got = pipeline.render(scene, samples=smp, shading=sh, srgb8=True)
+        assert got.dtype == np.uint8 and got.shape == expected.shape
+        assert np.array_equal(got, expected), f"{name} samples={smp} shading={sh}"
+
+
+def test_srgb8_render_encodes_the_background_and_colours_above_one():
+    """A background off the 8-bit grid and a light bright enough to push colours above 1:
+    the compact path must encode both (a background left unencoded or clipped wrongly, or the
+    covered pixels written to the wrong places, would show)."""
+    material = sc.Material(albedo=(0.9, 0.5, 0.1), ambient=0.05, ks=1.0, shininess=8.0,
+                           model="phong")
+    scene = sc.Scene(
+        sc.Camera(eye=(0.4, 0.2, 3.0), target=(0.0, 0.0, 0.0), width=37, height=23),
+        (sc.icosphere(2, material=material),),
+        (sc.PointLight(position=(2.0, 2.0, 2.0), intensity=3.0),),
+        background=(0.0123, 0.5, 0.987))
+    expected = color.encode_srgb8(pipeline.render(scene))
+    got = pipeline.render(scene, srgb8=True)
+    assert np.array_equal(got, expected)
+    assert (got == 255).any()  # colours above 1 were there
+    corner = color.encode_srgb8(np.array([0.0123, 0.5, 0.987]))
+    assert np.array_equal(got[0, 0], corner)
+
+
+def test_shade_pixels_is_shade_gbuffer_without_the_frame():
+    scene = check_scenes.shade()  # several objects and materials
+    planned = pipeline.plan(scene)
+    gb = pipeline.gbuffer(scene, buffers=planned.buffers)
+    colours = pipeline.shade_pixels(scene, gb, planned)
+    image = pipeline.shade_gbuffer(scene, gb, planned)
+    assert colours.shape == (gb.pixels.size, 3) and colours.dtype == np.float64
+    flat = image.reshape(-1, 3)
+    assert np.array_equal(flat[gb.pixels], colours)
+    background = np.ones(flat.shape[0], bool)
+    background[gb.pixels] = False
+    assert np.all(flat[background] == np.asarray(scene.background, dtype=np.float64))
+
+
+def test_empty_frame_in_srgb8():
+    scene = sc.Scene(sc.Camera(eye=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), width=9, height=5),
+                     (sc.icosphere(1, material=sc.Material(albedo=(0.5, 0.5, 0.5))),),
+                     (sc.DirectionalLight(direction=(0.0, 0.0, -1.0)),),
+                     background=(0.2, 0.3, 0.4))
+    away = scene.with_camera(target=(0.0, 0.0, 6.0))  # looking away: nothing drawn
+    got = pipeline.render(away, srgb8=True)
+    assert np.array_equal(got, color.encode_srgb8(np.broadcast_to((0.2, 0.3, 0.4), (5, 9, 3))))
+
+
+def _vectors(rng, n, dtype):
+    v = rng.standard_normal((n, 3)) * 10.0 ** rng.uniform(-150, 150, (n, 1))
+    v[::7] = 0.0  # zero vectors stay zero
+    v[1::11, 1:] = 0.0  # axis-aligned
+    v[2::13, 0] = -0.0
+    return v.astype(dtype)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_unit_is_the_plain_numpy_expression(dtype):
+    rng = np.random.default_rng(13)
+    v = _vectors(rng, 20_000, dtype) if dtype == np.float64 else \
+        rng.standard_normal((20_000, 3)).astype(dtype)
+    length = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        expected = np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+        got = pipeline._unit(v)
+    assert got.dtype == expected.dtype
+    assert got.tobytes() == np.ascontiguousarray(expected).tobytes()
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_interpolate_is_the_plain_numpy_expression(dtype):
+    rng = np.random.default_rng(14)
+    values = rng.standard_normal((500, 3)).astype(dtype)
+    corners = rng.integers(0, 500, (30_000, 3))
+    weights = rng.dirichlet((1.0, 1.0, 1.0), 30_000).astype(dtype)
+    expected = (weights[:, 0, None] * values[corners[:, 0]]
+                + weights[:, 1, None] * values[corners[:, 1]]) \
+        + weights[:, 2, None] * values[corners[:, 2]]
+    got = pipeline._interpolate(weights, values, corners)
+    assert got.dtype == expected.dtype and got.shape == expected.shape
+    assert np.ascontiguousarray(got).tobytes() == expected.tobytes()
