@@ -938,8 +938,7 @@ def shade_pixels(scene, gb, planned=None):
     groups = _material_groups(scene)
     if len(groups) == 1:  # one material: no lookup
         material, members = groups[0]
-        colours[:] = _shade_material(scene, members[0], material, gb.position, gb.normal,
-                                     planned)
+        colours[:] = _shade_blocks(scene, members[0], material, gb.position, gb.normal, planned)
         return colours
     if gb.object_id is None:
         raise ValueError("gb.object_id: a scene with several materials needs the object ids")
@@ -948,9 +947,27 @@ def shade_pixels(scene, gb, planned=None):
         if not sel.any():
             continue
         position = None if gb.position is None else gb.position[sel]
-        colours[sel] = _shade_material(scene, members[0], material, position, gb.normal[sel],
-                                       planned)
+        colours[sel] = _shade_blocks(scene, members[0], material, position, gb.normal[sel],
+                                     planned)
     return colours
+
+
+#: Pixels shaded at a time by :func:`shade_pixels`. Shading makes a few dozen temporary
+#: ``(n, 3)`` arrays; for blocks of this size they stay in the CPU's cache, where NumPy's many
+#: passes over them run faster than over arrays of a whole frame. The colours do not depend on
+#: it: every step of the shading works pixel by pixel.
+SHADE_BLOCK = 16384
+
+
+def _shade_blocks(scene, index, material, position, normal, planned):
+    """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
+    out = np.empty((len(normal), 3))
+    for start in range(0, len(normal), SHADE_BLOCK):
+        block = slice(start, start + SHADE_BLOCK)
+        out[block] = _shade_material(scene, index, material,
+                                     None if position is None else position[block],
+                                     normal[block], planned)
+    return out
 
 
 def shade_gbuffer(scene, gb, planned=None):

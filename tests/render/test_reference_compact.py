@@ -127,3 +127,18 @@ def test_interpolate_is_the_plain_numpy_expression(dtype):
     got = pipeline._interpolate(weights, values, corners)
     assert got.dtype == expected.dtype and got.shape == expected.shape
     assert np.ascontiguousarray(got).tobytes() == expected.tobytes()
+
+
+@pytest.mark.parametrize("scene_name", ["shade", "cel", "spot"])
+def test_shading_does_not_depend_on_the_block_size(monkeypatch, scene_name):
+    """``shade_pixels`` shades SHADE_BLOCK pixels at a time: any block size, even one that
+    cuts the pixels of each material into ragged pieces, gives the same colours bit for bit."""
+    scene = getattr(check_scenes, scene_name)()
+    planned = pipeline.plan(scene, full=True)
+    gb = pipeline.gbuffer(scene, buffers=planned.buffers)
+    monkeypatch.setattr(pipeline, "SHADE_BLOCK", 10**9)
+    whole = pipeline.shade_pixels(scene, gb, planned)
+    monkeypatch.setattr(pipeline, "SHADE_BLOCK", 7)
+    blocks = pipeline.shade_pixels(scene, gb, planned)
+    assert gb.pixels.size > 7 * 10
+    assert blocks.tobytes() == whole.tobytes()
