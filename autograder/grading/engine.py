@@ -84,10 +84,10 @@ class _FailedCall:
 
 def grading_limits():
     """The sandbox limits used while grading (rubric.CALL_CPU_S, CALL_TIMEOUT_S,
-    MODULE_TIMEOUT_S)."""
+    IMPORT_CPU_S, MODULE_TIMEOUT_S)."""
 
     return Limits(call_cpu_s=rubric.CALL_CPU_S, call_timeout_s=rubric.CALL_TIMEOUT_S,
-                  total_timeout_s=rubric.MODULE_TIMEOUT_S)
+                  import_cpu_s=rubric.IMPORT_CPU_S, total_timeout_s=rubric.MODULE_TIMEOUT_S)
 
 
 def _safe(evaluate, results) -> Outcome | More:

@@ -264,6 +264,14 @@ CALL_CPU_S = 5.0
 #: Wall-clock stop of one call (20 s).
 CALL_TIMEOUT_S = wall_stop_s(CALL_CPU_S)
 
+#: CPU seconds a module's import may use (its top-level code; NumPy is already imported and
+#: not counted). The six modules only define functions and constants: the reference's imports
+#: take about a millisecond, a table of 2**16 values built at import well under 0.1 s. An
+#: endless loop left at the top level, the commonest hang, is stopped after this instead of a
+#: whole call's budget, which on a class of hundreds is minutes of the machine. Its wall-clock
+#: stop is ``wall_stop_s`` of it (11 s).
+IMPORT_CPU_S = 1.0
+
 #: CPU seconds one ``rasterize`` call may use (the 7.6 rasterizer checks and the end-to-end
 #: image, each in its own worker with this budget). A rasterizer is the one exercise where a
 #: correct but naive implementation is orders of magnitude slower than the reference: a

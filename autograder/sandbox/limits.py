@@ -85,6 +85,12 @@ class Limits:
         grader can create a cgroup (:mod:`autograder.sandbox.cgroup`) the CPU time is the
         cgroup's ``cpu.stat`` instead: every process the worker ever started, waited for or
         not, counts.
+    import_cpu_s : float or None
+        CPU seconds the module's import may use (its top-level code; NumPy is imported
+        before, outside the count), with a wall-clock stop of :func:`wall_stop_s` of it (at
+        most ``call_timeout_s``); None: ``call_cpu_s``. A module's import defines functions
+        and constants, so it may get far less than a call: an endless loop left at the top
+        level then costs this, not a whole call's budget.
     tree_memory_bytes : int
         Memory of the worker's processes together (a cgroup's ``memory.max`` or v1
         ``memory.limit_in_bytes``; the cgroup's ``pids.max`` is ``max_procs``), where the
@@ -102,12 +108,18 @@ class Limits:
     max_total_reply_bytes: int = 64 << 20
     call_cpu_s: float = 10.0
     tree_memory_bytes: int = 2 << 30
+    import_cpu_s: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("call_timeout_s", "total_timeout_s", "call_cpu_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not value > 0:
                 raise ValueError(f"Limits.{name}: expected a positive number, got {value!r}")
+        value = self.import_cpu_s
+        if value is not None and (not isinstance(value, (int, float)) or isinstance(value, bool)
+                                  or not value > 0):
+            raise ValueError(f"Limits.import_cpu_s: expected None or a positive number, got "
+                             f"{value!r}")
         for name in ("cpu_s", "memory_bytes", "file_bytes", "max_procs", "output_bytes",
                      "max_reply_bytes", "max_total_reply_bytes", "tree_memory_bytes"):
             value = getattr(self, name)
@@ -117,9 +129,17 @@ class Limits:
             raise ValueError(f"Limits.max_reply_bytes: expected at most {MAX_REPLY_BYTES}, "
                              f"got {self.max_reply_bytes}")
 
+    @property
+    def import_budget(self) -> tuple[float, float]:
+        """``(CPU seconds, wall-clock stop)`` of the module's import."""
+        if self.import_cpu_s is None:
+            return self.call_cpu_s, self.call_timeout_s
+        return self.import_cpu_s, min(wall_stop_s(self.import_cpu_s), self.call_timeout_s)
+
     def with_call_timeout(self, call_timeout_s: float) -> Limits:
         """These limits with the wall-clock stop ``call_timeout_s`` and the CPU limit scaled in
-        proportion (a check group that needs a larger budget keeps the ratio of the two)."""
+        proportion (a check group that needs a larger budget keeps the ratio of the two); the
+        import's budget stays as it is."""
         return replace(self, call_timeout_s=call_timeout_s,
                        call_cpu_s=self.call_cpu_s * call_timeout_s / self.call_timeout_s)
 

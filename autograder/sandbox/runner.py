@@ -356,22 +356,23 @@ def _start(run: Run, worker: Worker, module: str, limits: Limits,
         run.drain_output(worker)
         raise SandboxError(f"the worker did not start ({kind.value}: {got}); its output: "
                            f"{run.output_text()[-500:]!r}")
-    deadline = min(time.monotonic() + limits.call_timeout_s, total_deadline)
+    cpu_limit, wall_stop = limits.import_budget
+    deadline = min(time.monotonic() + wall_stop, total_deadline)
     import_id = _request_id()
     cpu_start = worker.cpu_seconds()
     kind, got = run.exchange(worker, encode_request(import_id, "import", module=module),
-                             import_id, deadline, (cpu_start, limits.call_cpu_s))
+                             import_id, deadline, (cpu_start, cpu_limit))
     answered = kind is Exchange.REPLY and got.status in (STATUS_VALUES, STATUS_ERROR)
-    if answered and _final_cpu(worker, cpu_start, limits.call_cpu_s) > limits.call_cpu_s:
-        return f"import timed out: it {_cpu_text(limits.call_cpu_s)}"
+    if answered and _final_cpu(worker, cpu_start, cpu_limit) > cpu_limit:
+        return f"import timed out: it {_cpu_text(cpu_limit)}"
     if kind is Exchange.REPLY and got.status == STATUS_VALUES:
         return None
     if kind is Exchange.REPLY and got.status == STATUS_ERROR:
         return got.message
     if kind is Exchange.CPU:
-        return f"import timed out: it {_cpu_text(limits.call_cpu_s)}"
+        return f"import timed out: it {_cpu_text(cpu_limit)}"
     if kind is Exchange.TIMEOUT:
-        return f"import timed out after {limits.call_timeout_s:g} s (wall-clock stop)"
+        return f"import timed out after {wall_stop:g} s (wall-clock stop)"
     if kind is Exchange.DIED:
         return f"the worker {got} while importing {module}"
     run.tampered = True

@@ -512,10 +512,52 @@ def test_wall_stop_and_scaled_limits():
     assert wall_stop_s(10.0) == 40.0 and wall_stop_s(1.0) == 11.0
     default = Limits()
     assert default.call_timeout_s == wall_stop_s(default.call_cpu_s)
+    assert default.import_budget == (default.call_cpu_s, default.call_timeout_s)
     wide = Limits(call_cpu_s=5.0, call_timeout_s=20.0).with_call_timeout(120.0)
     assert (wide.call_cpu_s, wide.call_timeout_s) == (30.0, 120.0)
+    # the import's budget is its own and does not grow with a group's larger call budget
+    own = Limits(call_cpu_s=5.0, call_timeout_s=20.0, import_cpu_s=1.0)
+    assert own.import_budget == (1.0, 11.0)
+    assert own.with_call_timeout(120.0).import_budget == (1.0, 11.0)
+    assert Limits(call_cpu_s=1.0, call_timeout_s=3.0, import_cpu_s=2.0).import_budget == (2.0, 3.0)
     with pytest.raises(ValueError, match="call_cpu_s"):
         Limits(call_cpu_s=0)
+    for bad in (0, -1.0, True, "1"):
+        with pytest.raises(ValueError, match="import_cpu_s"):
+            Limits(import_cpu_s=bad)
+
+
+_BURN = ("import time\n\n\ndef burn(seconds):\n    start = time.process_time()\n"
+         "    while time.process_time() - start < seconds:\n        pass\n\n\n")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_import_has_a_cpu_budget_of_its_own(tmp_path, mode):
+    # a call may use 2 s of CPU, the import 0.3 s: a top-level loop is stopped at the import's
+    # budget (with the call's, it would pass), while a call needing more than the import's
+    # budget but less than its own still passes
+    limits = Limits(call_cpu_s=2.0, import_cpu_s=0.3, call_timeout_s=30.0, total_timeout_s=60.0)
+    slow, fast = tmp_path / "slow", tmp_path / "fast"
+    slow.mkdir(), fast.mkdir()
+    (slow / "diffuse.py").write_text(_BURN + "burn(0.6)\n\n\ndef f():\n    return 1\n")
+    (fast / "diffuse.py").write_text(_BURN + "burn(0.05)\n\n\ndef f():\n    burn(0.6)\n"
+                                     "    return 1\n")
+    stopped = run_module(slow, "diffuse", [Call("f")], limits=limits, isolation=mode)
+    assert stopped.import_error and "used more than 0.3 s of CPU time" in stopped.import_error
+    assert not stopped.calls[0].ok and "did not import" in stopped.calls[0].error
+    passed = run_module(fast, "diffuse", [Call("f")], limits=limits, isolation=mode)
+    assert passed.import_error is None and passed.calls[0].ok, passed.calls[0].error
+    assert passed.calls[0].cpu_seconds >= 0.6 - TICK_SLACK_S
+
+
+def test_grading_gives_the_import_the_rubrics_budget():
+    from autograder.grading import rubric
+    from autograder.grading.engine import grading_limits
+
+    limits = grading_limits()
+    assert rubric.IMPORT_CPU_S < rubric.CALL_CPU_S
+    assert limits.import_budget == (rubric.IMPORT_CPU_S, wall_stop_s(rubric.IMPORT_CPU_S))
+    assert limits.call_cpu_s == rubric.CALL_CPU_S
 
 
 def test_total_time_limit_stops_the_run():
