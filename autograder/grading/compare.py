@@ -107,7 +107,12 @@ def compare_images(reference, student, mask=None, *, threshold: float | None = N
     thr = rubric.DELTA_E_JND if threshold is None else float(threshold)
     de = np.zeros(m.shape, dtype=np.float64)
     if m.any():
-        de[m] = delta_e00(ref8[m], stu8[m])
+        # CIEDE2000 of a colour with itself is exactly 0 (checked for all 2**24 srgb8
+        # colours), so only the pixels whose codes differ are converted and compared: a
+        # correct render costs next to nothing, a wrong one what it always did
+        differ = m & np.any(ref8 != stu8, axis=-1)
+        if differ.any():
+            de[differ] = delta_e00(ref8[differ], stu8[differ])
         vals = de[m]
         frac = float(np.mean(vals < thr))
         mx, mean = float(vals.max()), float(vals.mean())

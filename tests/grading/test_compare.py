@@ -75,6 +75,28 @@ def test_compare_images_counts_matching_pixels_on_the_mask_only():
     assert "%" in cmp.summary()
 
 
+def test_only_differing_pixels_are_compared_and_the_result_is_the_full_comparisons():
+    # compare_images skips the pixels whose codes are equal (their CIEDE2000 is exactly 0):
+    # its per-pixel map and figures must equal CIEDE2000 taken over every masked pixel
+    rng = np.random.default_rng(4)
+    ref = rng.integers(0, 256, size=(24, 32, 3)).astype(np.uint8)
+    stu = ref.copy()
+    changed = rng.random((24, 32)) < 0.3
+    stu[changed] = rng.integers(0, 256, size=(int(changed.sum()), 3))
+    stu[1, 1] = ref[1, 1] + np.array([1, 0, 0], dtype=np.uint8) * (ref[1, 1, 0] < 255)
+    mask = rng.random((24, 32)) < 0.8
+    cmp = compare.compare_images(ref, stu, mask)
+    full = np.where(mask, compare.delta_e00(ref, stu), 0.0)
+    np.testing.assert_array_equal(cmp.delta_e, full)
+    vals = full[mask]
+    assert cmp.match_fraction == float(np.mean(vals < rubric.DELTA_E_JND))
+    assert (cmp.max_delta_e, cmp.mean_delta_e) == (float(vals.max()), float(vals.mean()))
+    # the colours a render holds: greys, saturated primaries, near-black and near-white codes
+    edge = np.array([[0, 0, 0], [255, 255, 255], [1, 0, 0], [0, 0, 1], [255, 0, 0],
+                     [0, 255, 0], [0, 0, 255], [254, 255, 255], [128, 128, 128]])
+    assert np.all(compare.delta_e00(edge, edge) == 0)
+
+
 def test_identical_images_score_full_and_empty_mask_is_a_match():
     img = np.random.default_rng(3).integers(0, 256, size=(6, 7, 3))
     assert compare.compare_images(img, img).score == 1.0
