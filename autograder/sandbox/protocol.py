@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import re
 import struct
 from dataclasses import dataclass
 
@@ -129,8 +130,48 @@ def encode_request(request_id: int, op: str, *, prepared: tuple[dict, list[bytes
     return b"".join(parts)
 
 
+#: The header ``np.save`` writes for a numeric array (format 1.0 or 2.0), exactly:
+#: ``{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }``, spaces, a newline.
+_NPY_HEADER = re.compile(
+    rb"\{'descr': '([<>|][biuf][0-9]{1,2})', 'fortran_order': (False|True), "
+    rb"'shape': \((|[0-9]{1,19},|[0-9]{1,19}(?:, [0-9]{1,19})+)\), \} *\n\Z")
+_NPY_PREFIX = {b"\x93NUMPY\x01\x00": struct.Struct("<H"), b"\x93NUMPY\x02\x00": struct.Struct("<I")}
+
+
+def _decode_canonical(blob: bytes) -> np.ndarray | None:
+    """The array of a blob whose header is exactly what ``np.save`` writes for a numeric
+    array (the genuine worker's), read without evaluating the header's text; None for any
+    other header, which :func:`decode_array` then hands to NumPy's own (slower) reader."""
+    size = _NPY_PREFIX.get(blob[:8])
+    if size is None or len(blob) < 8 + size.size:
+        return None
+    (header_len,) = size.unpack_from(blob, 8)
+    start = 8 + size.size + header_len
+    match = _NPY_HEADER.match(blob[8 + size.size:start]) if start <= len(blob) else None
+    if match is None:
+        return None
+    descr, fortran, dims = match.groups()
+    try:
+        dtype = np.dtype(descr.decode("ascii"))
+    except TypeError:  # e.g. '<u16': not a type; NumPy's reader says so
+        return None
+    shape = tuple(int(d) for d in dims.split(b",") if d.strip())
+    if len(shape) > MAX_NDIM:
+        raise ValueError(f"{len(shape)} dimensions (at most {MAX_NDIM})")
+    if math.prod(shape) * dtype.itemsize != len(blob) - start:
+        raise ValueError("array data length does not match its header")
+    flat = np.frombuffer(blob, dtype=dtype, count=math.prod(shape), offset=start)
+    array = flat.reshape(shape, order="F" if fortran == b"True" else "C").copy(order="K")
+    if not array.dtype.isnative:
+        array = array.astype(array.dtype.newbyteorder("="))
+    return array
+
+
 def decode_array(blob: bytes) -> np.ndarray:
     """A ``.npy`` blob as a native-byte-order numeric array; ValueError for anything else."""
+    fast = _decode_canonical(bytes(blob))
+    if fast is not None:
+        return fast
     stream = io.BytesIO(blob)
     try:
         version = np.lib.format.read_magic(stream)

@@ -359,6 +359,50 @@ def test_decoder_refuses_non_numeric_npy(blob_kind):
         protocol.decode_array(blob)
 
 
+def _saved(array, version=None):
+    buf = io.BytesIO()
+    if version is None:
+        np.save(buf, array, allow_pickle=False)
+    else:
+        np.lib.format.write_array(buf, array, version=version, allow_pickle=False)
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("version", [None, (1, 0), (2, 0)])
+def test_decoder_reads_every_numeric_array_as_numpy_does(version):
+    # the header np.save writes is read without NumPy's evaluator: every dtype kind, byte
+    # order, rank 0..MAX_NDIM, empty dimensions and Fortran order give np.load's array
+    rng = np.random.default_rng(5)
+    shapes = [(), (0,), (1,), (7,), (3, 4), (2, 0, 3), (2, 1, 3, 1), (1,) * protocol.MAX_NDIM]
+    dtypes = ["<f8", ">f8", "<f4", "<f2", "|b1", "|u1", "<u2", ">i4", "<i8", ">u8"]
+    for shape in shapes:
+        for dtype in dtypes:
+            base = rng.normal(size=shape) * 100
+            for array in (base.astype(dtype), np.asfortranarray(base.astype(dtype))):
+                blob = _saved(array, version)
+                assert protocol._decode_canonical(blob) is not None  # not NumPy's reader
+                got = protocol.decode_array(blob)
+                want = np.load(io.BytesIO(blob), allow_pickle=False)
+                assert got.dtype == want.dtype.newbyteorder("=") and got.dtype.isnative
+                assert got.shape == want.shape and got.flags.writeable
+                assert got.flags.f_contiguous == want.flags.f_contiguous
+                np.testing.assert_array_equal(got, want)
+
+
+def test_decoder_refuses_canonical_headers_that_lie():
+    good = _saved(np.arange(6.0).reshape(2, 3))
+    for blob in (good[:-8], good + b"\0" * 8,                                  # data length
+                 good.replace(b"(2, 3)", b"(2, 4)"),                           # shape
+                 _saved(np.zeros((1,) * (protocol.MAX_NDIM + 1)))):            # rank
+        with pytest.raises(ValueError):
+            protocol.decode_array(blob)
+    # a header in another layout is still read by NumPy's reader (same answer)
+    odd = good.replace(b"'shape': (2, 3), }", b"'shape':(2,3),   }")
+    np.testing.assert_array_equal(protocol.decode_array(odd), np.arange(6.0).reshape(2, 3))
+    with pytest.raises(ValueError):
+        protocol.decode_array(good.replace(b"'<f8'", b"'<u16'")[:len(good)])
+
+
 # --------------------------------------------------------------------------- broken modules
 
 
