@@ -148,6 +148,23 @@ def _show_warnings(caught):
             continue
 
 
+_LIBC = []
+
+
+def _libc():
+    """The C library through ctypes, loaded once (a fork-server zygote loads it before it
+    forks, so no module run pays for it)."""
+    if not _LIBC:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong,
+                               ctypes.c_ulong]
+        libc.syscall.restype = ctypes.c_long
+        _LIBC.append(libc)
+    return _LIBC[0]
+
+
 def _apply_limits(config):
     uid = config.get("uid")
     if uid is not None:
@@ -155,9 +172,7 @@ def _apply_limits(config):
         os.setresgid(uid, uid, uid)
         os.setresuid(uid, uid, uid)
     try:  # no setuid binary or file capability can raise privileges again
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(38, 1, 0, 0, 0)  # PR_SET_NO_NEW_PRIVS
+        _libc().prctl(38, 1, None, 0, 0)  # PR_SET_NO_NEW_PRIVS
     except (OSError, AttributeError):
         pass
     if config.get("seccomp"):
@@ -181,9 +196,7 @@ def _install_seccomp(program):
 
     buf = ctypes.create_string_buffer(program, len(program))
     prog = FProg(len(program) // 8, ctypes.cast(buf, ctypes.c_void_p))
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong,
-                           ctypes.c_ulong]
+    libc = _libc()
     if libc.prctl(38, 1, None, 0, 0) != 0:  # PR_SET_NO_NEW_PRIVS
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_NO_NEW_PRIVS) failed")
     if libc.prctl(22, 2, ctypes.byref(prog), 0, 0) != 0:  # PR_SET_SECCOMP, MODE_FILTER
@@ -376,7 +389,9 @@ def _mount(libc, source, target, fstype, flags, data=None):
 def _zygote(config):
     import array
     import ctypes
+    import signal  # noqa: F401 - imported here once, not by every module run's init
     import socket
+    import traceback  # noqa: F401 - a module run's failure report, imported once
 
     sys.dont_write_bytecode = True
     sys.path.append(config["site"])
@@ -388,6 +403,8 @@ def _zygote(config):
     libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong,
                            ctypes.c_char_p]
     _checked(libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0), libc, "PR_SET_CHILD_SUBREAPER")
+    _libc()  # loaded once, for every module run's prctl and keyctl
+    import importlib  # noqa: F401 - every module run's _serve
     ctl = socket.socket(fileno=config["ctl"])
     inits = {}
     ctl.send(json.dumps({"hello": os.getpid()}).encode())
@@ -516,8 +533,7 @@ def _module_process(request, req_r, res_w, out_w, status_w, np, config):
         if config.get("keyctl") is not None:  # a fresh, empty session keyring of its own
             import ctypes
 
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.syscall.restype = ctypes.c_long
+            libc = _libc()
             if libc.syscall(config["keyctl"], 1, None, 0, 0, 0) < 0:  # JOIN_SESSION_KEYRING
                 raise OSError(ctypes.get_errno(), "keyctl(KEYCTL_JOIN_SESSION_KEYRING) failed")
         if len(os.listdir("/proc/self/task")) != 1:
