@@ -72,7 +72,7 @@ from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, np
 from autograder.sandbox.protocol import ReplyReader
 from autograder.sandbox.runner import DEFAULT_LIMITS
 from autograder.sandbox.runner import run_module as _run_module
-from autograder.sandbox.staging import copy_submission
+from autograder.sandbox.staging import copy_submission, precompile
 
 #: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID.
 ZYGOTE_CAPS = ("CAP_SYS_ADMIN",)
@@ -118,6 +118,8 @@ class ForkServer:
             problem = copy_submission(self.submission_dir, sub_dir)
             if problem is not None:
                 raise ValueError(problem)
+            # compiled once here instead of in every module run (a pipeline run imports four)
+            precompile(sub_dir, iso.SANDBOX_SUBMISSION)
             os.chmod(self.run_dir, 0o711)
             if process.interrupted():
                 raise SandboxError("grading was interrupted")

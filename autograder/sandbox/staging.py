@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
+import marshal
 import os
 import stat
+import struct
+import sys
 from pathlib import Path
 
 #: Caps on the private copy of a submission (intake already keeps only six small modules).
@@ -56,3 +60,42 @@ def copy_submission(src: Path, dst: Path) -> str | None:
         return f"submission could not be copied: {exc}"
     return None
 
+
+
+def precompile(folder: Path, sandbox_path: str) -> list[str]:
+    """Write the bytecode of the top-level modules of a private copy (its ``__pycache__``),
+    so that every module run forked for the submission loads it instead of compiling the
+    source again (the worker never writes bytecode itself: ``python -B``).
+
+    Compiling reads the source and never runs it; the grader parses every module anyway for
+    the import scan. The files are the timestamp-checked ``.pyc`` of PEP 552 for this
+    interpreter, read-only like the sources: the import system uses one only while the
+    source's size and mtime match it and the interpreter is this one, and compiles the source
+    otherwise. A module that does not compile (a syntax error, a null byte...) gets no file:
+    the worker's import reports it as it always did. ``sandbox_path`` is where the folder
+    appears inside the sandbox (the code's file names). Returns the modules written.
+    """
+    if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
+        return []
+    written = []
+    cache = folder / "__pycache__"
+    for path in sorted(folder.glob("*.py")):
+        try:
+            info = path.stat()
+            if not stat.S_ISREG(info.st_mode):
+                continue
+            code = compile(path.read_bytes(), f"{sandbox_path}/{path.name}", "exec",
+                           dont_inherit=True, optimize=0)
+            data = importlib.util.MAGIC_NUMBER + struct.pack(
+                "<III", 0, int(info.st_mtime) & 0xFFFFFFFF, info.st_size & 0xFFFFFFFF
+            ) + marshal.dumps(code)
+            if not cache.is_dir():
+                cache.mkdir(mode=0o755)
+            # the name the worker's import looks for (no -O, no PYTHONPYCACHEPREFIX: -I)
+            target = cache / f"{path.stem}.{sys.implementation.cache_tag}.pyc"
+            target.write_bytes(data)
+            target.chmod(0o444)
+        except (SyntaxError, ValueError, OverflowError, RecursionError, MemoryError, OSError):
+            continue
+        written.append(path.stem)
+    return written

@@ -386,6 +386,11 @@ def _mount(libc, source, target, fstype, flags, data=None):
     _checked(libc.mount(source, target, fstype, flags, data), libc, f"mount {target!r}")
 
 
+#: Standard modules the zygote imports before forking (see _zygote).
+_ZYGOTE_PRELOAD = ("importlib", "typing", "math", "dataclasses", "functools", "itertools",
+                   "collections", "enum", "numbers")
+
+
 def _zygote(config):
     import array
     import ctypes
@@ -404,7 +409,10 @@ def _zygote(config):
                            ctypes.c_char_p]
     _checked(libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0), libc, "PR_SET_CHILD_SUBREAPER")
     _libc()  # loaded once, for every module run's prctl and keyctl
-    import importlib  # noqa: F401 - every module run's _serve
+    # What every module run's _serve imports, and the standard modules student code commonly
+    # does (loaded here once, from the trusted interpreter, instead of in every module run).
+    for name in _ZYGOTE_PRELOAD:
+        __import__(name)
     ctl = socket.socket(fileno=config["ctl"])
     inits = {}
     ctl.send(json.dumps({"hello": os.getpid()}).encode())

@@ -89,3 +89,61 @@ def test_limits_are_per_module_run(tmp_path):
     assert list(a.calls[0].values[0]) == [1 << 30, 1 << 20, 30, 16]
     assert list(b.calls[0].values[0]) == [FAST.memory_bytes, FAST.file_bytes, FAST.cpu_s,
                                           FAST.max_procs]
+
+
+# --------------------------------------------------------------------------- bytecode
+
+
+def _pyc_swapped(folder: Path, module: str, other_source: str) -> None:
+    """Replace ``module``'s bytecode by that of ``other_source`` (same header): an import that
+    runs the bytecode then shows the other source's values."""
+    from autograder.sandbox import staging
+
+    cache = next((folder / "__pycache__").glob(f"{module}.*.pyc"))
+    header = cache.read_bytes()[:16]
+    scratch = folder / "scratch"
+    scratch.mkdir()
+    (scratch / f"{module}.py").write_text(other_source)
+    staging.precompile(scratch, "/submission")
+    body = next((scratch / "__pycache__").glob(f"{module}.*.pyc")).read_bytes()[16:]
+    cache.chmod(0o644)
+    cache.write_bytes(header + body)
+
+
+def test_precompiled_bytecode_is_what_the_import_runs_until_the_source_changes(tmp_path):
+    # oracle: python -I -S -B (the worker's flags) in a subprocess, on the folder precompile
+    # wrote; bytecode swapped for another source's shows which of the two the import ran
+    import subprocess
+
+    from autograder.sandbox import staging
+
+    (tmp_path / "diffuse.py").write_text("X = 1\n")
+    (tmp_path / "broken.py").write_text("def f(:\n")
+    assert staging.precompile(tmp_path, "/submission") == ["diffuse"]  # no file for broken
+    assert sorted(p.name.split(".")[0] for p in (tmp_path / "__pycache__").iterdir()) == [
+        "diffuse"]
+    _pyc_swapped(tmp_path, "diffuse", "X = 2\n")
+    probe = ("import sys; sys.path.insert(0, '.'); import diffuse; print(diffuse.X)\n"
+             "try:\n    import broken\nexcept SyntaxError as e:\n    print('SyntaxError')\n")
+
+    def run():
+        return subprocess.run([sys.executable, "-I", "-S", "-B", "-c", probe], cwd=tmp_path,
+                              capture_output=True, text=True, check=True).stdout.split()
+
+    assert run() == ["2", "SyntaxError"]  # the bytecode, not the source
+    (tmp_path / "diffuse.py").write_text("X = 33\n")  # another size: the bytecode is stale
+    assert run() == ["33", "SyntaxError"]
+
+
+def test_the_fork_server_precompiles_and_errors_still_name_the_students_lines(tmp_path):
+    from autograder.sandbox import run_module
+
+    (tmp_path / "diffuse.py").write_text("def f(x):\n    y = 1\n    return y / x\n")
+    calls = [Call("f", (0,)), Call("f", (2,))]
+    with forkserver.ForkServer(tmp_path) as server:
+        assert list((server.run_dir / "submission" / "__pycache__").glob("diffuse.*.pyc"))
+        forked = server.run_module(tmp_path, "diffuse", calls, limits=FAST)
+    plain = run_module(tmp_path, "diffuse", calls, limits=FAST)  # compiles in the worker
+    assert forked.calls[0].error == plain.calls[0].error
+    assert "line 3" in forked.calls[0].error and "ZeroDivisionError" in forked.calls[0].error
+    assert forked.calls[1].values[0] == 0.5
