@@ -13,10 +13,14 @@ rasterizer plugged into the course renderer (``solutions.pipeline`` with ``raste
 - ``reference``: the course's vectorised NumPy rasterizer (``solutions.pipeline.rasterize``);
 - ``numba``: the compiled kernel (``autograder.render.compiled``);
 
-and the fused fast path ``compiled.render(scene, srgb8=True)`` (rasterizer, resolve,
-interpolation, shading and the sRGB8 encode all compiled, band by band of rows in parallel with
-numba's ``prange``; no full-frame G-buffer) on one thread and on all of numba's threads, with a
-check that its sRGB8 image is the reference path's (how many pixels differ). It prints the
+and the fused fast path (rasterizer, resolve, interpolation, shading and the sRGB8 encode all
+compiled, band by band of rows on numba's threads; no full-frame G-buffer) on one thread and on
+all of numba's threads, with a check that its sRGB8 image is the reference path's (how many
+pixels differ). The fused rows time a prepared ``compiled.Renderer(scene)``, made once outside
+the timing, as the llvmpipe rows upload the scene's buffers once: a frame still does
+everything llvmpipe does per frame (the vertex transform, triangle set-up, rasterization,
+shading, encode); the row ``fused render(), N thr`` is the one-shot ``compiled.render(scene,
+srgb8=True)``, which also gathers the scene's arrays and checks them every call. It prints the
 milliseconds per frame and, for the reference, their split along the path of
 ``pipeline.render(scene, srgb8=True)``: raster (inside the rasterizer), resolve (the rest of
 ``gbuffer``), shade (``shade_pixels``: the covered pixels only) and encode
@@ -30,8 +34,10 @@ process). The speed/accuracy trade is ``lightlab tradeoff`` (autograder/authorin
 Timings are the best of several frames in one process, the renderers taking turns frame by
 frame so that they share the machine's load alike; wall-clock and CPU milliseconds are both
 printed (CPU time counts every thread of the process: llvmpipe's too). The load average is
-printed before and after. This is a measurement script, never
-a test.
+printed before and after. OpenBLAS is held to one thread (``OPENBLAS_NUM_THREADS=1`` unless
+set): its threads spin for a while after each matrix product (the vertex transform is one)
+and would take the second core from whichever renderer runs next. This is a measurement
+script, never a test.
 """
 
 from __future__ import annotations
@@ -45,7 +51,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads OpenBLAS (see above)
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
@@ -176,13 +184,18 @@ class _Clock:
         return min(self.wall), min(self.cpu)
 
 
-def fused(scene, threads):
-    """``compiled.render(scene, srgb8=True)`` on ``threads`` numba threads."""
+def fused(scene, threads, *, prepared=True):
+    """Frames of a ``compiled.Renderer(scene)`` made once here (``render(srgb8=True)``), or
+    with ``prepared=False`` of ``compiled.render(scene, srgb8=True)``, on ``threads`` numba
+    threads."""
+    frame = (compiled.Renderer(scene).render if prepared
+             else lambda **kw: compiled.render(scene, **kw))
+
     def go():
         before = numba.get_num_threads()
         numba.set_num_threads(threads)
         try:
-            return compiled.render(scene, srgb8=True)
+            return frame(srgb8=True)
         finally:
             numba.set_num_threads(before)
     return go
@@ -291,7 +304,9 @@ def main(argv=None) -> int:
         mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
         gl = GLFrames(scene) if gl_ok else None
         clocks = {"fused, 1 thread": _Clock(fused(scene, 1)),
-                  f"fused, {threads} threads": _Clock(fused(scene, threads))}
+                  f"fused, {threads} threads": _Clock(fused(scene, threads)),
+                  f"fused render(), {threads} thr": _Clock(fused(scene, threads,
+                                                                 prepared=False))}
         if gl:
             clocks[f"llvmpipe ({os.cpu_count()} threads)"] = _Clock(gl)
         for clock in clocks.values():
@@ -324,8 +339,8 @@ def main(argv=None) -> int:
             print(f"{mesh:>10} {size:>5} {'llvmpipe, 1 thread':>24} {'':>7} {'':>7} {'':>7} "
                   f"{'':>7} {one:8.1f} {'':>8}{ratio(one)}")
         reference8 = color.encode_srgb8(pipeline.render(scene))
-        fused8 = clocks[f"fused, {threads} threads"].out
-        differ = int(np.any(fused8 != reference8, axis=-1).sum())
+        differ = max(int(np.any(clocks[name].out != reference8, axis=-1).sum())
+                     for name in clocks if name.startswith("fused"))
         timed_differ = int(np.any(timed8 != reference8, axis=-1).sum())
         checks.append(f"ico{subdivisions} {size}^2: {differ} (timed reference path: "
                       f"{timed_differ}) pixels differ")

@@ -38,7 +38,11 @@ interpolation, Lambert / Phong / Blinn-Phong shading, and optionally the sRGB8 e
 compiled loops, band by band (each band rasterized into a small z-buffer and shaded at once),
 with the reference's arithmetic, handing every scene it does not cover to the reference
 renderer; :func:`encode_srgb8` is ``color.encode_srgb8`` exactly,
-by counting the 255 thresholds where the reference's output steps up.
+by counting the 255 thresholds where the reference's output steps up. The bands go to whichever
+thread is free (a shared counter), each band rasterizing only the triangles binned to it.
+:class:`Renderer` prepares a scene once and renders frames of it (the same images): each frame
+transforms the vertices (the reference's matrix product, then its divide, viewport and snap
+compiled), sets the triangles up, rasterizes and shades.
 """
 
 from __future__ import annotations
@@ -50,11 +54,13 @@ import numpy as np
 
 from solutions import color, diffuse, pipeline
 
-__all__ = ["rasterize", "render", "encode_srgb8", "srgb8_thresholds", "warmup", "BACKEND",
-           "SUBPIXEL"]
+__all__ = ["rasterize", "render", "Renderer", "encode_srgb8", "srgb8_thresholds", "warmup",
+           "BACKEND", "SUBPIXEL"]
 
 #: Sub-pixel precision of vertex positions: the reference's 8 bits (1/256 pixel).
 SUBPIXEL = pipeline.SUBPIXEL
+#: Beyond this magnitude a coordinate is not snapped (the reference's limit).
+_SNAP_LIMIT = pipeline._SNAP_LIMIT
 
 try:  # numba is an optional accelerator; everything works without it.
     import numba as _numba
@@ -342,6 +348,7 @@ def warmup() -> float:
                        (S.icosphere(0),), (S.DirectionalLight(direction=(0, 0, -1)),))
         render(tiny)
         render(tiny, srgb8=True)
+        Renderer(tiny).render(srgb8=True)
         encode_srgb8(np.zeros(3))
         _COMPILE_SECONDS = time.perf_counter() - start
     return _COMPILE_SECONDS
@@ -411,25 +418,48 @@ def _encode_kernel(values, thresholds, first, out):  # pragma: no cover - compil
     return True
 
 
+#: Rows of the per-worker scratch table of :func:`_shade_band` (one column per pixel of a row).
+_SCRATCH = 16
+
+
 @_jit
 def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip, corners,
                 world, normals, obj_flat, face_normal, face_object, albedo, ambient, ks,
                 shininess, model, light_kind, light_vec, light_axis, light_rgb, cos_inner,
                 cos_outer, eye, background, image, encode, thresholds, first,
-                background8, image8):  # pragma: no cover - compiled
+                background8, image8, scratch, slots):  # pragma: no cover - compiled
     """Resolve + interpolate + shade rows ``r0..r1`` of ``image (H, W, 3)`` (background
     outside), or with ``encode`` of ``image8 (H, W, 3) uint8``, its srgb8 codes, directly.
 
     Row ``i`` of the band's z-buffer is ``face_id[i - base], zbuf[i - base]``; the winning
     triangle's screen-space barycentrics are computed again from its set-up ``tf``, with the
     rasterizer's own operations (so bit for bit what it would have stored).
+
+    A row is shaded in passes over its covered pixels, each pass one simple loop over columns
+    of ``scratch (_SCRATCH, W)`` and ``slots (3, W) int64`` (the worker's own): surface
+    point and normal; then per light its vector, the diffuse and specular cosines, the
+    powers (alone in their loop: a call to ``pow`` amid the rest costs the registers of
+    everything around it), the sum; then the encode.
     """
     width = face_id.shape[1]
     n_lights = light_kind.shape[0]
-    n_thresholds = thresholds.shape[0]
+    n_thresholds = thresholds.shape[0] - 1  # the last one is inf, never passed
     n_buckets = first.shape[0]
+    column = slots[0]
+    obj = slots[1]
+    tri_of = slots[2]
+    px, py, pz = scratch[0], scratch[1], scratch[2]
+    nx, ny, nz = scratch[3], scratch[4], scratch[5]
+    vx, vy, vz = scratch[6], scratch[7], scratch[8]
+    ar, ag, ab = scratch[9], scratch[10], scratch[11]
+    diffuse, factor, cosine, spec = scratch[12], scratch[13], scratch[14], scratch[15]
+    any_view = False
+    for o in range(model.shape[0]):
+        if model[o] != 0:
+            any_view = True
     for i in range(r0, r1 + 1):
         pyc = i + 0.5
+        n = 0
         for j in range(width):
             t = face_id[i - base, j]
             if t < 0 or not zbuf[i - base, j] <= 1.0:  # background, or beyond the far plane
@@ -442,7 +472,15 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
                     image[i, j, 1] = background[1]
                     image[i, j, 2] = background[2]
                 continue
-            pxc = j + 0.5
+            column[n] = j
+            tri_of[n] = t
+            n += 1
+        if n == 0:
+            continue
+        # the surface point and its unit normal
+        for k in range(n):
+            t = tri_of[k]
+            pxc = column[k] + 0.5
             beta0 = (tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])) / tf[t, 4]
             beta1 = (tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])) / tf[t, 9]
             beta2 = (tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])) / tf[t, 14]
@@ -469,112 +507,273 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
                 b0, b1, b2 = c0, c1, c2
             f = face[t]
             k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
-            px = (b0 * world[k0, 0] + b1 * world[k1, 0]) + b2 * world[k2, 0]
-            py = (b0 * world[k0, 1] + b1 * world[k1, 1]) + b2 * world[k2, 1]
-            pz = (b0 * world[k0, 2] + b1 * world[k1, 2]) + b2 * world[k2, 2]
+            px[k] = (b0 * world[k0, 0] + b1 * world[k1, 0]) + b2 * world[k2, 0]
+            py[k] = (b0 * world[k0, 1] + b1 * world[k1, 1]) + b2 * world[k2, 1]
+            pz[k] = (b0 * world[k0, 2] + b1 * world[k1, 2]) + b2 * world[k2, 2]
             o = face_object[f]
+            obj[k] = o
             if obj_flat[o]:
-                nx, ny, nz = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+                mx, my, mz = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
             else:  # pipeline._unit of the interpolated vertex normal
-                nx = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
-                ny = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
-                nz = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
-                length = np.sqrt((nx * nx + ny * ny) + nz * nz)
+                mx = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
+                my = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
+                mz = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
+                length = np.sqrt((mx * mx + my * my) + mz * mz)
                 if length > 0.0:
-                    nx, ny, nz = nx / length, ny / length, nz / length
+                    mx, my, mz = mx / length, my / length, mz / length
                 else:
-                    nx = ny = nz = 0.0
-            m = model[o]
-            vx = vy = vz = 0.0
-            if m != 0:
-                vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
-            r = g = b = 0.0
-            if n_lights == 0:
-                r = ambient[o] * albedo[o, 0]
-                g = ambient[o] * albedo[o, 1]
-                b = ambient[o] * albedo[o, 2]
-            for q in range(n_lights):
-                kind = light_kind[q]
-                factor = 1.0
+                    mx = my = mz = 0.0
+            nx[k], ny[k], nz[k] = mx, my, mz
+        if any_view:  # view vectors where the material uses them
+            for k in range(n):
+                if model[obj[k]] != 0:
+                    vx[k], vy[k], vz[k] = _normalize3(eye[0] - px[k], eye[1] - py[k],
+                                                      eye[2] - pz[k])
+                else:
+                    vx[k] = vy[k] = vz[k] = 0.0
+        for k in range(n):
+            ar[k] = ag[k] = ab[k] = 0.0
+        if n_lights == 0:
+            for k in range(n):
+                o = obj[k]
+                ar[k] = ambient[o] * albedo[o, 0]
+                ag[k] = ambient[o] * albedo[o, 1]
+                ab[k] = ambient[o] * albedo[o, 2]
+        for q in range(n_lights):
+            kind = light_kind[q]
+            for k in range(n):
+                scale = 1.0
                 if kind == 0:
                     lx, ly, lz = light_vec[q, 0], light_vec[q, 1], light_vec[q, 2]
                 else:
-                    lx, ly, lz = _normalize3(light_vec[q, 0] - px, light_vec[q, 1] - py,
-                                             light_vec[q, 2] - pz)
+                    lx, ly, lz = _normalize3(light_vec[q, 0] - px[k], light_vec[q, 1] - py[k],
+                                             light_vec[q, 2] - pz[k])
                     if kind == 2:  # diffuse.spot_light_factor
                         cos_angle = (-lx * light_axis[q, 0] + -ly * light_axis[q, 1]) + (
                             -lz * light_axis[q, 2])
                         if cos_inner[q] == cos_outer[q]:
-                            factor = 1.0 if cos_angle >= cos_inner[q] else 0.0
+                            scale = 1.0 if cos_angle >= cos_inner[q] else 0.0
                         else:
                             u = (cos_angle - cos_outer[q]) / (cos_inner[q] - cos_outer[q])
                             u = min(max(u, 0.0), 1.0)
-                            factor = u * u * (3.0 - 2.0 * u)
-                n_dot_l = (nx * lx + ny * ly) + nz * lz
-                diffuse = max(n_dot_l, 0.0)
-                spec = 0.0
+                            scale = u * u * (3.0 - 2.0 * u)
+                factor[k] = scale
+                n_dot_l = (nx[k] * lx + ny[k] * ly) + nz[k] * lz
+                diffuse[k] = max(n_dot_l, 0.0)
+                m = model[obj[k]]
+                c = -1.0  # no specular term
                 if m != 0 and n_dot_l > 0.0:
                     if m == 2:  # Blinn-Phong: n . half_vector(l, v)
-                        hx, hy, hz = lx + vx, ly + vy, lz + vz
+                        hx, hy, hz = lx + vx[k], ly + vy[k], lz + vz[k]
                         if hx == 0.0 and hy == 0.0 and hz == 0.0:
-                            cosine = 0.0
+                            c = 0.0
                         else:
                             hx, hy, hz = _normalize3(hx, hy, hz)
-                            cosine = (nx * hx + ny * hy) + nz * hz
+                            c = (nx[k] * hx + ny[k] * hy) + nz[k] * hz
                     else:  # Phong: v . reflect(l, n)
                         twice = 2.0 * n_dot_l
-                        rx, ry, rz = twice * nx - lx, twice * ny - ly, twice * nz - lz
-                        cosine = (vx * rx + vy * ry) + vz * rz
-                    spec = min(max(cosine, 0.0), 1.0) ** shininess[o]
+                        rx, ry, rz = twice * nx[k] - lx, twice * ny[k] - ly, twice * nz[k] - lz
+                        c = (vx[k] * rx + vy[k] * ry) + vz[k] * rz
+                    c = min(max(c, 0.0), 1.0)
+                cosine[k] = c
+            for k in range(n):
+                c = cosine[k]
+                spec[k] = c ** shininess[obj[k]] if c >= 0.0 else 0.0
+            for k in range(n):
+                o = obj[k]
                 amb = ambient[o] if q == 0 else 0.0
-                kso = ks[o] * spec
-                r += amb * albedo[o, 0] + (light_rgb[q, 0] * factor) * (
-                    albedo[o, 0] * diffuse + kso)
-                g += amb * albedo[o, 1] + (light_rgb[q, 1] * factor) * (
-                    albedo[o, 1] * diffuse + kso)
-                b += amb * albedo[o, 2] + (light_rgb[q, 2] * factor) * (
-                    albedo[o, 2] * diffuse + kso)
-            if encode:  # as _encode_kernel, per channel
+                kso = ks[o] * spec[k]
+                d = diffuse[k]
+                lr = light_rgb[q, 0] * factor[k]
+                lg = light_rgb[q, 1] * factor[k]
+                lb = light_rgb[q, 2] * factor[k]
+                ar[k] += amb * albedo[o, 0] + lr * (albedo[o, 0] * d + kso)
+                ag[k] += amb * albedo[o, 1] + lg * (albedo[o, 1] * d + kso)
+                ab[k] += amb * albedo[o, 2] + lb * (albedo[o, 2] * d + kso)
+        if encode:  # as _encode_kernel, per channel
+            for k in range(n):
+                j = column[k]
                 for c in range(3):
-                    x = r if c == 0 else (g if c == 1 else b)
+                    x = ar[k] if c == 0 else (ag[k] if c == 1 else ab[k])
                     code = 0
                     if x >= 1.0:
                         code = n_thresholds
-                    elif x > 0.0:
+                    elif x > 0.0:  # at most one step up from the bucket's first guess
                         code = first[int(x * n_buckets)]
-                        while code < n_thresholds and thresholds[code] <= x:
-                            code += 1
+                        code += 1 if thresholds[code] <= x else 0
                     image8[i, j, c] = code
-            else:
-                image[i, j, 0] = r
-                image[i, j, 1] = g
-                image[i, j, 2] = b
+        else:
+            for k in range(n):
+                j = column[k]
+                image[i, j, 0] = ar[k]
+                image[i, j, 1] = ag[k]
+                image[i, j, 2] = ab[k]
+
+
+# --------------------------------------------------------------------------- tiles, dynamically
+#
+# The fused renderer's image is cut into bands of a few rows; each triangle is listed in the
+# bands its rows reach (in index order, so each band's z-test sees the fragments in the
+# order a single loop would), and the threads take bands one after the other from a shared
+# counter until none is left: a thread the machine's scheduler holds back takes fewer bands
+# instead of making the others wait for it.
+
+if _numba is not None:
+    from numba import types as _types
+    from numba.core import cgutils as _cgutils
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _fetch_add(typingctx, counter, index):  # pragma: no cover - compiled
+        """``counter[index] += 1`` as one atomic step; the value before."""
+        if not (isinstance(counter, _types.Array) and counter.dtype == _types.int64
+                and isinstance(index, _types.Integer)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            ary = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = _cgutils.get_item_pointer(context, builder, signature.args[0], ary,
+                                            [args[1]])
+            one = context.get_constant(_types.int64, 1)
+            return builder.atomic_rmw("add", ptr, one, "seq_cst")
+
+        return _types.int64(counter, index), codegen
+else:  # pragma: no cover - depends on the environment
+    def _fetch_add(counter, index):
+        value = counter[index]
+        counter[index] += 1
+        return value
+
+
+#: Rows per band of the fused renderer (a band's z-buffer and ids: band * width * 16 bytes).
+_BAND_ROWS = 8
 
 
 @_jit(parallel=True)
-def _fused_kernel(tf, ti, workers, band, height, width, w, tri, face, clip_weights, has_clip,
-                  corners, world, normals, obj_flat, face_normal, face_object, albedo, ambient,
-                  ks, shininess, model, light_kind, light_vec, light_axis, light_rgb,
-                  cos_inner, cos_outer, eye, background, image, encode, thresholds, first,
-                  background8, image8):  # pragma: no cover - compiled
-    """Rasterize and shade band by band, in parallel (as :func:`_raster_kernel`): each band's
-    z-buffer is small, stays in the cache and is shaded at once; no full-frame buffer."""
-    n_bands = (height + band - 1) // band
-    for worker in _prange(workers):
+def _bin_kernel(ti, band, n_bands, workers, start, items):  # pragma: no cover - compiled
+    """List every drawable triangle in the bands its rows reach: band ``b``'s triangles are
+    ``items[start[b]:start[b + 1]]``, in increasing index order. ``start (n_bands + 1,)``,
+    ``items`` long enough (the number of (triangle, band) pairs is returned).
+
+    The triangles are cut into ``workers`` contiguous chunks, counted per (band, chunk) in
+    parallel, then written in parallel at their offsets (band-major, chunk-minor, which is
+    index order within each band).
+    """
+    n = ti.shape[0]
+    per = (n + workers - 1) // workers
+    counts = np.zeros((workers, n_bands + 1), dtype=np.int64)
+    for c in _prange(workers):
+        for f in range(c * per, min(n, (c + 1) * per)):
+            if ti[f, 0] != 0:
+                for b in range(ti[f, 1] // band, ti[f, 2] // band + 1):
+                    counts[c, b] += 1
+    total = 0
+    for b in range(n_bands):
+        start[b] = total
+        for c in range(workers):
+            here = counts[c, b]
+            counts[c, b] = total
+            total += here
+    start[n_bands] = total
+    if total > items.shape[0]:
+        return total
+    for c in _prange(workers):
+        for f in range(c * per, min(n, (c + 1) * per)):
+            if ti[f, 0] != 0:
+                for b in range(ti[f, 1] // band, ti[f, 2] // band + 1):
+                    items[counts[c, b]] = f
+                    counts[c, b] += 1
+    return total
+
+
+@_jit
+def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no cover
+    """:func:`_raster_band` for the triangles ``items[lo:hi]`` (increasing indices) over rows
+    ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics.
+
+    Each edge function is monotone along a row (every float operation in it is monotone in
+    the column), so a row's covered pixels are one run: the walk skips to the first pixel
+    that passes the three exact tests and stops at the first after it that fails.
+    """
+    for k in range(lo, hi):
+        f = items[k]
+        i0 = max(ti[f, 1], r0)
+        i1 = min(ti[f, 2], r1)
+        j0, j1 = ti[f, 3], ti[f, 4]
+        own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
+        ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
+        ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
+        ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
+        z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
+        for i in range(i0, i1 + 1):
+            pyc = i + 0.5
+            across0 = sdx0 * (pyc - ay0)
+            across1 = sdx1 * (pyc - ay1)
+            across2 = sdx2 * (pyc - ay2)
+            zrow = z0 + dzdy * (pyc - y0)
+            r = i - r0
+            inside = False
+            for j in range(j0, j1 + 1):
+                pxc = j + 0.5
+                e0 = across0 - sdy0 * (pxc - ax0)
+                e1 = across1 - sdy1 * (pxc - ax1)
+                e2 = across2 - sdy2 * (pxc - ax2)
+                if ((e0 > 0.0 or (own0 and e0 >= 0.0)) and (e1 > 0.0 or (own1 and e1 >= 0.0))
+                        and (e2 > 0.0 or (own2 and e2 >= 0.0))):
+                    inside = True
+                    z = zrow + dzdx * (pxc - x0)
+                    if z < zbuf[r, j] or (z == zbuf[r, j] and face_id[r, j] < 0):
+                        zbuf[r, j] = z
+                        face_id[r, j] = f
+                elif inside:
+                    break
+
+
+@_jit(parallel=True)
+def _fused_kernel(tf, ti, start, items, counter, workers, band, height, width, w, tri, face,
+                  clip_weights, has_clip, corners, world, normals, obj_flat, face_normal,
+                  face_object, albedo, ambient, ks, shininess, model, light_kind, light_vec,
+                  light_axis, light_rgb, cos_inner, cos_outer, eye, background, image, encode,
+                  thresholds, first, background8, image8):  # pragma: no cover - compiled
+    """Rasterize and shade band by band, the ``workers`` threads taking the next band from
+    ``counter[0]`` until none is left (band ``b``'s triangles ``items[start[b]:start[b+1]]``,
+    see :func:`_bin_kernel`); each band's z-buffer is small, stays in the cache and is shaded
+    at once; no full-frame buffer. A band's pixels depend only on its own triangles, visited
+    in index order, so the image does not depend on which thread drew which band."""
+    n_bands = start.shape[0] - 1
+    for _worker in _prange(workers):
         face_id = np.empty((band, width), dtype=np.int64)
         zbuf = np.empty((band, width))
-        no_bary = np.zeros((1, 1, 3))
-        for b in range(worker, n_bands, workers):
+        scratch = np.empty((_SCRATCH, width))
+        slots = np.empty((3, width), dtype=np.int64)
+        while True:
+            b = _fetch_add(counter, 0)
+            if b >= n_bands:
+                break
             r0 = b * band
             r1 = min(r0 + band, height) - 1
             face_id[:] = -1
             zbuf[:] = np.inf
-            _raster_band(tf, ti, r0, r1, r0, face_id, no_bary, zbuf, False)
+            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf)
             _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
                         corners, world, normals, obj_flat, face_normal, face_object, albedo,
                         ambient, ks, shininess, model, light_kind, light_vec, light_axis,
                         light_rgb, cos_inner, cos_outer, eye, background, image, encode,
-                        thresholds, first, background8, image8)
+                        thresholds, first, background8, image8, scratch, slots)
+
+
+def _bins(ti, height):
+    """``(start, items, band)``: the triangles of each band of rows (:func:`_bin_kernel`)."""
+    band = _BAND_ROWS
+    n_bands = -(-height // band)
+    workers = threads()
+    start = np.empty(n_bands + 1, dtype=np.int64)
+    items = np.empty(2 * ti.shape[0] + 16, dtype=np.int64)
+    total = _bin_kernel(ti, band, n_bands, workers, start, items)
+    if total > items.shape[0]:  # big triangles: more (triangle, band) pairs than guessed
+        items = np.empty(total, dtype=np.int64)
+        _bin_kernel(ti, band, n_bands, workers, start, items)
+    return start, items, band
 
 
 _SRGB8_THRESHOLDS = None
@@ -610,6 +809,18 @@ def srgb8_thresholds():
             a.flags.writeable = False
         _SRGB8_THRESHOLDS = thresholds, first
     return _SRGB8_THRESHOLDS
+
+
+def _padded_thresholds():
+    """:func:`srgb8_thresholds` with an infinite 256th threshold (no bounds test needed)."""
+    global _PADDED
+    if _PADDED is None:
+        thresholds, first = srgb8_thresholds()
+        _PADDED = np.append(thresholds, np.inf), first
+    return _PADDED
+
+
+_PADDED = None
 
 
 def encode_srgb8(linear):
@@ -675,6 +886,145 @@ def _fast_parameters(scene):
     return (albedo, ambient, ks, shininess, model, kind, vec, axis, rgb, cos_inner, cos_outer)
 
 
+@_jit(parallel=True)
+def _vertex_kernel(clip, width, height, xs, ys, zs, w):  # pragma: no cover - compiled
+    """``pipeline.perspective_divide``, ``pipeline.viewport`` and ``pipeline._snap`` of the
+    clip-space vertices ``clip (N, 4)``, vertex by vertex in parallel, with their operations:
+    snapped pixel coordinates ``xs, ys``, depths ``zs`` and the clip ``w``."""
+    half_w = 0.5 * width
+    half_h = 0.5 * height
+    for v in _prange(clip.shape[0]):
+        cw = clip[v, 3]
+        nx = ny = nz = 0.0
+        if cw != 0.0:
+            nx, ny, nz = clip[v, 0] / cw, clip[v, 1] / cw, clip[v, 2] / cw
+        x = (nx + 1.0) * half_w
+        y = (1.0 - ny) * half_h  # NDC y up, rows down
+        if abs(x) < _SNAP_LIMIT:
+            x = np.rint(x * SUBPIXEL) / SUBPIXEL
+        if abs(y) < _SNAP_LIMIT:
+            y = np.rint(y * SUBPIXEL) / SUBPIXEL
+        xs[v], ys[v], zs[v], w[v] = x, y, (nz + 1.0) * 0.5, cw
+
+
+def _draw(tf, ti, w, tri, face, weights, geo, params, scene, width, height, k, srgb8):
+    """The fused kernel over the set-up triangles ``tf, ti``; the image (see :func:`render`).
+    ``tri, face, weights`` as in ``pipeline.Geometry`` (``weights`` None: nothing clipped),
+    the rest of the geometry from ``geo``."""
+    has_clip = weights is not None
+    clip_weights = weights if has_clip else np.zeros((1, 3, 3))
+    face_normal = geo.face_normal if geo.face_normal is not None else np.zeros((1, 3))
+    background = np.asarray(scene.background, dtype=np.float64)
+    # With one sample per pixel the codes are written straight from the kernel; with more,
+    # the linear samples are box-filtered first. The kernel writes every pixel.
+    direct = srgb8 and k == 1
+    image = np.empty((1, 1, 3) if direct else (height, width, 3))
+    image8 = np.empty((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
+    thresholds, first = _padded_thresholds()
+    background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
+    start, items, band = _bins(ti, height)
+    _fused_kernel(tf, ti, start, items, np.zeros(1, dtype=np.int64), threads(), band, height,
+                  width, w, tri, face, np.ascontiguousarray(clip_weights), has_clip,
+                  geo.faces, geo.world, geo.normals, geo.flat, face_normal, geo.face_object,
+                  *params, np.asarray(scene.camera.eye, dtype=np.float64), background, image,
+                  direct, thresholds, first, background8, image8)
+    if direct:
+        return image8
+    if k > 1:
+        image = pipeline._downsample(image, k)
+    return encode_srgb8(image) if srgb8 else image
+
+
+class Renderer:
+    """A scene prepared once for many frames: ``Renderer(scene).render()`` is
+    ``render(scene)``, the same image, with the scene-fixed work done once.
+
+    What is done once (in the constructor, as an OpenGL program uploads its vertex and index
+    buffers and uniforms once): the checks of :func:`render`, the camera matrix, the meshes
+    gathered into one set of arrays (``pipeline.scene_geometry``), the material and light
+    tables, the homogeneous vertices. What every frame does, as the GPU's pipeline does
+    every frame: the vertex transform (the reference's own matrix product, then the
+    perspective divide, viewport and snap in compiled code), the per-triangle set-up,
+    rasterization and per-pixel shading, the encode.
+
+    The scene is read when the renderer is made: change the scene, make a new renderer.
+    A frame where a vertex lies behind the near plane goes through the reference's clipping
+    (``pipeline.scene_geometry``) and the same kernels; scenes the fused kernels do not
+    shade (Gouraud, cel, no numba) are handed to the reference renderer each frame.
+
+    Parameters
+    ----------
+    scene, samples, shading
+        As for :func:`render`.
+    """
+
+    def __init__(self, scene, *, samples=1, shading="pixel"):
+        self._k = pipeline._samples_factor(samples)
+        # refuses what the reference refuses, with its messages
+        pipeline.plan(scene, samples=samples, shading=shading)
+        self.scene, self.samples, self.shading = scene, samples, shading
+        self._params = (_fast_parameters(scene) if shading == "pixel" and _numba is not None
+                        else None)
+        if self._params is None:
+            return
+        camera = scene.camera
+        self.width, self.height = int(camera.width) * self._k, int(camera.height) * self._k
+        self._mvp = pipeline.camera_matrix(camera)
+        self._geo = geo = pipeline.scene_geometry(scene, self._mvp)
+        ndc, w = pipeline.perspective_divide(geo.clip)
+        xy, depth = pipeline.viewport(ndc, self.width, self.height)
+        # the rasterizer's checks, once (the triangles are the same every frame)
+        pipeline._rasterize_inputs(xy, depth, geo.tri, self.width, self.height)
+        self._first = xy, depth, w  # the first frame's vertices: computed already
+        # scene_geometry's own operands of its matrix product, object by object
+        mvp_t = np.asarray(self._mvp, dtype=np.float64).astype(np.float64).T
+        self._homogeneous = []
+        for obj in scene.objects:
+            vertices = np.asarray(obj.vertices, dtype=np.float64).reshape(-1, 3)
+            ones = np.ones((len(vertices), 1), np.float64)
+            self._homogeneous.append(np.concatenate([vertices, ones], axis=1))
+        self._mvp_t = mvp_t
+        n = geo.faces.shape[0]
+        self._faces = np.ascontiguousarray(geo.faces)
+        self._face = np.arange(n, dtype=np.int64)
+        n_vertices = geo.world.shape[0]
+        self._xs, self._ys, self._zs, self._w = (np.empty(n_vertices) for _ in range(4))
+        self._tf = np.empty((n, _F_COLUMNS))
+        self._ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
+
+    def render(self, *, srgb8=False):
+        """One frame: as :func:`render` of the scene (linear RGB, or sRGB8 ``uint8``)."""
+        if self._params is None:
+            return render(self.scene, samples=self.samples, shading=self.shading, srgb8=srgb8)
+        clips = [h @ self._mvp_t for h in self._homogeneous]
+        if any(np.any(c[:, 2] + c[:, 3] < 0) for c in clips):  # clipping: the general path
+            geo = pipeline.scene_geometry(self.scene, self._mvp)
+            ndc, w = pipeline.perspective_divide(geo.clip)
+            xy, depth = pipeline.viewport(ndc, self.width, self.height)
+            return self._frame(xy, depth, w, geo, srgb8)
+        clip = clips[0] if len(clips) == 1 else np.concatenate(clips)
+        xs, ys, zs, w = self._xs, self._ys, self._zs, self._w
+        _vertex_kernel(clip, self.width, self.height, xs, ys, zs, w)
+        tf, ti = self._tf, self._ti
+        _setup_kernel(xs, ys, zs, self._faces, self.width, self.height, tf, ti)
+        return _draw(tf, ti, w, self._faces, self._face, None, self._geo, self._params,
+                     self.scene, self.width, self.height, self._k, srgb8)
+
+    def _frame(self, xy, depth, w, geo, srgb8):
+        """A frame from the reference's own vertex stage (clipping, the first frame); the
+        triangles' indices were checked by the constructor."""
+        snapped = pipeline._snap(xy)
+        n = geo.tri.shape[0]
+        tf = np.empty((n, _F_COLUMNS))
+        ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
+        _setup_kernel(np.ascontiguousarray(snapped[:, 0]), np.ascontiguousarray(snapped[:, 1]),
+                      np.ascontiguousarray(depth, dtype=np.float64), geo.tri, self.width,
+                      self.height, tf, ti)
+        return _draw(tf, ti, np.ascontiguousarray(w, dtype=np.float64), geo.tri, geo.face,
+                     geo.weights, geo, self._params, self.scene, self.width, self.height,
+                     self._k, srgb8)
+
+
 def render(scene, *, samples=1, shading="pixel", srgb8=False):
     """``solutions.pipeline.render(scene, ...)`` with the compiled kernels (optionally encoded).
 
@@ -682,6 +1032,7 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     and spot lights runs in the fused kernels; anything else (Gouraud shading, cel materials,
     no numba) is handed to the reference renderer with this module's :func:`rasterize`, so
     the function renders every scene the reference renders, and refuses the same ones.
+    Rendering one scene many times: :class:`Renderer`.
 
     Parameters
     ----------
@@ -699,42 +1050,8 @@ def render(scene, *, samples=1, shading="pixel", srgb8=False):
     ndarray of shape (camera.height, camera.width, 3)
         Linear RGB float64, or srgb8 uint8 with ``srgb8=True``.
     """
-
-    k = pipeline._samples_factor(samples)
-    pipeline.plan(scene, samples=samples, shading=shading)  # refuses what the reference refuses
-    params = _fast_parameters(scene) if shading == "pixel" and _numba is not None else None
-    if params is None:
+    renderer = Renderer(scene, samples=samples, shading=shading)
+    if renderer._params is None:
         image = pipeline.render(scene, samples=samples, shading=shading, rasterizer=rasterize)
         return color.encode_srgb8(image) if srgb8 else image
-    camera = scene.camera
-    width, height = int(camera.width) * k, int(camera.height) * k
-    geo = pipeline.scene_geometry(scene, pipeline.camera_matrix(camera))
-    ndc, w = pipeline.perspective_divide(geo.clip)
-    xy, depth = pipeline.viewport(ndc, width, height)
-    tf, ti = _setup(xy, depth, geo.tri, width, height)
-    has_clip = geo.weights is not None
-    clip_weights = geo.weights if has_clip else np.zeros((1, 3, 3))
-    face_normal = geo.face_normal if geo.face_normal is not None else np.zeros((1, 3))
-    face_object = geo.face_object
-    background = np.asarray(scene.background, dtype=np.float64)
-    # With one sample per pixel the codes are written straight from the kernel; with more,
-    # the linear samples are box-filtered first.
-    direct = srgb8 and k == 1
-    image = np.zeros((1, 1, 3) if direct else (height, width, 3))
-    image8 = np.zeros((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
-    thresholds, first = srgb8_thresholds()
-    background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
-    _fused_kernel(tf, ti, *_bands(height), height, width,
-                  np.ascontiguousarray(w, dtype=np.float64),
-                  np.ascontiguousarray(geo.tri), np.ascontiguousarray(geo.face),
-                  np.ascontiguousarray(clip_weights), has_clip,
-                  np.ascontiguousarray(geo.faces), np.ascontiguousarray(geo.world),
-                  np.ascontiguousarray(geo.normals), np.ascontiguousarray(geo.flat),
-                  np.ascontiguousarray(face_normal), np.ascontiguousarray(face_object),
-                  *params, np.asarray(camera.eye, dtype=np.float64), background, image,
-                  direct, thresholds, first, background8, image8)
-    if direct:
-        return image8
-    if k > 1:
-        image = pipeline._downsample(image, k)
-    return encode_srgb8(image) if srgb8 else image
+    return renderer._frame(*renderer._first, renderer._geo, srgb8)

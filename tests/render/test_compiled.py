@@ -743,3 +743,135 @@ def test_same_output_on_one_thread_and_on_all():
         assert np.array_equal(runs[0][1], other[1]) and np.array_equal(runs[0][2], other[2])
     _same(runs[0][0], pipeline.rasterize(*args), "reference")
     assert np.array_equal(runs[0][1], color.encode_srgb8(pipeline.render(scene)))
+
+
+# --------------------------------------------------------------------------- the prepared renderer
+#
+# compiled.Renderer(scene) prepares a scene once and renders frames; each frame runs the vertex
+# stage (the reference's matrix product, then divide, viewport and snap compiled), set-up,
+# raster and shading. Its frames must be compiled.render's images, hence the reference's.
+
+
+def _vertex_stage_reference(clip, width, height):
+    """The reference's vertex stage after the matrix product: (xs, ys, depth, w)."""
+    ndc, w = pipeline.perspective_divide(clip)
+    xy, depth = pipeline.viewport(ndc, width, height)
+    snapped = pipeline._snap(xy)
+    return snapped[:, 0], snapped[:, 1], depth, w
+
+
+def _vertex_stage_compiled(clip, width, height):
+    out = [np.empty(len(clip)) for _ in range(4)]
+    compiled._vertex_kernel(np.ascontiguousarray(clip), width, height, *out)
+    return out
+
+
+def _vertex_stage_unsnapped(clip, width, height):
+    """Mutant: no snapping to 1/256 pixel."""
+    ndc, w = pipeline.perspective_divide(clip)
+    xy, depth = pipeline.viewport(ndc, width, height)
+    return xy[:, 0], xy[:, 1], depth, w
+
+
+def _vertex_stage_reciprocal(clip, width, height):
+    """Mutant: one reciprocal of w, three multiplications (a classic speed-up, rounds twice)."""
+    clip = np.asarray(clip, dtype=np.float64)
+    w = clip[:, 3]
+    with np.errstate(divide="ignore"):
+        inv = np.where(w != 0, 1.0 / w, 0.0)
+    ndc = clip[:, :3] * inv[:, None]
+    xy, depth = pipeline.viewport(ndc, width, height)
+    snapped = pipeline._snap(xy)
+    return snapped[:, 0], snapped[:, 1], depth, w
+
+
+def check_vertex_stage(stage):
+    """Bit for bit the reference's divide, viewport and snap: random clip coordinates over
+    many scales, w = 0, negative w, coordinates past the snap limit and on half-steps of the
+    1/256 grid (ties to even)."""
+    rng = np.random.default_rng(5)
+    clip = rng.normal(0, 1, (4000, 4)) * np.exp(rng.uniform(-8, 8, (4000, 1)))
+    clip[:40, 3] = 0.0
+    clip[40:80, 3] = -np.abs(clip[40:80, 3])
+    clip[80:120, :2] *= 1e15  # beyond 2**44 pixels: not snapped
+    # x exactly on a half step of the grid: (ndc + 1) * 32 = k / 256 + 1 / 512
+    k = rng.integers(0, 64 * 256, 200)
+    clip[200:400, 0] = ((k + 0.5) / 256) / 32 - 1.0
+    clip[200:400, 3] = 1.0
+    for width, height in ((64, 48), (1024, 1024)):
+        ours = stage(clip, width, height)
+        theirs = _vertex_stage_reference(clip, width, height)
+        for name, a, b in zip(("x", "y", "depth", "w"), ours, theirs, strict=True):
+            if not np.array_equal(a, b, equal_nan=True):
+                bad = int(np.sum(~((a == b) | (np.isnan(a) & np.isnan(b)))))
+                raise AssertionError(f"{width}x{height}: {name} differs on {bad} vertices")
+
+
+def test_vertex_stage_is_the_reference():
+    check_vertex_stage(_vertex_stage_compiled)
+
+
+@pytest.mark.parametrize("mutant", [_vertex_stage_unsnapped, _vertex_stage_reciprocal],
+                         ids=lambda m: m.__name__)
+def test_vertex_stage_mutant_is_rejected(mutant):
+    with pytest.raises(AssertionError):
+        check_vertex_stage(mutant)
+
+
+def test_renderer_frames_are_render_and_the_reference():
+    """Every frame of a prepared renderer is compiled.render's image and the reference's,
+    linear and sRGB8, with 1 and 4 samples, on the varied scenes (near-plane clipping among
+    them: that frame takes the reference's clipping) and on the benchmark's scene; a second
+    frame (reused buffers) is the first."""
+    scenes = list(_varied_scenes()) + [("benchmark", _benchmark_scene(4, 96))]
+    for name, scene in scenes:
+        for samples in (1, 4):
+            renderer = compiled.Renderer(scene, samples=samples)
+            theirs = pipeline.render(scene, samples=samples)
+            for srgb8 in (False, True, False):
+                ours = renderer.render(srgb8=srgb8)
+                one_shot = compiled.render(scene, samples=samples, srgb8=srgb8)
+                assert np.array_equal(ours, one_shot), (name, samples, srgb8)
+            assert np.allclose(renderer.render(), theirs, rtol=0, atol=LINEAR_ATOL), name
+            _srgb8_close(renderer.render(srgb8=True), color.encode_srgb8(theirs), name)
+    scene = _benchmark_scene(4, 96)
+    assert np.array_equal(compiled.Renderer(scene).render(srgb8=True),
+                          color.encode_srgb8(pipeline.render(scene)))
+
+
+def test_renderer_falls_back_and_refuses_like_render():
+    """Scenes the fused kernels do not shade render through the reference each frame; bad
+    arguments are refused when the renderer is made, with the reference's messages."""
+    from autograder.render import scene as S
+
+    name, scene = next(_varied_scenes())
+    assert np.array_equal(compiled.Renderer(scene, shading="gouraud").render(),
+                          pipeline.render(scene, shading="gouraud"))
+    cel = S.Scene(scene.camera, (S.icosphere(2, material=S.Material(model="cel")),),
+                  scene.lights[:1])
+    assert np.array_equal(compiled.Renderer(cel).render(srgb8=True),
+                          color.encode_srgb8(pipeline.render(cel)))
+    with pytest.raises(ValueError, match="samples"):
+        compiled.Renderer(scene, samples=3)
+    with pytest.raises(ValueError, match="shading"):
+        compiled.Renderer(scene, shading="phong")
+
+
+def test_renderer_same_output_on_one_thread_and_on_all():
+    """The bands are taken by whichever thread is free; each band's pixels depend only on its
+    own triangles in index order, so the frames do not depend on the number of threads."""
+    import numba
+
+    scene = _benchmark_scene(3, 83)
+    name, varied = next(_varied_scenes())
+    before = numba.get_num_threads()
+    try:
+        runs = []
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            runs.append([compiled.Renderer(s).render(srgb8=True) for s in (scene, varied)])
+    finally:
+        numba.set_num_threads(before)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert np.array_equal(a, b)
