@@ -728,6 +728,36 @@ def _interpolate(weights, values, corners):
     return out.T
 
 
+#: Covered pixels interpolated at a time by :func:`gbuffer`: the temporaries of one block stay
+#: in the CPU's cache. The values do not depend on it (each pixel is interpolated on its own).
+GBUFFER_BLOCK = 16384
+
+
+def _surface(geo, w, bary, t, wanted):
+    """The surface seen at some pixels: ``{channel: (n, 3)}`` for the ``wanted`` channels among
+    position, normal and bary (the perspective-correct weights of the face's vertices).
+
+    ``bary (n, 3)`` are the pixels' screen-space weights in the drawn triangles ``t (n,)`` of
+    ``geo``, ``w`` the clip-space w of its vertices.
+    """
+    face = geo.face[t]
+    # (take(..., axis=0) gathers rows like indexing with [t], faster)
+    weights = perspective_correct(bary, w.take(geo.tri.take(t, axis=0)))
+    if geo.weights is not None:  # back from clipped pieces to their source faces
+        weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
+    corners = geo.faces.take(face, axis=0)
+    out = {"bary": weights}
+    if "position" in wanted:
+        out["position"] = _interpolate(weights, geo.world, corners)
+    if "normal" in wanted:
+        normal = _unit(_interpolate(weights, geo.normals, corners))
+        if geo.face_normal is not None:  # objects without normals: flat shading
+            flat = geo.flat[geo.face_object[face]]
+            normal[flat] = geo.face_normal[face[flat]]
+        out["normal"] = normal
+    return out
+
+
 def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64):
     """Rasterize a scene into the geometry of its covered pixels (the G-buffer).
 
@@ -772,24 +802,17 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     t = tri_id.reshape(-1)[pixels]
     face = geo.face[t]
     out = dict.fromkeys(CHANNELS)
-    if {"position", "normal", "bary"} & set(wanted):
-        # (take(..., axis=0) gathers rows like indexing with [t], faster)
-        weights = perspective_correct(
-            np.asarray(bary).reshape(-1, 3)[pixels].astype(dtype, copy=False),
-            w.take(geo.tri.take(t, axis=0)))
-        if geo.weights is not None:  # back from clipped pieces to their source faces
-            weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
-        corners = geo.faces.take(face, axis=0)
-        if "position" in wanted:
-            out["position"] = _interpolate(weights, geo.world, corners)
-        if "normal" in wanted:
-            normal = _unit(_interpolate(weights, geo.normals, corners))
-            if geo.face_normal is not None:  # objects without normals: flat shading
-                flat = geo.flat[geo.face_object[face]]
-                normal[flat] = geo.face_normal[face[flat]]
-            out["normal"] = normal
-        if "bary" in wanted:
-            out["bary"] = weights
+    surface = [name for name in ("position", "normal", "bary") if name in wanted]
+    if surface:  # interpolated GBUFFER_BLOCK pixels at a time (at least once: maybe 0 pixels)
+        bary = np.asarray(bary).reshape(-1, 3)
+        for start in range(0, max(pixels.size, 1), GBUFFER_BLOCK):
+            block = slice(start, start + GBUFFER_BLOCK)
+            values = _surface(geo, w, bary[pixels[block]].astype(dtype, copy=False), t[block],
+                              surface)
+            for name in surface:
+                if out[name] is None:
+                    out[name] = np.empty((pixels.size, 3), dtype=values[name].dtype)
+                out[name][block] = values[name]
     if "object_id" in wanted:
         out["object_id"] = geo.face_object[face]
     if "face_id" in wanted:

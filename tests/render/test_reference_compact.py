@@ -142,3 +142,34 @@ def test_shading_does_not_depend_on_the_block_size(monkeypatch, scene_name):
     blocks = pipeline.shade_pixels(scene, gb, planned)
     assert gb.pixels.size > 7 * 10
     assert blocks.tobytes() == whole.tobytes()
+
+
+def _clipped_flat_scene():
+    """A camera inside the near-plane range of a sphere with normals and a floor without
+    (flat shading): clipped triangles and face normals both go through the G-buffer."""
+    material = sc.Material(albedo=(0.7, 0.6, 0.5), ambient=0.1, ks=0.4, shininess=12.0,
+                           model="blinn")
+    sphere = sc.icosphere(3, material=material)
+    floor = sc.Object(vertices=np.array([[-4.0, -1.0, -4.0], [4.0, -1.0, -4.0],
+                                         [4.0, -1.0, 4.0], [-4.0, -1.0, 4.0]]),
+                      faces=np.array([[0, 2, 1], [0, 3, 2]]), normals=None, material=material)
+    camera = sc.Camera(eye=(0.0, 0.2, 1.05), target=(0.0, -0.4, 0.0), fov_y_deg=80.0,
+                       near=0.1, width=96, height=72)
+    return sc.Scene(camera, (sphere, floor), (sc.PointLight(position=(1.0, 2.0, 2.0)),))
+
+
+def test_gbuffer_does_not_depend_on_the_block_size(monkeypatch):
+    """``gbuffer`` interpolates GBUFFER_BLOCK pixels at a time: with clipped triangles (the
+    clip weights), flat-shaded faces and every channel, blocks of 7 pixels give the very
+    same buffers as one block."""
+    scene = _clipped_flat_scene()
+    monkeypatch.setattr(pipeline, "GBUFFER_BLOCK", 10**9)
+    whole = pipeline.gbuffer(scene)
+    monkeypatch.setattr(pipeline, "GBUFFER_BLOCK", 7)
+    blocks = pipeline.gbuffer(scene)
+    geo = pipeline.scene_geometry(scene, pipeline.camera_matrix(scene.camera))
+    assert geo.weights is not None and geo.face_normal is not None  # the scene tests both
+    assert whole.pixels.size > 7 * 10
+    for name in pipeline.CHANNELS:
+        a, b = getattr(whole, name), getattr(blocks, name)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
