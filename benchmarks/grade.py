@@ -9,16 +9,20 @@ and 2 workers.
 
 "baseline" is the tree before the fork server, in this same process: every module run starts a
 sandbox of its own (bubblewrap, an interpreter, the NumPy import: ``forkserver.usable`` turned
-off) and every image of every student is PNG-encoded (the encoder's cache turned off).
-"forked" is the default path: one sandbox per submission whose zygote forks each module run
-(:mod:`autograder.sandbox.forkserver`), and PNGs encoded once per distinct image. Both grade
-with the same checks, prepared once.
+off), every image of every student is PNG-encoded (the encoder's cache turned off), a module's
+import has a whole call's CPU budget (``rubric.IMPORT_CPU_S`` set to ``CALL_CPU_S``) and every
+returned ``.npy`` header is read by NumPy's own reader. (Not undone: CIEDE2000 only on the
+pixels whose codes differ.) "forked" is the default path: one sandbox per submission whose
+zygote forks each module run (:mod:`autograder.sandbox.forkserver`) from the submission's
+modules compiled once, and PNGs encoded once per distinct image. Both grade with the same
+checks, prepared once.
 
 The class is the sample class (examples/class: 6 distinct submissions, including ``crashy``,
-whose cel.py spins at import until its 5 s CPU limit) copied round-robin to --class-size
-folders, so it measures throughput on those 6 programs, not on 200 different ones. The load
-average is printed before each class, since the machine is shared: compare ratios within one
-run. Timings are measurements for this machine, printed, never asserted.
+whose cel.py spins at import until the import's CPU budget, ``rubric.IMPORT_CPU_S``) copied
+round-robin to --class-size folders, so it measures throughput on those 6 programs, not on 200
+different ones. The load average is printed before each class, since the machine may be
+shared: compare ratios within one run. Timings are measurements for this machine, printed,
+never asserted.
 """
 
 from __future__ import annotations
@@ -44,21 +48,26 @@ def _load() -> str:
 
 @contextlib.contextmanager
 def _baseline(on: bool):
-    """The tree before the fork server: a sandbox per module run, every PNG encoded."""
-    from autograder.grading import report
-    from autograder.sandbox import forkserver
+    """The tree before the fork server: a sandbox per module run, every PNG encoded, the
+    import on a call's budget, NumPy's .npy header reader."""
+    from autograder.grading import report, rubric
+    from autograder.sandbox import forkserver, protocol
 
     if not on:
         yield
         return
-    usable, size = forkserver.usable, report._PNG_CACHE_SIZE
+    saved = (forkserver.usable, report._PNG_CACHE_SIZE, rubric.IMPORT_CPU_S,
+             protocol._decode_canonical)
     forkserver.usable = lambda: False
     report._PNG_CACHE_SIZE = 0
     report._PNG_CACHE.clear()
+    rubric.IMPORT_CPU_S = rubric.CALL_CPU_S
+    protocol._decode_canonical = lambda blob: None
     try:
         yield
     finally:
-        forkserver.usable, report._PNG_CACHE_SIZE = usable, size
+        (forkserver.usable, report._PNG_CACHE_SIZE, rubric.IMPORT_CPU_S,
+         protocol._decode_canonical) = saved
 
 
 class _Timed:
