@@ -513,9 +513,10 @@ def _setup(xy, depth, faces, width, height):
     j1, i1 = np.minimum(j1, width - 1), np.minimum(i1, height - 1)
     ok &= (j0 <= j1) & (i0 <= i1)
     t = np.flatnonzero(ok)
-    s = s[:, t]
+    # From here on only the triangles t that draw (take(t, axis=1) is [:, t], faster)
+    s, dx, dy = s.take(t, axis=1), dx.take(t, axis=1), dy.take(t, axis=1)
     # Depth as a plane over the screen, anchored at vertex 0: z = z0 + dzdx (x-x0) + dzdy (y-y0)
-    x, y, z = x[:, t], y[:, t], z[:, t]
+    x, y, z = x.take(t, axis=1), y.take(t, axis=1), z.take(t, axis=1)
     ex1, ey1, ez1 = x[1] - x[0], y[1] - y[0], z[1] - z[0]
     ex2, ey2, ez2 = x[2] - x[0], y[2] - y[0], z[2] - z[0]
     det = ex1 * ey2 - ex2 * ey1
@@ -526,9 +527,9 @@ def _setup(xy, depth, faces, width, height):
         "x0": x[0], "y0": y[0], "z0": z[0], "dzdx": dzdx, "dzdy": dzdy,
         "tri": t,
         # s folded into the edge: s * e is computed exactly (a sign flip) as sdx*(..)-sdy*(..)
-        "ax": ax[:, t], "ay": ay[:, t], "sdx": s * dx[:, t], "sdy": s * dy[:, t],
-        "absarea": np.abs(area[:, t]),
-        "threshold": np.where(_top_left(dx[:, t], dy[:, t], s), _INCLUSIVE, 0.0),
+        "ax": ax.take(t, axis=1), "ay": ay.take(t, axis=1), "sdx": s * dx, "sdy": s * dy,
+        "absarea": np.abs(area.take(t, axis=1)),
+        "threshold": np.where(_top_left(dx, dy, s), _INCLUSIVE, 0.0),
         "i0": i0[t].astype(np.int64), "j0": j0[t].astype(np.int64),
         "i1": i1[t].astype(np.int64), "j1": j1[t].astype(np.int64),
     }
@@ -585,6 +586,10 @@ def _fragments(tri, width, height):
     owner, bi0, bj0, rows, cols, key = (a[order] for a in (owner, bi0, bj0, rows, cols, key))
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if key.size else key
     ends = np.r_[starts[1:], key.size] if key.size else key
+    # Each item's triangle data, gathered once in the items' order: a batch below is then a
+    # contiguous slice of these arrays (no gathering per batch).
+    item = {name: tri[name].take(owner, axis=-1) for name in (
+        "ax", "ay", "sdx", "sdy", "threshold", "x0", "y0", "z0", "dzdx", "dzdy", "i1", "j1")}
     for start, end in zip(starts, ends, strict=True):
         ny, nx = int(rows[start]), int(cols[start])
         step = max(1, CHUNK // (ny * nx))
@@ -596,13 +601,13 @@ def _fragments(tri, width, height):
             py = ii + 0.5
             px = jj + 0.5
             if ny > 4 or nx > 4:  # padded block: drop candidates past the bounding box
-                inside = (ii <= tri["i1"][t, None])[:, :, None] & (
-                    jj <= tri["j1"][t, None])[:, None, :]
+                inside = (ii <= item["i1"][sl, None])[:, :, None] & (
+                    jj <= item["j1"][sl, None])[:, None, :]
             else:
                 inside = np.ones((t.size, ny, nx), dtype=bool)
-            ax, ay = tri["ax"][:, t, None], tri["ay"][:, t, None]  # (3 edges, g, 1)
-            sdx, sdy = tri["sdx"][:, t, None], tri["sdy"][:, t, None]
-            threshold = tri["threshold"][:, t, None, None]
+            ax, ay = item["ax"][:, sl, None], item["ay"][:, sl, None]  # (3 edges, g, 1)
+            sdx, sdy = item["sdx"][:, sl, None], item["sdy"][:, sl, None]
+            threshold = item["threshold"][:, sl, None, None]
             with np.errstate(over="ignore", invalid="ignore"):
                 for k in range(3):
                     # s * edge_function(a, b, p), written per axis so rows and columns broadcast
@@ -612,8 +617,8 @@ def _fragments(tri, width, height):
                 hit = np.flatnonzero(inside)
                 if hit.size == 0:
                     continue
-                row = tri["z0"][t, None] + tri["dzdy"][t, None] * (py - tri["y0"][t, None])
-                col = tri["dzdx"][t, None] * (px - tri["x0"][t, None])
+                row = item["z0"][sl, None] + item["dzdy"][sl, None] * (py - item["y0"][sl, None])
+                col = item["dzdx"][sl, None] * (px - item["x0"][sl, None])
                 z = (row[:, :, None] + col[:, None, :]).ravel()[hit]
             g, rest = np.divmod(hit, ny * nx)
             y, x = np.divmod(rest, nx)
