@@ -140,16 +140,16 @@ class _TimedRasterizer:
         return out
 
 
-def time_lightlab(scene, rasterize, repeats):
-    """Best ms of (raster, resolve, shade, encode, total) over ``repeats`` frames, and the last
-    frame's sRGB8 image.
+class _Staged:
+    """Frames of the reference path with the rasterizer ``rasterize``, timed stage by stage:
+    the steps of ``pipeline.render(scene, rasterizer=rasterize, srgb8=True)`` at one sample per
+    pixel, one by one. ``ms``: the best frame's ms of (raster, resolve, shade, encode, total)."""
 
-    The steps of ``pipeline.render(scene, rasterizer=rasterize, srgb8=True)`` at one sample
-    per pixel, timed one by one.
-    """
-    rows = []
-    for _ in range(repeats):
-        timed = _TimedRasterizer(rasterize)
+    def __init__(self, scene, rasterize):
+        self.scene, self.rasterize, self.rows, self.out = scene, rasterize, [], None
+
+    def frame(self):
+        scene, timed = self.scene, _TimedRasterizer(self.rasterize)
         t0 = time.perf_counter()
         planned = pipeline.plan(scene)
         gb = pipeline.gbuffer(scene, rasterizer=timed, buffers=planned.buffers)
@@ -161,10 +161,12 @@ def time_lightlab(scene, rasterize, repeats):
         image8.reshape(-1, 3)[gb.pixels] = color.encode_srgb8(colours)
         t3 = time.perf_counter()
         raster = timed.seconds
-        rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
-        del gb, colours
-    best = min(rows, key=lambda r: r[-1])
-    return [1e3 * x for x in best], image8
+        self.rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
+        self.out = image8
+
+    @property
+    def ms(self):
+        return [1e3 * x for x in min(self.rows, key=lambda r: r[-1])]
 
 
 class _Clock:
@@ -283,8 +285,8 @@ def main(argv=None) -> int:
           f"{compiled.BACKEND}, {os.cpu_count()} cpus, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     print(f"OpenGL: {gl_reason if gl_ok else 'unavailable: ' + gl_reason}")
-    print(f"best of {max(repeats, 5)} frames ({repeats} for the reference, {naive_repeats} for "
-          "the naive loop); shared machine: numbers are noisy\n")
+    print(f"best of {max(repeats, 5)} frames, the renderers taking turns ({naive_repeats} for "
+          "the naive loop, after them); shared machine: numbers are noisy\n")
 
     compile_times = numba_compile_times()
     compiled.warmup()
@@ -303,7 +305,9 @@ def main(argv=None) -> int:
         scene = standard_scene(subdivisions, size)
         mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
         gl = GLFrames(scene) if gl_ok else None
-        clocks = {"fused, 1 thread": _Clock(fused(scene, 1)),
+        staged = {"reference (NumPy)": _Staged(scene, pipeline.rasterize),
+                  "reference + numba raster": _Staged(scene, compiled.rasterize)}
+        clocks = {**staged, "fused, 1 thread": _Clock(fused(scene, 1)),
                   f"fused, {threads} threads": _Clock(fused(scene, threads)),
                   f"fused render(), {threads} thr": _Clock(fused(scene, threads,
                                                                  prepared=False))}
@@ -321,16 +325,16 @@ def main(argv=None) -> int:
         def ratio(ms, gl_ms=gl_ms):
             return f"{ms / gl_ms:10.2f}" if gl_ms else f"{'-':>10}"
 
-        rows = [("reference + naive loop", naive_rasterize, naive_repeats),
-                ("reference (NumPy)", pipeline.rasterize, repeats),
-                ("reference + numba raster", compiled.rasterize, repeats)]
-        for name, rasterize, n in rows:
-            (raster, resolve, shade, encode, total), image8 = time_lightlab(scene, rasterize, n)
-            if rasterize is pipeline.rasterize:
-                timed8 = image8
+        naive = _Staged(scene, naive_rasterize)
+        for _ in range(naive_repeats):
+            naive.frame()
+        for name, clock in {"reference + naive loop": naive, **staged}.items():
+            raster, resolve, shade, encode, total = clock.ms
             print(f"{mesh:>10} {size:>5} {name:>24} {raster:7.1f} {resolve:7.1f} {shade:7.1f} "
                   f"{encode:7.1f} {total:8.1f} {'':>8}{ratio(total)}")
         for name, clock in clocks.items():
+            if name in staged:
+                continue
             wall, cpu = clock.ms
             print(f"{mesh:>10} {size:>5} {name:>24} {'':>7} {'':>7} {'':>7} {'':>7} "
                   f"{wall:8.1f} {cpu:8.1f}{ratio(wall)}")
@@ -341,7 +345,7 @@ def main(argv=None) -> int:
         reference8 = color.encode_srgb8(pipeline.render(scene))
         differ = max(int(np.any(clocks[name].out != reference8, axis=-1).sum())
                      for name in clocks if name.startswith("fused"))
-        timed_differ = int(np.any(timed8 != reference8, axis=-1).sum())
+        timed_differ = int(np.any(staged["reference (NumPy)"].out != reference8, axis=-1).sum())
         checks.append(f"ico{subdivisions} {size}^2: {differ} (timed reference path: "
                       f"{timed_differ}) pixels differ")
     print("\nfused sRGB8 against encode_srgb8(pipeline.render(scene)): " + "; ".join(checks))
