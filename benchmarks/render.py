@@ -24,8 +24,8 @@ srgb8=True)``, which also gathers the scene's arrays and checks them every call.
 milliseconds per frame and, for the reference, their split along the path of
 ``pipeline.render(scene, srgb8=True)``: raster (inside the rasterizer), resolve (the rest of
 ``gbuffer``), shade (``shade_pixels``: the covered pixels only) and encode
-(``color.encode_srgb8`` of those pixels and of the background colour, the codes put into the
-frame). Next to them, Mesa llvmpipe through moderngl/EGL
+(``encode_frame``: ``color.encode_srgb8`` of those pixels and of the background colour, the
+codes put into the frame). Next to them, Mesa llvmpipe through moderngl/EGL
 (``autograder.render.opengl``: draw, GLSL shading and sRGB encode, 8-bit readback) on all its
 threads and on one, and each row's ratio to llvmpipe (below 1: faster than llvmpipe). The numba
 kernels' compile time is reported apart (a cold compile and a cache load, each in a fresh
@@ -156,9 +156,7 @@ class _Staged:
         t1 = time.perf_counter()
         colours = pipeline.shade_pixels(scene, gb, planned)
         t2 = time.perf_counter()
-        image8 = np.empty(gb.mask.shape + (3,), dtype=np.uint8)
-        image8[:] = color.encode_srgb8(np.asarray(scene.background, dtype=np.float64))
-        image8.reshape(-1, 3)[gb.pixels] = color.encode_srgb8(colours)
+        image8 = pipeline.encode_frame(scene.background, gb, colours)
         t3 = time.perf_counter()
         raster = timed.seconds
         self.rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))

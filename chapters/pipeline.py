@@ -1019,6 +1019,42 @@ def shade_gbuffer(scene, gb, planned=None):
     return image
 
 
+def encode_frame(background, gb, colours):
+    """The 8-bit image of a G-buffer's pixels in ``colours`` on a ``background`` colour.
+
+    Equal to ``color.encode_srgb8`` of the linear image :func:`shade_gbuffer` makes, but the
+    encoding works value by value, so it need not see the whole frame: the covered pixels'
+    colours are encoded (:data:`SHADE_BLOCK` at a time, for the cache) and the background
+    colour once, then the codes fill the frame (3 bytes a pixel instead of 24).
+
+    Parameters
+    ----------
+    background : array_like of shape (3,)
+        Linear RGB of the pixels not covered.
+    gb : GBuffer
+        Only ``mask`` and ``pixels`` are used.
+    colours : array_like of shape (N, 3)
+        Linear RGB of the covered pixels, as from :func:`shade_pixels`.
+
+    Returns
+    -------
+    ndarray of shape (H, W, 3), uint8
+    """
+    from color import encode_srgb8
+
+    height, width = gb.mask.shape
+    image8 = np.empty((height, width, 3), dtype=np.uint8)
+    # One row of background codes, copied to every row (faster than broadcasting 3 bytes).
+    row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
+    image8.reshape(height, 3 * width)[:] = row
+    codes = np.empty((gb.pixels.size, 3), dtype=np.uint8)
+    for start in range(0, gb.pixels.size, SHADE_BLOCK):
+        block = slice(start, start + SHADE_BLOCK)
+        codes[block] = encode_srgb8(colours[block])
+    image8.reshape(-1, 3)[gb.pixels] = codes
+    return image8
+
+
 def _gouraud(scene, gb, planned):
     """Per-vertex colours, interpolated over the pixels with the G-buffer's weights."""
     image = np.zeros(gb.mask.shape + (3,))
@@ -1097,13 +1133,7 @@ def render(scene, *, samples=1, shading="pixel", rasterizer=None, full=False,
     p = plan(scene, samples=samples, shading=shading, full=full)
     gb = gbuffer(scene, samples=samples, rasterizer=rasterizer, buffers=p.buffers, dtype=dtype)
     if srgb8 and k == 1 and shading == "pixel":
-        # The encoding works value by value, so it need not see the whole frame: encode the
-        # covered pixels' colours and the background colour once, then fill the frame with
-        # the codes (3 bytes a pixel instead of 24).
-        image8 = np.empty(gb.mask.shape + (3,), dtype=np.uint8)
-        image8[:] = encode_srgb8(np.asarray(scene.background, dtype=np.float64))
-        image8.reshape(-1, 3)[gb.pixels] = encode_srgb8(shade_pixels(scene, gb, p))
-        return image8
+        return encode_frame(scene.background, gb, shade_pixels(scene, gb, p))
     image = shade_gbuffer(scene, gb, p) if shading == "pixel" else _gouraud(scene, gb, p)
     image = _downsample(image, k) if k > 1 else image
     return encode_srgb8(image) if srgb8 else image

@@ -173,3 +173,16 @@ def test_gbuffer_does_not_depend_on_the_block_size(monkeypatch):
     for name in pipeline.CHANNELS:
         a, b = getattr(whole, name), getattr(blocks, name)
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+
+
+def test_encode_frame_in_small_blocks(monkeypatch):
+    """encode_frame encodes SHADE_BLOCK colours at a time: with ragged blocks of 7 the image
+    is still the encoded linear render, background included."""
+    scene = check_scenes.shade()
+    expected = color.encode_srgb8(pipeline.render(scene))
+    monkeypatch.setattr(pipeline, "SHADE_BLOCK", 7)
+    planned = pipeline.plan(scene)
+    gb = pipeline.gbuffer(scene, buffers=planned.buffers)
+    got = pipeline.encode_frame(scene.background, gb, pipeline.shade_pixels(scene, gb, planned))
+    assert got.dtype == np.uint8 and np.array_equal(got, expected)
+    assert np.array_equal(pipeline.render(scene, srgb8=True), expected)
