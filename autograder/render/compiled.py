@@ -83,9 +83,9 @@ def _jit(function=None, *, parallel=False):
     if _numba is None:  # pragma: no cover - depends on the environment
         return function
     try:
-        return _numba.njit(cache=True, nogil=True, parallel=parallel)(function)
+        return _numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy")(function)
     except RuntimeError:  # pragma: no cover - no cache locator: compile in memory only
-        return _numba.njit(cache=False, nogil=True, parallel=parallel)(function)
+        return _numba.njit(cache=False, nogil=True, parallel=parallel, error_model="numpy")(function)
 
 
 #: ``prange`` (numba's parallel range) where numba is installed.
@@ -418,6 +418,55 @@ def _encode_kernel(values, thresholds, first, out):  # pragma: no cover - compil
     return True
 
 
+@_jit
+def _view_pass(n, ex, ey, ez, px, py, pz, vx, vy, vz):  # pragma: no cover - compiled
+    """``v = diffuse.normalize(eye - p)`` for the first ``n`` pixels, as :func:`_normalize3`
+    (written without an early return so that the compiler can run it on vectors)."""
+    for k in range(n):
+        x, y, z = ex - px[k], ey - py[k], ez - pz[k]
+        biggest = max(abs(x), max(abs(y), abs(z)))
+        zero = biggest == 0.0
+        scale = 1.0 if zero else biggest
+        sx, sy, sz = x / scale, y / scale, z / scale
+        length = np.sqrt((sx * sx + sy * sy) + sz * sz)
+        length = 1.0 if zero else length
+        vx[k] = 0.0 if zero else sx / length
+        vy[k] = 0.0 if zero else sy / length
+        vz[k] = 0.0 if zero else sz / length
+
+
+@_jit
+def _perspective_pass(n, e0, e1, e2, a0, a1, a2, w0, w1, w2):  # pragma: no cover - compiled
+    """Screen-space barycentrics ``e_k / |area_k|``, then ``pipeline.perspective_correct``
+    (``b_k / w_k`` renormalised to sum 1, 0 where ``w_k`` or the sum is 0), into ``e0..e2``.
+    Selects instead of branches, so that the compiler runs it on vectors."""
+    for k in range(n):
+        beta0, beta1, beta2 = e0[k] / a0[k], e1[k] / a1[k], e2[k] / a2[k]
+        s0 = beta0 / w0[k] if w0[k] != 0.0 else 0.0
+        s1 = beta1 / w1[k] if w1[k] != 0.0 else 0.0
+        s2 = beta2 / w2[k] if w2[k] != 0.0 else 0.0
+        total = (s0 + s1) + s2
+        nonzero = total != 0.0
+        e0[k] = s0 / total if nonzero else 0.0
+        e1[k] = s1 / total if nonzero else 0.0
+        e2[k] = s2 / total if nonzero else 0.0
+
+
+@_jit
+def _unit_pass(n, nx, ny, nz, flat):  # pragma: no cover - compiled
+    """``pipeline._unit`` of the interpolated normals (0 where the length is 0); face
+    normals (``flat`` 1) as they are."""
+    for k in range(n):
+        x, y, z = nx[k], ny[k], nz[k]
+        length = np.sqrt((x * x + y * y) + z * z)
+        keep = flat[k] != 0.0
+        positive = length > 0.0
+        scale = length if positive else 1.0
+        nx[k] = x if keep else (x / scale if positive else 0.0)
+        ny[k] = y if keep else (y / scale if positive else 0.0)
+        nz[k] = z if keep else (z / scale if positive else 0.0)
+
+
 #: Rows of the per-worker scratch table of :func:`_shade_band` (one column per pixel of a row).
 _SCRATCH = 16
 
@@ -477,26 +526,24 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
             n += 1
         if n == 0:
             continue
-        # the surface point and its unit normal
+        # the surface point and its unit normal, in four passes: the gathers (edge functions,
+        # w, then positions and normals) stay scalar, the divisions between them run on
+        # vectors. Scratch rows are reused: e_k, |area_k|, w_k, then b_k where v goes later.
+        e0, e1, e2, a0, a1, a2 = vx, vy, vz, ar, ag, ab
+        w0, w1, w2, flat = diffuse, factor, cosine, spec
         for k in range(n):
             t = tri_of[k]
             pxc = column[k] + 0.5
-            beta0 = (tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])) / tf[t, 4]
-            beta1 = (tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])) / tf[t, 9]
-            beta2 = (tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])) / tf[t, 14]
-            # perspective_correct: b_k / w_k, renormalised to sum 1
-            s0 = s1 = s2 = 0.0
-            w0, w1, w2 = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
-            if w0 != 0.0:
-                s0 = beta0 / w0
-            if w1 != 0.0:
-                s1 = beta1 / w1
-            if w2 != 0.0:
-                s2 = beta2 / w2
-            total = (s0 + s1) + s2
-            b0 = b1 = b2 = 0.0
-            if total != 0.0:
-                b0, b1, b2 = s0 / total, s1 / total, s2 / total
+            e0[k] = tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])
+            e1[k] = tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])
+            e2[k] = tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])
+            a0[k], a1[k], a2[k] = tf[t, 4], tf[t, 9], tf[t, 14]
+            w0[k], w1[k], w2[k] = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
+        _perspective_pass(n, e0, e1, e2, a0, a1, a2, w0, w1, w2)
+        b0s, b1s, b2s = e0, e1, e2
+        for k in range(n):
+            t = tri_of[k]
+            b0, b1, b2 = b0s[k], b1s[k], b2s[k]
             if has_clip:  # back from a clipped piece to its source face
                 c0 = (b0 * clip_weights[t, 0, 0] + b1 * clip_weights[t, 1, 0]) + (
                     b2 * clip_weights[t, 2, 0])
@@ -513,24 +560,16 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
             o = face_object[f]
             obj[k] = o
             if obj_flat[o]:
-                mx, my, mz = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
-            else:  # pipeline._unit of the interpolated vertex normal
-                mx = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
-                my = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
-                mz = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
-                length = np.sqrt((mx * mx + my * my) + mz * mz)
-                if length > 0.0:
-                    mx, my, mz = mx / length, my / length, mz / length
-                else:
-                    mx = my = mz = 0.0
-            nx[k], ny[k], nz[k] = mx, my, mz
-        if any_view:  # view vectors where the material uses them
-            for k in range(n):
-                if model[obj[k]] != 0:
-                    vx[k], vy[k], vz[k] = _normalize3(eye[0] - px[k], eye[1] - py[k],
-                                                      eye[2] - pz[k])
-                else:
-                    vx[k] = vy[k] = vz[k] = 0.0
+                nx[k], ny[k], nz[k] = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+                flat[k] = 1.0
+            else:  # the interpolated vertex normal (made unit below)
+                nx[k] = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
+                ny[k] = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
+                nz[k] = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
+                flat[k] = 0.0
+        _unit_pass(n, nx, ny, nz, flat)
+        if any_view:  # view vectors (used only where the material has a specular term)
+            _view_pass(n, eye[0], eye[1], eye[2], px, py, pz, vx, vy, vz)
         for k in range(n):
             ar[k] = ag[k] = ab[k] = 0.0
         if n_lights == 0:
@@ -691,9 +730,10 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no c
     """:func:`_raster_band` for the triangles ``items[lo:hi]`` (increasing indices) over rows
     ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics.
 
-    Each edge function is monotone along a row (every float operation in it is monotone in
-    the column), so a row's covered pixels are one run: the walk skips to the first pixel
-    that passes the three exact tests and stops at the first after it that fails.
+    The same float expressions decide coverage and depth, evaluated without branches (the
+    tests combined with ``&``, the z-buffer written through selects): the triangles are a
+    few pixels wide, and a mispredicted branch at each end of each row cost more than the
+    arithmetic.
     """
     for k in range(lo, hi):
         f = items[k]
@@ -712,21 +752,18 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no c
             across2 = sdx2 * (pyc - ay2)
             zrow = z0 + dzdy * (pyc - y0)
             r = i - r0
-            inside = False
             for j in range(j0, j1 + 1):
                 pxc = j + 0.5
                 e0 = across0 - sdy0 * (pxc - ax0)
                 e1 = across1 - sdy1 * (pxc - ax1)
                 e2 = across2 - sdy2 * (pxc - ax2)
-                if ((e0 > 0.0 or (own0 and e0 >= 0.0)) and (e1 > 0.0 or (own1 and e1 >= 0.0))
-                        and (e2 > 0.0 or (own2 and e2 >= 0.0))):
-                    inside = True
-                    z = zrow + dzdx * (pxc - x0)
-                    if z < zbuf[r, j] or (z == zbuf[r, j] and face_id[r, j] < 0):
-                        zbuf[r, j] = z
-                        face_id[r, j] = f
-                elif inside:
-                    break
+                z = zrow + dzdx * (pxc - x0)
+                old = zbuf[r, j]
+                held = face_id[r, j]
+                win = ((e0 > 0.0) | (own0 & (e0 >= 0.0))) & ((e1 > 0.0) | (own1 & (e1 >= 0.0))) & (
+                    (e2 > 0.0) | (own2 & (e2 >= 0.0))) & ((z < old) | ((z == old) & (held < 0)))
+                zbuf[r, j] = z if win else old
+                face_id[r, j] = f if win else held
 
 
 @_jit(parallel=True)
