@@ -82,10 +82,13 @@ def _jit(function=None, *, parallel=False):
         return lambda f: _jit(f, parallel=parallel)
     if _numba is None:  # pragma: no cover - depends on the environment
         return function
+    # error_model="numpy": no zero test before each division (every division that could
+    # see a zero is guarded by the reference's own test), so loops can run on vectors.
+    options = {"nogil": True, "parallel": parallel, "error_model": "numpy"}
     try:
-        return _numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy")(function)
+        return _numba.njit(cache=True, **options)(function)
     except RuntimeError:  # pragma: no cover - no cache locator: compile in memory only
-        return _numba.njit(cache=False, nogil=True, parallel=parallel, error_model="numpy")(function)
+        return _numba.njit(cache=False, **options)(function)
 
 
 #: ``prange`` (numba's parallel range) where numba is installed.
