@@ -143,13 +143,15 @@ class _TimedRasterizer:
 class _Staged:
     """Frames of the reference path with the rasterizer ``rasterize``, timed stage by stage:
     the steps of ``pipeline.render(scene, rasterizer=rasterize, srgb8=True)`` at one sample per
-    pixel, one by one. ``ms``: the best frame's ms of (raster, resolve, shade, encode, total)."""
+    pixel, one by one. ``ms``: the best frame's ms of (raster, resolve, shade, encode, total,
+    CPU total)."""
 
     def __init__(self, scene, rasterize):
         self.scene, self.rasterize, self.rows, self.out = scene, rasterize, [], None
 
     def frame(self):
         scene, timed = self.scene, _TimedRasterizer(self.rasterize)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         planned = pipeline.plan(scene)
         gb = pipeline.gbuffer(scene, rasterizer=timed, buffers=planned.buffers)
@@ -159,12 +161,13 @@ class _Staged:
         image8 = pipeline.encode_frame(scene.background, gb, colours)
         t3 = time.perf_counter()
         raster = timed.seconds
-        self.rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0))
+        self.rows.append((raster, t1 - t0 - raster, t2 - t1, t3 - t2, t3 - t0,
+                          time.process_time() - c0))
         self.out = image8
 
     @property
     def ms(self):
-        return [1e3 * x for x in min(self.rows, key=lambda r: r[-1])]
+        return [1e3 * x for x in min(self.rows, key=lambda r: r[-2])]
 
 
 class _Clock:
@@ -327,9 +330,9 @@ def main(argv=None) -> int:
         for _ in range(naive_repeats):
             naive.frame()
         for name, clock in {"reference + naive loop": naive, **staged}.items():
-            raster, resolve, shade, encode, total = clock.ms
+            raster, resolve, shade, encode, total, cpu = clock.ms
             print(f"{mesh:>10} {size:>5} {name:>24} {raster:7.1f} {resolve:7.1f} {shade:7.1f} "
-                  f"{encode:7.1f} {total:8.1f} {'':>8}{ratio(total)}")
+                  f"{encode:7.1f} {total:8.1f} {cpu:8.1f}{ratio(total)}")
         for name, clock in clocks.items():
             if name in staged:
                 continue
