@@ -145,44 +145,51 @@ _F_COLUMNS = 20
 _I_COLUMNS = 8
 
 
+@_jit
+def _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti):  # pragma: no cover - compiled
+    """Triangle ``f``'s edge functions, bounding box and depth plane into ``tf[f], ti[f]``
+    (``ti[f, 0]`` 0: nothing to draw)."""
+    ti[f, 0] = 0
+    v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
+    x0, y0, z0 = xs[v0], ys[v0], zs[v0]
+    x1, y1, z1 = xs[v1], ys[v1], zs[v1]
+    x2, y2, z2 = xs[v2], ys[v2], zs[v2]
+    if not (np.isfinite(x0) and np.isfinite(y0) and np.isfinite(z0)
+            and np.isfinite(x1) and np.isfinite(y1) and np.isfinite(z1)
+            and np.isfinite(x2) and np.isfinite(y2) and np.isfinite(z2)):
+        return
+    # Edge k is opposite vertex k and runs between the other two.
+    w0, ax0, ay0, sdx0, sdy0, area0, own0 = _edge(x1, y1, x2, y2, x0, y0)
+    w1, ax1, ay1, sdx1, sdy1, area1, own1 = _edge(x2, y2, x0, y0, x1, y1)
+    w2, ax2, ay2, sdx2, sdy2, area2, own2 = _edge(x0, y0, x1, y1, x2, y2)
+    if w0 == 0.0 or w1 != w0 or w2 != w0:
+        return
+    j0, j1 = _pixel_range(min(x0, min(x1, x2)), max(x0, max(x1, x2)), width)
+    i0, i1 = _pixel_range(min(y0, min(y1, y2)), max(y0, max(y1, y2)), height)
+    if j0 > j1 or i0 > i1:
+        return
+    # Depth is the plane through the three vertices, anchored at vertex 0 (face order).
+    ex1, ey1, ez1 = x1 - x0, y1 - y0, z1 - z0
+    ex2, ey2, ez2 = x2 - x0, y2 - y0, z2 - z0
+    det = ex1 * ey2 - ex2 * ey1
+    dzdx = 0.0
+    dzdy = 0.0
+    if det != 0.0:
+        dzdx = (ez1 * ey2 - ez2 * ey1) / det
+        dzdy = (ex1 * ez2 - ex2 * ez1) / det
+    tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3], tf[f, 4] = ax0, ay0, sdx0, sdy0, area0
+    tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9] = ax1, ay1, sdx1, sdy1, area1
+    tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14] = ax2, ay2, sdx2, sdy2, area2
+    tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19] = z0, x0, y0, dzdx, dzdy
+    ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = 1, i0, i1, j0, j1
+    ti[f, 5], ti[f, 6], ti[f, 7] = own0, own1, own2
+
+
 @_jit(parallel=True)
 def _setup_kernel(xs, ys, zs, faces, width, height, tf, ti):  # pragma: no cover - compiled
     """Per triangle (in parallel): the edge functions, bounding box and depth plane."""
     for f in _prange(faces.shape[0]):
-        ti[f, 0] = 0
-        v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
-        x0, y0, z0 = xs[v0], ys[v0], zs[v0]
-        x1, y1, z1 = xs[v1], ys[v1], zs[v1]
-        x2, y2, z2 = xs[v2], ys[v2], zs[v2]
-        if not (np.isfinite(x0) and np.isfinite(y0) and np.isfinite(z0)
-                and np.isfinite(x1) and np.isfinite(y1) and np.isfinite(z1)
-                and np.isfinite(x2) and np.isfinite(y2) and np.isfinite(z2)):
-            continue
-        # Edge k is opposite vertex k and runs between the other two.
-        w0, ax0, ay0, sdx0, sdy0, area0, own0 = _edge(x1, y1, x2, y2, x0, y0)
-        w1, ax1, ay1, sdx1, sdy1, area1, own1 = _edge(x2, y2, x0, y0, x1, y1)
-        w2, ax2, ay2, sdx2, sdy2, area2, own2 = _edge(x0, y0, x1, y1, x2, y2)
-        if w0 == 0.0 or w1 != w0 or w2 != w0:
-            continue
-        j0, j1 = _pixel_range(min(x0, min(x1, x2)), max(x0, max(x1, x2)), width)
-        i0, i1 = _pixel_range(min(y0, min(y1, y2)), max(y0, max(y1, y2)), height)
-        if j0 > j1 or i0 > i1:
-            continue
-        # Depth is the plane through the three vertices, anchored at vertex 0 (face order).
-        ex1, ey1, ez1 = x1 - x0, y1 - y0, z1 - z0
-        ex2, ey2, ez2 = x2 - x0, y2 - y0, z2 - z0
-        det = ex1 * ey2 - ex2 * ey1
-        dzdx = 0.0
-        dzdy = 0.0
-        if det != 0.0:
-            dzdx = (ez1 * ey2 - ez2 * ey1) / det
-            dzdy = (ex1 * ez2 - ex2 * ez1) / det
-        tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3], tf[f, 4] = ax0, ay0, sdx0, sdy0, area0
-        tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9] = ax1, ay1, sdx1, sdy1, area1
-        tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14] = ax2, ay2, sdx2, sdy2, area2
-        tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19] = z0, x0, y0, dzdx, dzdy
-        ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = 1, i0, i1, j0, j1
-        ti[f, 5], ti[f, 6], ti[f, 7] = own0, own1, own2
+        _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti)
 
 
 @_jit
@@ -470,6 +477,36 @@ def _unit_pass(n, nx, ny, nz, flat):  # pragma: no cover - compiled
         nz[k] = z if keep else (z / scale if positive else 0.0)
 
 
+@_jit
+def _sun_pass(n, lx, ly, lz, m, nx, ny, nz, vx, vy, vz, diffuse, factor,
+              cosine):  # pragma: no cover - compiled
+    """The light loop of :func:`_shade_band` for a directional light ``l`` and one shading
+    model ``m`` for all pixels: ``diffuse``, ``factor`` (1) and the clamped specular
+    ``cosine`` (-1: no specular term), with the same operations, selects for branches."""
+    for k in range(n):
+        n_dot_l = (nx[k] * lx + ny[k] * ly) + nz[k] * lz
+        diffuse[k] = max(n_dot_l, 0.0)
+        factor[k] = 1.0
+        c = -1.0
+        if m == 2:  # Blinn-Phong: n . half_vector(l, v)
+            hx, hy, hz = lx + vx[k], ly + vy[k], lz + vz[k]
+            zero = hx == 0.0 and hy == 0.0 and hz == 0.0
+            biggest = max(abs(hx), max(abs(hy), abs(hz)))
+            scale = 1.0 if zero else biggest
+            sx, sy, sz = hx / scale, hy / scale, hz / scale
+            length = np.sqrt((sx * sx + sy * sy) + sz * sz)
+            length = 1.0 if zero else length
+            ux, uy, uz = sx / length, sy / length, sz / length
+            dot = (nx[k] * ux + ny[k] * uy) + nz[k] * uz
+            c = 0.0 if zero else dot
+        elif m == 1:  # Phong: v . reflect(l, n)
+            twice = 2.0 * n_dot_l
+            rx, ry, rz = twice * nx[k] - lx, twice * ny[k] - ly, twice * nz[k] - lz
+            c = (vx[k] * rx + vy[k] * ry) + vz[k] * rz
+        c = min(max(c, 0.0), 1.0)
+        cosine[k] = c if (m != 0 and n_dot_l > 0.0) else -1.0
+
+
 #: Rows of the per-worker scratch table of :func:`_shade_band` (one column per pixel of a row).
 _SCRATCH = 16
 
@@ -506,9 +543,12 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
     ar, ag, ab = scratch[9], scratch[10], scratch[11]
     diffuse, factor, cosine, spec = scratch[12], scratch[13], scratch[14], scratch[15]
     any_view = False
+    uniform = True  # one shading model for every object
     for o in range(model.shape[0]):
         if model[o] != 0:
             any_view = True
+        if model[o] != model[0]:
+            uniform = False
     for i in range(r0, r1 + 1):
         pyc = i + 0.5
         n = 0
@@ -583,7 +623,10 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
                 ab[k] = ambient[o] * albedo[o, 2]
         for q in range(n_lights):
             kind = light_kind[q]
-            for k in range(n):
+            if kind == 0 and uniform:  # the common case, on vectors
+                _sun_pass(n, light_vec[q, 0], light_vec[q, 1], light_vec[q, 2], model[0], nx,
+                          ny, nz, vx, vy, vz, diffuse, factor, cosine)
+            for k in range(n if not (kind == 0 and uniform) else 0):
                 scale = 1.0
                 if kind == 0:
                     lx, ly, lz = light_vec[q, 0], light_vec[q, 1], light_vec[q, 2]
@@ -687,27 +730,34 @@ else:  # pragma: no cover - depends on the environment
         return value
 
 
-#: Rows per band of the fused renderer (a band's z-buffer and ids: band * width * 16 bytes).
-_BAND_ROWS = 8
+#: Rows per band of the fused renderer, as a power of two (a band's z-buffer and ids take
+#: 16 bytes per pixel).
+_BAND_SHIFT = 3
+_BAND_ROWS = 1 << _BAND_SHIFT
 
 
 @_jit(parallel=True)
-def _bin_kernel(ti, band, n_bands, workers, start, items):  # pragma: no cover - compiled
-    """List every drawable triangle in the bands its rows reach: band ``b``'s triangles are
-    ``items[start[b]:start[b + 1]]``, in increasing index order. ``start (n_bands + 1,)``,
-    ``items`` long enough (the number of (triangle, band) pairs is returned).
+def _setup_bin_kernel(xs, ys, zs, faces, width, height, tf, ti, workers, start,
+                      items):  # pragma: no cover - compiled
+    """:func:`_setup_kernel`, then every drawable triangle listed in the bands of
+    ``_BAND_ROWS`` rows its rows reach: band ``b``'s triangles are
+    ``items[start[b]:start[b + 1]]``, in increasing index order. ``start`` has one entry per
+    band and one more; returns the number of (triangle, band) pairs, and lists them only if
+    ``items`` can hold them.
 
-    The triangles are cut into ``workers`` contiguous chunks, counted per (band, chunk) in
-    parallel, then written in parallel at their offsets (band-major, chunk-minor, which is
-    index order within each band).
+    The triangles are cut into ``workers`` contiguous chunks, set up and counted per (band,
+    chunk) in parallel, then written in parallel at their offsets (band-major, chunk-minor,
+    which is index order within each band).
     """
-    n = ti.shape[0]
+    n = faces.shape[0]
+    n_bands = start.shape[0] - 1
     per = (n + workers - 1) // workers
     counts = np.zeros((workers, n_bands + 1), dtype=np.int64)
     for c in _prange(workers):
         for f in range(c * per, min(n, (c + 1) * per)):
+            _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti)
             if ti[f, 0] != 0:
-                for b in range(ti[f, 1] // band, ti[f, 2] // band + 1):
+                for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
                     counts[c, b] += 1
     total = 0
     for b in range(n_bands):
@@ -722,10 +772,23 @@ def _bin_kernel(ti, band, n_bands, workers, start, items):  # pragma: no cover -
     for c in _prange(workers):
         for f in range(c * per, min(n, (c + 1) * per)):
             if ti[f, 0] != 0:
-                for b in range(ti[f, 1] // band, ti[f, 2] // band + 1):
+                for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
                     items[counts[c, b]] = f
                     counts[c, b] += 1
     return total
+
+
+def _prepare(xs, ys, zs, faces, width, height, tf, ti):
+    """Set-up and bins of a frame's triangles (:func:`_setup_bin_kernel`): ``(start,
+    items)``."""
+    start = np.empty(-(-height // _BAND_ROWS) + 1, dtype=np.int64)
+    items = np.empty(2 * faces.shape[0] + 16, dtype=np.int64)
+    args = (xs, ys, zs, faces, width, height, tf, ti, threads(), start)
+    total = _setup_bin_kernel(*args, items)
+    if total > items.shape[0]:  # big triangles: more (triangle, band) pairs than guessed
+        items = np.empty(total, dtype=np.int64)
+        _setup_bin_kernel(*args, items)
+    return start, items
 
 
 @_jit
@@ -777,7 +840,7 @@ def _fused_kernel(tf, ti, start, items, counter, workers, band, height, width, w
                   thresholds, first, background8, image8):  # pragma: no cover - compiled
     """Rasterize and shade band by band, the ``workers`` threads taking the next band from
     ``counter[0]`` until none is left (band ``b``'s triangles ``items[start[b]:start[b+1]]``,
-    see :func:`_bin_kernel`); each band's z-buffer is small, stays in the cache and is shaded
+    see :func:`_setup_bin_kernel`); each band's z-buffer is small, stays in the cache and is shaded
     at once; no full-frame buffer. A band's pixels depend only on its own triangles, visited
     in index order, so the image does not depend on which thread drew which band."""
     n_bands = start.shape[0] - 1
@@ -800,20 +863,6 @@ def _fused_kernel(tf, ti, start, items, counter, workers, band, height, width, w
                         ambient, ks, shininess, model, light_kind, light_vec, light_axis,
                         light_rgb, cos_inner, cos_outer, eye, background, image, encode,
                         thresholds, first, background8, image8, scratch, slots)
-
-
-def _bins(ti, height):
-    """``(start, items, band)``: the triangles of each band of rows (:func:`_bin_kernel`)."""
-    band = _BAND_ROWS
-    n_bands = -(-height // band)
-    workers = threads()
-    start = np.empty(n_bands + 1, dtype=np.int64)
-    items = np.empty(2 * ti.shape[0] + 16, dtype=np.int64)
-    total = _bin_kernel(ti, band, n_bands, workers, start, items)
-    if total > items.shape[0]:  # big triangles: more (triangle, band) pairs than guessed
-        items = np.empty(total, dtype=np.int64)
-        _bin_kernel(ti, band, n_bands, workers, start, items)
-    return start, items, band
 
 
 _SRGB8_THRESHOLDS = None
@@ -947,8 +996,10 @@ def _vertex_kernel(clip, width, height, xs, ys, zs, w):  # pragma: no cover - co
         xs[v], ys[v], zs[v], w[v] = x, y, (nz + 1.0) * 0.5, cw
 
 
-def _draw(tf, ti, w, tri, face, weights, geo, params, scene, width, height, k, srgb8):
-    """The fused kernel over the set-up triangles ``tf, ti``; the image (see :func:`render`).
+def _draw(tf, ti, start, items, w, tri, face, weights, geo, params, scene, width, height, k,
+          srgb8):
+    """The fused kernel over the set-up, binned triangles (:func:`_prepare`); the image (see
+    :func:`render`).
     ``tri, face, weights`` as in ``pipeline.Geometry`` (``weights`` None: nothing clipped),
     the rest of the geometry from ``geo``."""
     has_clip = weights is not None
@@ -962,8 +1013,8 @@ def _draw(tf, ti, w, tri, face, weights, geo, params, scene, width, height, k, s
     image8 = np.empty((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
     thresholds, first = _padded_thresholds()
     background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
-    start, items, band = _bins(ti, height)
-    _fused_kernel(tf, ti, start, items, np.zeros(1, dtype=np.int64), threads(), band, height,
+    _fused_kernel(tf, ti, start, items, np.zeros(1, dtype=np.int64), threads(), _BAND_ROWS,
+                  height,
                   width, w, tri, face, np.ascontiguousarray(clip_weights), has_clip,
                   geo.faces, geo.world, geo.normals, geo.flat, face_normal, geo.face_object,
                   *params, np.asarray(scene.camera.eye, dtype=np.float64), background, image,
@@ -1046,9 +1097,9 @@ class Renderer:
         xs, ys, zs, w = self._xs, self._ys, self._zs, self._w
         _vertex_kernel(clip, self.width, self.height, xs, ys, zs, w)
         tf, ti = self._tf, self._ti
-        _setup_kernel(xs, ys, zs, self._faces, self.width, self.height, tf, ti)
-        return _draw(tf, ti, w, self._faces, self._face, None, self._geo, self._params,
-                     self.scene, self.width, self.height, self._k, srgb8)
+        start, items = _prepare(xs, ys, zs, self._faces, self.width, self.height, tf, ti)
+        return _draw(tf, ti, start, items, w, self._faces, self._face, None, self._geo,
+                     self._params, self.scene, self.width, self.height, self._k, srgb8)
 
     def _frame(self, xy, depth, w, geo, srgb8):
         """A frame from the reference's own vertex stage (clipping, the first frame); the
@@ -1057,12 +1108,13 @@ class Renderer:
         n = geo.tri.shape[0]
         tf = np.empty((n, _F_COLUMNS))
         ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
-        _setup_kernel(np.ascontiguousarray(snapped[:, 0]), np.ascontiguousarray(snapped[:, 1]),
-                      np.ascontiguousarray(depth, dtype=np.float64), geo.tri, self.width,
-                      self.height, tf, ti)
-        return _draw(tf, ti, np.ascontiguousarray(w, dtype=np.float64), geo.tri, geo.face,
-                     geo.weights, geo, self._params, self.scene, self.width, self.height,
-                     self._k, srgb8)
+        start, items = _prepare(np.ascontiguousarray(snapped[:, 0]),
+                                np.ascontiguousarray(snapped[:, 1]),
+                                np.ascontiguousarray(depth, dtype=np.float64), geo.tri,
+                                self.width, self.height, tf, ti)
+        return _draw(tf, ti, start, items, np.ascontiguousarray(w, dtype=np.float64), geo.tri,
+                     geo.face, geo.weights, geo, self._params, self.scene, self.width,
+                     self.height, self._k, srgb8)
 
 
 def render(scene, *, samples=1, shading="pixel", srgb8=False):
