@@ -709,86 +709,32 @@ if _numba is not None:
     from numba.extending import intrinsic as _intrinsic
 
     @_intrinsic
-    def _fetch_add(typingctx, counter, index):  # pragma: no cover - compiled
-        """``counter[index] += 1`` as one atomic step; the value before."""
+    def _atomic_add(typingctx, counter, index, value):  # pragma: no cover - compiled
+        """``counter[index] += value`` as one atomic step (sequentially consistent); the
+        value before. ``value`` 0 reads the counter."""
         if not (isinstance(counter, _types.Array) and counter.dtype == _types.int64
-                and isinstance(index, _types.Integer)):
+                and isinstance(index, _types.Integer) and isinstance(value, _types.Integer)):
             return None
 
         def codegen(context, builder, signature, args):
             ary = context.make_array(signature.args[0])(context, builder, args[0])
             ptr = _cgutils.get_item_pointer(context, builder, signature.args[0], ary,
                                             [args[1]])
-            one = context.get_constant(_types.int64, 1)
-            return builder.atomic_rmw("add", ptr, one, "seq_cst")
+            amount = context.cast(builder, args[2], signature.args[2], _types.int64)
+            return builder.atomic_rmw("add", ptr, amount, "seq_cst")
 
-        return _types.int64(counter, index), codegen
+        return _types.int64(counter, index, value), codegen
 else:  # pragma: no cover - depends on the environment
-    def _fetch_add(counter, index):
-        value = counter[index]
-        counter[index] += 1
-        return value
+    def _atomic_add(counter, index, value):
+        before = counter[index]
+        counter[index] += value
+        return before
 
 
 #: Rows per band of the fused renderer, as a power of two (a band's z-buffer and ids take
 #: 16 bytes per pixel).
 _BAND_SHIFT = 3
 _BAND_ROWS = 1 << _BAND_SHIFT
-
-
-@_jit(parallel=True)
-def _setup_bin_kernel(xs, ys, zs, faces, width, height, tf, ti, workers, start,
-                      items):  # pragma: no cover - compiled
-    """:func:`_setup_kernel`, then every drawable triangle listed in the bands of
-    ``_BAND_ROWS`` rows its rows reach: band ``b``'s triangles are
-    ``items[start[b]:start[b + 1]]``, in increasing index order. ``start`` has one entry per
-    band and one more; returns the number of (triangle, band) pairs, and lists them only if
-    ``items`` can hold them.
-
-    The triangles are cut into ``workers`` contiguous chunks, set up and counted per (band,
-    chunk) in parallel, then written in parallel at their offsets (band-major, chunk-minor,
-    which is index order within each band).
-    """
-    n = faces.shape[0]
-    n_bands = start.shape[0] - 1
-    per = (n + workers - 1) // workers
-    counts = np.zeros((workers, n_bands + 1), dtype=np.int64)
-    for c in _prange(workers):
-        for f in range(c * per, min(n, (c + 1) * per)):
-            _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti)
-            if ti[f, 0] != 0:
-                for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
-                    counts[c, b] += 1
-    total = 0
-    for b in range(n_bands):
-        start[b] = total
-        for c in range(workers):
-            here = counts[c, b]
-            counts[c, b] = total
-            total += here
-    start[n_bands] = total
-    if total > items.shape[0]:
-        return total
-    for c in _prange(workers):
-        for f in range(c * per, min(n, (c + 1) * per)):
-            if ti[f, 0] != 0:
-                for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
-                    items[counts[c, b]] = f
-                    counts[c, b] += 1
-    return total
-
-
-def _prepare(xs, ys, zs, faces, width, height, tf, ti):
-    """Set-up and bins of a frame's triangles (:func:`_setup_bin_kernel`): ``(start,
-    items)``."""
-    start = np.empty(-(-height // _BAND_ROWS) + 1, dtype=np.int64)
-    items = np.empty(2 * faces.shape[0] + 16, dtype=np.int64)
-    args = (xs, ys, zs, faces, width, height, tf, ti, threads(), start)
-    total = _setup_bin_kernel(*args, items)
-    if total > items.shape[0]:  # big triangles: more (triangle, band) pairs than guessed
-        items = np.empty(total, dtype=np.int64)
-        _setup_bin_kernel(*args, items)
-    return start, items
 
 
 @_jit
@@ -830,39 +776,6 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no c
                     (e2 > 0.0) | (own2 & (e2 >= 0.0))) & ((z < old) | ((z == old) & (held < 0)))
                 zbuf[r, j] = z if win else old
                 face_id[r, j] = f if win else held
-
-
-@_jit(parallel=True)
-def _fused_kernel(tf, ti, start, items, counter, workers, band, height, width, w, tri, face,
-                  clip_weights, has_clip, corners, world, normals, obj_flat, face_normal,
-                  face_object, albedo, ambient, ks, shininess, model, light_kind, light_vec,
-                  light_axis, light_rgb, cos_inner, cos_outer, eye, background, image, encode,
-                  thresholds, first, background8, image8):  # pragma: no cover - compiled
-    """Rasterize and shade band by band, the ``workers`` threads taking the next band from
-    ``counter[0]`` until none is left (band ``b``'s triangles ``items[start[b]:start[b+1]]``,
-    see :func:`_setup_bin_kernel`); each band's z-buffer is small, stays in the cache and is shaded
-    at once; no full-frame buffer. A band's pixels depend only on its own triangles, visited
-    in index order, so the image does not depend on which thread drew which band."""
-    n_bands = start.shape[0] - 1
-    for _worker in _prange(workers):
-        face_id = np.empty((band, width), dtype=np.int64)
-        zbuf = np.empty((band, width))
-        scratch = np.empty((_SCRATCH, width))
-        slots = np.empty((3, width), dtype=np.int64)
-        while True:
-            b = _fetch_add(counter, 0)
-            if b >= n_bands:
-                break
-            r0 = b * band
-            r1 = min(r0 + band, height) - 1
-            face_id[:] = -1
-            zbuf[:] = np.inf
-            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf)
-            _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
-                        corners, world, normals, obj_flat, face_normal, face_object, albedo,
-                        ambient, ks, shininess, model, light_kind, light_vec, light_axis,
-                        light_rgb, cos_inner, cos_outer, eye, background, image, encode,
-                        thresholds, first, background8, image8, scratch, slots)
 
 
 _SRGB8_THRESHOLDS = None
@@ -975,14 +888,15 @@ def _fast_parameters(scene):
     return (albedo, ambient, ks, shininess, model, kind, vec, axis, rgb, cos_inner, cos_outer)
 
 
-@_jit(parallel=True)
+@_jit
 def _vertex_kernel(clip, width, height, xs, ys, zs, w):  # pragma: no cover - compiled
     """``pipeline.perspective_divide``, ``pipeline.viewport`` and ``pipeline._snap`` of the
-    clip-space vertices ``clip (N, 4)``, vertex by vertex in parallel, with their operations:
-    snapped pixel coordinates ``xs, ys``, depths ``zs`` and the clip ``w``."""
+    clip-space vertices ``clip (N, 4)``, vertex by vertex, with their operations: snapped
+    pixel coordinates ``xs, ys``, depths ``zs`` and the clip ``w``. On one thread: it takes
+    about 4 ns a vertex, less than starting the other thread costs on a busy machine."""
     half_w = 0.5 * width
     half_h = 0.5 * height
-    for v in _prange(clip.shape[0]):
+    for v in range(clip.shape[0]):
         cw = clip[v, 3]
         nx = ny = nz = 0.0
         if cw != 0.0:
@@ -996,12 +910,104 @@ def _vertex_kernel(clip, width, height, xs, ys, zs, w):  # pragma: no cover - co
         xs[v], ys[v], zs[v], w[v] = x, y, (nz + 1.0) * 0.5, cw
 
 
-def _draw(tf, ti, start, items, w, tri, face, weights, geo, params, scene, width, height, k,
+#: Triangles per chunk of the set-up and binning phases of :func:`_frame_kernel`.
+_CHUNK = 2048
+#: Slots of :func:`_frame_kernel`'s ``sync`` counters.
+_NEXT_SETUP, _SETUP_DONE, _PREFIX_READY, _NEXT_FILL, _FILL_DONE, _NEXT_BAND, _PAIRS = range(7)
+
+
+@_jit(parallel=True)
+def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti, height, width,
+                  w, tri, face, clip_weights, has_clip, corners, world, normals, obj_flat,
+                  face_normal, face_object, albedo, ambient, ks, shininess, model, light_kind,
+                  light_vec, light_axis, light_rgb, cos_inner, cos_outer, eye, background,
+                  image, encode, thresholds, first, background8, image8):  # pragma: no cover
+    """One frame from the snapped vertices ``xs, ys, zs`` and the triangles ``tri``, in one
+    parallel region: the ``workers`` threads take work from shared counters (``sync``), phase
+    after phase, so a thread the machine's scheduler holds back takes less work instead of
+    making the others wait for it at each phase's end.
+
+    1. Set-up (:func:`_setup_triangle`) chunk by chunk of ``_CHUNK`` triangles, each chunk's
+       triangles counted per band of ``_BAND_ROWS`` rows into ``chunk_counts``; the thread
+       that finishes the last chunk turns the counts into offsets (band-major, chunk-minor:
+       index order within each band) and ``start``, and publishes them.
+    2. Binning: chunk by chunk, each drawable triangle written into the bands its rows reach,
+       ``items[start[b]:start[b + 1]]`` for band ``b``.
+    3. Band by band: rasterize the band's triangles into a small z-buffer
+       (:func:`_raster_items`) and shade it at once (:func:`_shade_band`); no full-frame
+       buffer.
+
+    A band's pixels depend only on its own triangles, visited in index order, so the image
+    does not depend on which thread did what. A thread waits only for work another thread
+    has taken and is doing. If ``items`` cannot hold the (triangle, band) pairs, phases 2 and
+    3 are skipped; ``sync[_PAIRS]`` says how many there are.
+    """
+    n = tri.shape[0]
+    n_chunks = chunk_counts.shape[0]
+    n_bands = start.shape[0] - 1
+    for _worker in _prange(workers):
+        while True:  # 1. set-up and counts
+            c = _atomic_add(sync, _NEXT_SETUP, 1)
+            if c >= n_chunks:
+                break
+            for f in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
+                _setup_triangle(f, xs, ys, zs, tri, width, height, tf, ti)
+                if ti[f, 0] != 0:
+                    for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
+                        chunk_counts[c, b] += 1
+            if _atomic_add(sync, _SETUP_DONE, 1) == n_chunks - 1:  # the last one: offsets
+                total = 0
+                for b in range(n_bands):
+                    start[b] = total
+                    for cc in range(n_chunks):
+                        here = chunk_counts[cc, b]
+                        chunk_counts[cc, b] = total
+                        total += here
+                start[n_bands] = total
+                sync[_PAIRS] = total
+                _atomic_add(sync, _PREFIX_READY, 1)
+        while _atomic_add(sync, _PREFIX_READY, 0) == 0:
+            pass
+        if _atomic_add(sync, _PAIRS, 0) > items.shape[0]:
+            continue  # too many pairs for ``items``: the caller makes room and calls again
+        while True:  # 2. binning
+            c = _atomic_add(sync, _NEXT_FILL, 1)
+            if c >= n_chunks:
+                break
+            for f in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
+                if ti[f, 0] != 0:
+                    for b in range(ti[f, 1] >> _BAND_SHIFT, (ti[f, 2] >> _BAND_SHIFT) + 1):
+                        items[chunk_counts[c, b]] = f
+                        chunk_counts[c, b] += 1
+            _atomic_add(sync, _FILL_DONE, 1)
+        while _atomic_add(sync, _FILL_DONE, 0) < n_chunks:
+            pass
+        face_id = np.empty((_BAND_ROWS, width), dtype=np.int64)  # 3. bands
+        zbuf = np.empty((_BAND_ROWS, width))
+        scratch = np.empty((_SCRATCH, width))
+        slots = np.empty((3, width), dtype=np.int64)
+        while True:
+            b = _atomic_add(sync, _NEXT_BAND, 1)
+            if b >= n_bands:
+                break
+            r0 = b * _BAND_ROWS
+            r1 = min(r0 + _BAND_ROWS, height) - 1
+            face_id[:] = -1
+            zbuf[:] = np.inf
+            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf)
+            _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
+                        corners, world, normals, obj_flat, face_normal, face_object, albedo,
+                        ambient, ks, shininess, model, light_kind, light_vec, light_axis,
+                        light_rgb, cos_inner, cos_outer, eye, background, image, encode,
+                        thresholds, first, background8, image8, scratch, slots)
+
+
+def _draw(xs, ys, zs, tf, ti, w, tri, face, weights, geo, params, scene, width, height, k,
           srgb8):
-    """The fused kernel over the set-up, binned triangles (:func:`_prepare`); the image (see
-    :func:`render`).
-    ``tri, face, weights`` as in ``pipeline.Geometry`` (``weights`` None: nothing clipped),
-    the rest of the geometry from ``geo``."""
+    """One frame of :func:`_frame_kernel` from the snapped vertices ``xs, ys, zs`` and depth
+    ``w``; the image (see :func:`render`). ``tri, face, weights`` as in
+    ``pipeline.Geometry`` (``weights`` None: nothing clipped), the rest of the geometry from
+    ``geo``; ``tf, ti`` the set-up tables (one row per triangle)."""
     has_clip = weights is not None
     clip_weights = weights if has_clip else np.zeros((1, 3, 3))
     face_normal = geo.face_normal if geo.face_normal is not None else np.zeros((1, 3))
@@ -1013,12 +1019,21 @@ def _draw(tf, ti, start, items, w, tri, face, weights, geo, params, scene, width
     image8 = np.empty((height, width, 3) if direct else (1, 1, 3), dtype=np.uint8)
     thresholds, first = _padded_thresholds()
     background8 = encode_srgb8(background) if direct else np.zeros(3, dtype=np.uint8)
-    _fused_kernel(tf, ti, start, items, np.zeros(1, dtype=np.int64), threads(), _BAND_ROWS,
-                  height,
-                  width, w, tri, face, np.ascontiguousarray(clip_weights), has_clip,
-                  geo.faces, geo.world, geo.normals, geo.flat, face_normal, geo.face_object,
-                  *params, np.asarray(scene.camera.eye, dtype=np.float64), background, image,
-                  direct, thresholds, first, background8, image8)
+    n_bands = -(-height // _BAND_ROWS)
+    n_chunks = max(1, -(-tri.shape[0] // _CHUNK))
+    start = np.empty(n_bands + 1, dtype=np.int64)
+    items = np.empty(2 * tri.shape[0] + 16, dtype=np.int64)
+    rest = (tf, ti, height, width, w, tri, face, np.ascontiguousarray(clip_weights), has_clip,
+            geo.faces, geo.world, geo.normals, geo.flat, face_normal, geo.face_object, *params,
+            np.asarray(scene.camera.eye, dtype=np.float64), background, image, direct,
+            thresholds, first, background8, image8)
+    while True:
+        sync = np.zeros(8, dtype=np.int64)
+        chunk_counts = np.zeros((n_chunks, n_bands), dtype=np.int64)
+        _frame_kernel(xs, ys, zs, threads(), sync, chunk_counts, start, items, *rest)
+        if sync[_PAIRS] <= items.shape[0]:
+            break
+        items = np.empty(sync[_PAIRS], dtype=np.int64)  # big triangles: make room, again
     if direct:
         return image8
     if k > 1:
@@ -1096,9 +1111,7 @@ class Renderer:
         clip = clips[0] if len(clips) == 1 else np.concatenate(clips)
         xs, ys, zs, w = self._xs, self._ys, self._zs, self._w
         _vertex_kernel(clip, self.width, self.height, xs, ys, zs, w)
-        tf, ti = self._tf, self._ti
-        start, items = _prepare(xs, ys, zs, self._faces, self.width, self.height, tf, ti)
-        return _draw(tf, ti, start, items, w, self._faces, self._face, None, self._geo,
+        return _draw(xs, ys, zs, self._tf, self._ti, w, self._faces, self._face, None, self._geo,
                      self._params, self.scene, self.width, self.height, self._k, srgb8)
 
     def _frame(self, xy, depth, w, geo, srgb8):
@@ -1108,11 +1121,9 @@ class Renderer:
         n = geo.tri.shape[0]
         tf = np.empty((n, _F_COLUMNS))
         ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
-        start, items = _prepare(np.ascontiguousarray(snapped[:, 0]),
-                                np.ascontiguousarray(snapped[:, 1]),
-                                np.ascontiguousarray(depth, dtype=np.float64), geo.tri,
-                                self.width, self.height, tf, ti)
-        return _draw(tf, ti, start, items, np.ascontiguousarray(w, dtype=np.float64), geo.tri,
+        return _draw(np.ascontiguousarray(snapped[:, 0]), np.ascontiguousarray(snapped[:, 1]),
+                     np.ascontiguousarray(depth, dtype=np.float64), tf, ti,
+                     np.ascontiguousarray(w, dtype=np.float64), geo.tri,
                      geo.face, geo.weights, geo, self._params, self.scene, self.width,
                      self.height, self._k, srgb8)
 
