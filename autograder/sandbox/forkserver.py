@@ -55,6 +55,7 @@ import struct
 import subprocess
 import tempfile
 import threading
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -111,6 +112,10 @@ class ForkServer:
         self.run_dir = Path(tempfile.mkdtemp(prefix="lightlab-forkserver-"))
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
+        #: the next module run's tree, forked ahead (see :meth:`_prefork`)
+        self._spare: _Spare | None = None
+        #: messages read while waiting for another id's: id -> (message, sender's pid)
+        self._inbox: dict = {}
         self.proc: subprocess.Popen | None = None
         self.ctl: socket.socket | None = None
         try:
@@ -194,6 +199,34 @@ class ForkServer:
             return None, pid
         return json.loads(msg), pid
 
+    def _await(self, run_id: int, timeout: float) -> tuple[dict | None, int | None]:
+        """The next message about module run ``run_id`` (its init's ready, the zygote's
+        error or kill confirmation); messages about other runs that arrive first are kept for
+        their own wait. (None, None) on a timeout or a closed socket."""
+        deadline = time.monotonic() + timeout
+        while run_id not in self._inbox:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None, None
+            msg, pid = self._receive(left)
+            if msg is None:
+                return None, None
+            if isinstance(msg, dict) and isinstance(msg.get("id"), int):
+                self._inbox[msg["id"]] = (msg, pid)
+        return self._inbox.pop(run_id)
+
+    def _prefork(self) -> None:
+        """Ask the zygote for the next module run's tree now: it is forked (namespaces,
+        ``/tmp``, its init) while the current run works, and its init waits until a run takes
+        it (cgroup, limits and uid are given then, in :class:`ForkedWorker`)."""
+        if self._spare is None:
+            self._spare = _Spare(self)
+
+    def _take_spare(self) -> _Spare:
+        self._prefork()
+        spare, self._spare = self._spare, None
+        return spare
+
     def _request(self, request: dict, fds: Sequence[int] = ()) -> None:
         ancdata = [(socket.SOL_SOCKET, socket.SCM_RIGHTS, array.array("i", fds))] if fds else []
         self.ctl.sendmsg([json.dumps(request).encode()], ancdata)
@@ -238,6 +271,9 @@ class ForkServer:
         """Kill the whole sandbox (every module process with it) and remove its files."""
         with process._LIVE_LOCK:
             process._LIVE.pop(self, None)
+        if getattr(self, "_spare", None) is not None:  # its tree dies with the sandbox
+            self._spare.close()
+            self._spare = None
         if self.proc is not None:
             if self.proc.poll() is None and getattr(self, "inner_pid", None):
                 try:
@@ -266,6 +302,34 @@ class ForkServer:
         self.close()
 
 
+class _Spare:
+    """A module run's process tree asked of the zygote ahead of its run: the pipes of its
+    worker, and its init, which waits on ``go_w`` for the run's limits and uid."""
+
+    def __init__(self, server: ForkServer) -> None:
+        self.id = next(server._ids)
+        req_r, self.req_w = os.pipe2(os.O_CLOEXEC)
+        self.res_r, res_w = os.pipe2(os.O_CLOEXEC)
+        self.out_r, out_w = os.pipe2(os.O_CLOEXEC)
+        self.status_r, status_w = os.pipe2(os.O_CLOEXEC)
+        go_r, self.go_w = os.pipe2(os.O_CLOEXEC)
+        try:
+            server._request({"op": "fork", "id": self.id}, [req_r, res_w, out_w, status_w, go_r])
+        except BaseException:
+            self.close()
+            raise
+        finally:
+            for fd in (req_r, res_w, out_w, status_w, go_r):
+                os.close(fd)
+
+    def close(self) -> None:
+        for fd in (self.req_w, self.res_r, self.out_r, self.status_r, self.go_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
 class ForkedWorker:
     """One module process tree forked by a :class:`ForkServer`; the interface of
     :class:`autograder.sandbox.process.Worker` that the runner uses."""
@@ -274,29 +338,24 @@ class ForkedWorker:
         self.server = server
         self.uid = uid
         self.reader = ReplyReader()
-        self.id = next(server._ids)
         self.pid: int | None = None
         self._status: int | None = None
-        req_r, self.req_w = os.pipe2(os.O_CLOEXEC)
-        self.res_r, res_w = os.pipe2(os.O_CLOEXEC)
-        self.out_r, out_w = os.pipe2(os.O_CLOEXEC)
-        self.status_r, status_w = os.pipe2(os.O_CLOEXEC)
-        go_r, go_w = os.pipe2(os.O_CLOEXEC)
-        self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
+        self.group = None
+        spare = server._take_spare()
+        self.id = spare.id
+        self.req_w, self.res_r, self.out_r, self.status_r = (spare.req_w, spare.res_r,
+                                                             spare.out_r, spare.status_r)
+        go_w = spare.go_w
         self.sampler: TreeSampler | None = None
-        request = {"op": "fork", "id": self.id,
-                   "limits": {"cpu_s": limits.cpu_s, "memory_bytes": limits.memory_bytes,
-                              "file_bytes": limits.file_bytes},
-                   "config": {"uid": uid,
-                              "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}}
+        go = {"limits": {"cpu_s": limits.cpu_s, "memory_bytes": limits.memory_bytes,
+                         "file_bytes": limits.file_bytes},
+              "config": {"uid": uid,
+                         "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}}
         try:
-            server._request(request, [req_r, res_w, out_w, status_w, go_r])
-        finally:
-            for fd in (req_r, res_w, out_w, status_w, go_r):
-                os.close(fd)
-        try:
-            reply, pid = server._receive(STARTUP_TIMEOUT_S)
-            if reply is None or reply.get("id") != self.id or not reply.get("ready") or not pid:
+            self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
+            server._prefork()  # the next run's tree, forked while this one works
+            reply, pid = server._await(self.id, STARTUP_TIMEOUT_S)
+            if reply is None or not reply.get("ready") or not pid:
                 why = reply.get("error") if reply else "no answer"
                 raise SandboxError(f"the fork server could not start a module process: {why}; "
                                    f"its output: {server._log()!r}")
@@ -306,7 +365,7 @@ class ForkedWorker:
                 for directory in self.group.dirs():
                     with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
                         fh.write(str(pid))
-            os.write(go_w, b"1")
+            os.write(go_w, json.dumps(go).encode())  # less than a pipe's atomic write
         except BaseException:
             self.kill("")
             self.close()
@@ -344,10 +403,10 @@ class ForkedWorker:
             self.pid = None
             try:
                 self.server._request({"op": "kill", "id": self.id})
-                reply, _ = self.server._receive(REAP_TIMEOUT_S)
+                reply, _ = self.server._await(self.id, REAP_TIMEOUT_S)
             except OSError:
                 reply = None
-            if not reply or reply.get("id") != self.id or not reply.get("killed"):
+            if not reply or not reply.get("killed"):
                 self.server.close()  # the zygote did not answer: the whole sandbox goes
         if self.group is not None:  # empty by now, unless the zygote failed
             self.group.kill()

@@ -361,7 +361,9 @@ def _serve(req_fd, res_fd, np):
 #   zygote ── M (throw-away) : unshare(mount, IPC, pid namespaces), a fresh private /tmp
 #                └─ I  (pid 1 of the new pid namespace, trusted): mounts its /proc, tells the
 #                   grader it is ready (the kernel adds its host pid, SO_PASSCRED), waits
-#                   until the grader has moved it into the run's cgroup, then
+#                   until the grader has moved it into the run's cgroup and sent the run's
+#                   limits and uid (the grader asks for the next run's tree while the
+#                   current one works, so a tree is ready before its run is known), then
 #                   └─ S (the module's worker): own session, rlimits, private uid, no new
 #                      privileges, seccomp, then the ordinary request loop (_serve).
 #
@@ -495,9 +497,18 @@ def _module_init(ctl, request, fds, libc, np, config):
         _mount(libc, b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC)
         ctl.send(json.dumps({"id": request["id"], "ready": True}).encode())
         ctl.close()
-        if os.read(go_r, 1) != b"1":  # the grader has put this process in the run's cgroup
-            os._exit(1)
+        # The grader has put this process in the run's cgroup and sends the run's limits and
+        # uid (this tree may have been forked before its run was known), then closes the pipe.
+        go = b""
+        while len(go) <= 1 << 16:
+            chunk = os.read(go_r, 1 << 16)
+            if not chunk:
+                break
+            go += chunk
         os.close(go_r)
+        if not go:  # the run was given up
+            os._exit(1)
+        request = {**request, **json.loads(go)}
         pid_s = os.fork()
         if pid_s == 0:
             _module_process(request, req_r, res_w, out_w, status_w, np, config)

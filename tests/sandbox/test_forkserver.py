@@ -147,3 +147,43 @@ def test_the_fork_server_precompiles_and_errors_still_name_the_students_lines(tm
     assert forked.calls[0].error == plain.calls[0].error
     assert "line 3" in forked.calls[0].error and "ZeroDivisionError" in forked.calls[0].error
     assert forked.calls[1].values[0] == 0.5
+
+
+def _descendants(pid: int) -> set[int]:
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                children.setdefault(int(fields[1]), []).append(int(entry.name))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
+def test_the_next_runs_tree_is_forked_ahead_and_goes_with_the_server(tmp_path):
+    # while a run works, the zygote forks the next run's tree (its init waits for the run's
+    # limits); a run takes it, and closing the server leaves no process of either behind
+    import time
+
+    (tmp_path / "diffuse.py").write_text("def f():\n    return 1\n")
+    with forkserver.ForkServer(tmp_path) as server:
+        assert server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+        ahead = server._spare
+        assert ahead is not None
+        assert server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+        assert server._spare is not None and server._spare.id > ahead.id
+        deadline = time.monotonic() + 5
+        while server._spare.id not in server._inbox and time.monotonic() < deadline:
+            server._inbox.update({m["id"]: (m, p) for m, p in [server._receive(0.1)] if m})
+        _, init = server._inbox[server._spare.id]  # the waiting tree's init said it is ready
+        tree = _descendants(server.proc.pid)
+        assert init in tree
+    time.sleep(0.2)
+    assert not tree & _descendants(0)  # every live process descends from pid 0 (init, kthreadd)
