@@ -14,6 +14,8 @@ from pathlib import Path
 MAX_COPY_BYTES = 32 << 20
 MAX_COPY_FILES = 1000
 MAX_COPY_DEPTH = 4
+#: Largest module :func:`precompile` compiles in the grader (intake's cap on a file).
+MAX_PRECOMPILE_BYTES = 1 << 20
 
 
 def _copy_tree(src: Path, dst: Path, budget: list[int], depth: int = 0) -> None:
@@ -71,8 +73,9 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
     the import scan. The files are the timestamp-checked ``.pyc`` of PEP 552 for this
     interpreter, read-only like the sources: the import system uses one only while the
     source's size and mtime match it and the interpreter is this one, and compiles the source
-    otherwise. A module that does not compile (a syntax error, a null byte...) gets no file:
-    the worker's import reports it as it always did. ``sandbox_path`` is where the folder
+    otherwise. A module that does not compile (a syntax error, a null byte...) or is larger
+    than :data:`MAX_PRECOMPILE_BYTES` gets no file: the worker's import compiles it (and
+    reports what is wrong) as it always did. ``sandbox_path`` is where the folder
     appears inside the sandbox (the code's file names). Returns the modules written.
     """
     if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
@@ -82,8 +85,8 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
     for path in sorted(folder.glob("*.py")):
         try:
             info = path.stat()
-            if not stat.S_ISREG(info.st_mode):
-                continue
+            if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_PRECOMPILE_BYTES:
+                continue  # a huge module is compiled by the worker, under its own limits
             code = compile(path.read_bytes(), f"{sandbox_path}/{path.name}", "exec",
                            dont_inherit=True, optimize=0)
             data = importlib.util.MAGIC_NUMBER + struct.pack(

@@ -119,7 +119,8 @@ def test_precompiled_bytecode_is_what_the_import_runs_until_the_source_changes(t
 
     (tmp_path / "diffuse.py").write_text("X = 1\n")
     (tmp_path / "broken.py").write_text("def f(:\n")
-    assert staging.precompile(tmp_path, "/submission") == ["diffuse"]  # no file for broken
+    (tmp_path / "huge.py").write_text("X = 0\n" * (staging.MAX_PRECOMPILE_BYTES // 6 + 1))
+    assert staging.precompile(tmp_path, "/submission") == ["diffuse"]  # not broken, not huge
     assert sorted(p.name.split(".")[0] for p in (tmp_path / "__pycache__").iterdir()) == [
         "diffuse"]
     _pyc_swapped(tmp_path, "diffuse", "X = 2\n")
