@@ -121,7 +121,10 @@ def _unit(v):
     # The sum of the squares written out: what np.sum(v * v, axis=-1) computes (left to right),
     # without its slow reduction over a length-3 axis.
     length = np.sqrt((x * x + y * y) + z * z)[..., None]
-    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = v / length
+    unit[np.broadcast_to(~(length > 0), unit.shape)] = 0.0  # zero (or NaN) length: zero
+    return unit
 
 
 # --------------------------------------------------------------------------- 1. transforms

@@ -114,7 +114,10 @@ def _unit(v):
     # The sum of the squares written out: what np.sum(v * v, axis=-1) computes (left to right),
     # without its slow reduction over a length-3 axis.
     length = np.sqrt((x * x + y * y) + z * z)[..., None]
-    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = v / length
+    unit[np.broadcast_to(~(length > 0), unit.shape)] = 0.0  # zero (or NaN) length: zero
+    return unit
 
 
 # --------------------------------------------------------------------------- 1. transforms
@@ -745,10 +748,15 @@ def perspective_correct(bary, w):
     ### BEGIN SOLUTION screen weights are not surface weights: divide each by its w, renormalise
     bary = _as_array(bary, "bary", last=3)
     w = _as_array(w, "w", last=3)
-    scaled = np.divide(bary, w, out=np.zeros(np.broadcast_shapes(bary.shape, w.shape),
-                                              dtype=np.result_type(bary, w)), where=w != 0)
-    total = scaled.sum(axis=-1, keepdims=True)
-    return np.divide(scaled, total, out=np.zeros_like(scaled), where=total != 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scaled = bary / w
+        scaled[np.broadcast_to(w == 0, scaled.shape)] = 0.0  # no w: no weight (no warning)
+        # The three terms added in order, as scaled.sum(axis=-1) adds them, spelled out
+        # because NumPy's reduction over such a short axis is slow.
+        total = ((scaled[..., 0] + scaled[..., 1]) + scaled[..., 2])[..., np.newaxis]
+        weights = scaled / total
+    weights[np.broadcast_to(total == 0, weights.shape)] = 0.0  # the background
+    return weights
     ### END SOLUTION
 
 

@@ -99,6 +99,7 @@ def _vectors(rng, n, dtype):
     v[::7] = 0.0  # zero vectors stay zero
     v[1::11, 1:] = 0.0  # axis-aligned
     v[2::13, 0] = -0.0
+    v[3::17, 2] = np.nan  # NaN length: zero, as np.divide(..., where=length > 0) gives
     return v.astype(dtype)
 
 
@@ -186,3 +187,30 @@ def test_encode_frame_in_small_blocks(monkeypatch):
     got = pipeline.encode_frame(scene.background, gb, pipeline.shade_pixels(scene, gb, planned))
     assert got.dtype == np.uint8 and np.array_equal(got, expected)
     assert np.array_equal(pipeline.render(scene, srgb8=True), expected)
+
+
+_SPECIAL = np.array([0.0, -0.0, 1.0, -1.0, 0.25, 3.0, np.inf, -np.inf, np.nan, 1e-310, 1e300])
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_perspective_correct_is_the_plain_numpy_expression(dtype):
+    """perspective_correct (the reference's) spells the sum over the last axis out and zeroes
+    the weights of w == 0 and of a zero total afterwards: bit for bit the np.divide(...,
+    where=...) / np.sum formula, on every combination of signed zeros, infinities and NaN."""
+    rng = np.random.default_rng(15)
+    combos = np.array(np.meshgrid(_SPECIAL, _SPECIAL, _SPECIAL)).reshape(3, -1).T
+    with np.errstate(over="ignore"):
+        bary = np.concatenate([combos, rng.random((5000, 3))]).astype(dtype)
+        w = np.concatenate([combos[rng.permutation(len(combos))],
+                            rng.random((5000, 3)) + 0.1]).astype(dtype)
+    with np.errstate(over="ignore"):
+        mixed = bary.astype(np.float32), w.astype(np.float64)
+    for b, ww in ((bary, w), (bary, w[7]), mixed):
+        with np.errstate(all="ignore"):
+            scaled = np.divide(b, ww, out=np.zeros(np.broadcast_shapes(b.shape, ww.shape),
+                                                   dtype=np.result_type(b, ww)), where=ww != 0)
+            total = scaled.sum(axis=-1, keepdims=True)
+            expected = np.divide(scaled, total, out=np.zeros_like(scaled), where=total != 0)
+            got = pipeline.perspective_correct(b, ww)
+        assert got.dtype == expected.dtype and got.shape == expected.shape
+        assert got.tobytes() == expected.tobytes()
