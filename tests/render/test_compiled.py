@@ -875,3 +875,28 @@ def test_renderer_same_output_on_one_thread_and_on_all():
     for other in runs[1:]:
         for a, b in zip(runs[0], other, strict=True):
             assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("model", ["lambert", "phong", "blinn"])
+def test_one_model_directional_light_is_the_reference(model):
+    """One shading model for every object under a directional light takes the vectorised
+    light pass: the same images as the reference (sRGB8 identical), with a point light beside
+    it (the general pass) and with shininess 0, where even a zero cosine gives a term."""
+    from autograder.render import scene as S
+
+    camera = S.Camera(eye=(0.4, 0.9, 2.8), target=(0, 0, 0), fov_y_deg=50.0, width=72,
+                      height=56)
+    for shininess in (0.0, 24.0):
+        material = S.Material(albedo=(0.7, 0.5, 0.3), ambient=0.05, ks=0.6,
+                              shininess=shininess, model=model)
+        objects = (S.icosphere(3, material=material),
+                   S.icosphere(1, smooth=False, material=material,
+                               transform=S.compose(center=(0.9, -0.3, 0.5), scale=0.35)))
+        sun = S.DirectionalLight(direction=(-0.6, -1.0, -0.8), color=(1.0, 0.95, 0.9))
+        for lights in ((sun,), (sun, S.PointLight(position=(-2, 1, 2), intensity=0.5))):
+            scene = S.Scene(camera, objects, lights, background=(0.1, 0.1, 0.12))
+            theirs = pipeline.render(scene)
+            ours = compiled.Renderer(scene).render()
+            assert np.allclose(ours, theirs, rtol=0, atol=LINEAR_ATOL), (model, shininess)
+            assert np.array_equal(compiled.render(scene, srgb8=True),
+                                  color.encode_srgb8(theirs)), (model, shininess, len(lights))
