@@ -757,6 +757,20 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no c
         ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
         ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
         z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
+        # Wide triangles: each row narrowed to the columns within a pixel of where the edges
+        # cross it. While coordinates and edge vectors stay below _NARROW_LIMIT, the estimate
+        # and the exact test's own boundary are both far closer than a pixel to the true
+        # crossing, so every column dropped fails the exact test; the columns kept are
+        # decided by it.
+        narrow = j1 - j0 >= _NARROW_WIDTH and max(
+            max(max(abs(ax0), abs(ax1)), max(abs(ax2), abs(sdx0))),
+            max(max(abs(sdx1), abs(sdx2)), max(abs(ay0), max(abs(ay1), abs(ay2))))
+        ) < _NARROW_LIMIT
+        inv0 = inv1 = inv2 = 0.0
+        if narrow:
+            inv0 = 1.0 / sdy0 if sdy0 != 0.0 else 0.0
+            inv1 = 1.0 / sdy1 if sdy1 != 0.0 else 0.0
+            inv2 = 1.0 / sdy2 if sdy2 != 0.0 else 0.0
         for i in range(i0, i1 + 1):
             pyc = i + 0.5
             across0 = sdx0 * (pyc - ay0)
@@ -764,7 +778,23 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no c
             across2 = sdx2 * (pyc - ay2)
             zrow = z0 + dzdy * (pyc - y0)
             r = i - r0
-            for j in range(j0, j1 + 1):
+            ja, jb = j0, j1
+            if narrow:
+                lo, hi = float(j0), float(j1)
+                # sdy > 0: inside up to the crossing; sdy < 0: from the crossing on
+                c0 = ax0 + across0 * inv0
+                c1 = ax1 + across1 * inv1
+                c2 = ax2 + across2 * inv2
+                hi = min(hi, c0 + 0.5) if sdy0 > 0.0 else hi
+                lo = max(lo, c0 - 1.5) if sdy0 < 0.0 else lo
+                hi = min(hi, c1 + 0.5) if sdy1 > 0.0 else hi
+                lo = max(lo, c1 - 1.5) if sdy1 < 0.0 else lo
+                hi = min(hi, c2 + 0.5) if sdy2 > 0.0 else hi
+                lo = max(lo, c2 - 1.5) if sdy2 < 0.0 else lo
+                if not lo <= hi:
+                    continue
+                ja, jb = int(np.ceil(lo)), int(np.floor(hi))
+            for j in range(ja, jb + 1):
                 pxc = j + 0.5
                 e0 = across0 - sdy0 * (pxc - ax0)
                 e1 = across1 - sdy1 * (pxc - ax1)
@@ -910,6 +940,10 @@ def _vertex_kernel(clip, width, height, xs, ys, zs, w):  # pragma: no cover - co
         xs[v], ys[v], zs[v], w[v] = x, y, (nz + 1.0) * 0.5, cw
 
 
+#: Below this magnitude of vertex coordinates and edge vectors, :func:`_raster_items`
+#: narrows the rows of triangles at least _NARROW_WIDTH + 1 columns wide (see there).
+_NARROW_LIMIT = 2.0**40
+_NARROW_WIDTH = 6
 #: Triangles per chunk of the set-up and binning phases of :func:`_frame_kernel`.
 _CHUNK = 2048
 #: Slots of :func:`_frame_kernel`'s ``sync`` counters.

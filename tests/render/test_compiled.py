@@ -900,3 +900,72 @@ def test_one_model_directional_light_is_the_reference(model):
             assert np.allclose(ours, theirs, rtol=0, atol=LINEAR_ATOL), (model, shininess)
             assert np.array_equal(compiled.render(scene, srgb8=True),
                                   color.encode_srgb8(theirs)), (model, shininess, len(lights))
+
+
+def _fused_raster(xy, depth, faces, width, height, raster_items=None):
+    """The fused renderer's band rasterizer (``_raster_items``, or ``raster_items``) over the
+    whole image as one band: ``(face_id, zbuf)``."""
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width,
+                                                                 height)
+    snapped = pipeline._snap(xy)
+    n = len(faces)
+    tf = np.empty((n, compiled._F_COLUMNS))
+    ti = np.zeros((n, compiled._I_COLUMNS), dtype=np.int64)
+    compiled._setup_kernel(np.ascontiguousarray(snapped[:, 0]),
+                           np.ascontiguousarray(snapped[:, 1]), depth, faces, width, height,
+                           tf, ti)
+    items = np.flatnonzero(ti[:, 0]).astype(np.int64)
+    face_id = np.full((height, width), -1, dtype=np.int64)
+    zbuf = np.full((height, width), np.inf)
+    (raster_items or compiled._raster_items)(tf, ti, items, 0, len(items), 0, height - 1,
+                                             face_id, zbuf)
+    return face_id, zbuf
+
+
+def check_band_rasterizer(raster_items):
+    """Face ids and depths bit for bit the reference's: random soups of wide triangles,
+    vertices on 1/2- and 1/4-pixel grids (edges through pixel centres), meshes whose edges run
+    along pixel centres, huge and far-off triangles."""
+    cases = [_soup(seed, spread=spread, grid=grid, n=40)
+             for seed in range(3) for spread in (6.0, 25.0) for grid in (None, 2, 4)]
+    cases.append(_pixel_grid_mesh(n=6, offset=0.5, width=16, height=16))
+    cases.append(_pixel_grid_mesh(n=4, offset=0.0, width=9, height=7))
+    big = np.array([[-3e3, -2e3], [4e3, 10.5], [12.5, 5e3], [1e13, 3.5], [-1e13, 7.5],
+                    [20.5, -1e12]])
+    cases.append((big, np.array([0.5, 0.2, 0.7, 0.4, 0.4, 0.3]),
+                  np.array([[0, 1, 2], [3, 4, 5]]), 40, 30))
+    for k, args in enumerate(cases):
+        face_id, zbuf = _fused_raster(*args, raster_items=raster_items)
+        ref_id, _, ref_z = pipeline.rasterize(*args)
+        if not (np.array_equal(face_id, ref_id) and np.array_equal(zbuf, ref_z)):
+            raise AssertionError(f"case {k}: {int(np.sum(face_id != ref_id))} pixels differ")
+
+
+def test_fused_band_rasterizer_is_the_reference():
+    """The fused renderer's rasterizer: branch-free tests, wide triangles' rows narrowed to
+    within a pixel of their edges before the exact tests."""
+    check_band_rasterizer(compiled._raster_items)
+
+
+def _raster_items_mutant(old, new):
+    """``_raster_items`` with one piece of its source replaced, compiled."""
+    import inspect
+
+    import numba
+
+    source = inspect.getsource(compiled._raster_items.py_func)
+    assert old in source
+    namespace = dict(compiled.__dict__)
+    exec(compile(source.replace(old, new).replace("@_jit\n", ""), "mutant", "exec"), namespace)
+    return numba.njit(error_model="numpy")(namespace["_raster_items"])
+
+
+@pytest.mark.parametrize("old, new", [
+    ("c0 + 0.5) if", "c0 - 1.0) if"),  # the row's last column cut one too early
+    ("c1 - 1.5) if", "c1 + 0.5) if"),  # the first column one too late
+    ("ja, jb = int(np.ceil(lo)), int(np.floor(hi))", "ja, jb = int(lo) + 1, int(hi)"),
+], ids=["end", "start", "truncation"])
+def test_fused_band_rasterizer_mutant_is_rejected(old, new):
+    """Off-by-one narrowing loses pixel centres near the edges: the check sees it."""
+    with pytest.raises(AssertionError):
+        check_band_rasterizer(_raster_items_mutant(old, new))
