@@ -1087,7 +1087,8 @@ class Renderer:
     perspective divide, viewport and snap in compiled code), the per-triangle set-up,
     rasterization and per-pixel shading, the encode.
 
-    The scene is read when the renderer is made: change the scene, make a new renderer.
+    The scene is read when the renderer is made: change the scene, make a new renderer. One
+    frame at a time per renderer (it reuses its per-frame buffers; each image is new).
     A frame where a vertex lies behind the near plane goes through the reference's clipping
     (``pipeline.scene_geometry``) and the same kernels; scenes the fused kernels do not
     shade (Gouraud, cel, no numba) are handed to the reference renderer each frame.
