@@ -269,7 +269,9 @@ CALL_TIMEOUT_S = wall_stop_s(CALL_CPU_S)
 #: take about a millisecond, a table of 2**16 values built at import well under 0.1 s. An
 #: endless loop left at the top level, the commonest hang, is stopped after this instead of a
 #: whole call's budget, which on a class of hundreds is minutes of the machine. Its wall-clock
-#: stop is ``wall_stop_s`` of it (11 s).
+#: stop is ``wall_stop_s`` of it (11 s). Where the fork server is not used, the import also
+#: compiles the module's source: milliseconds at this size (the reference's 1 353-line
+#: pipeline.py about 10 ms; intake refuses a file over 1 MiB).
 IMPORT_CPU_S = 1.0
 
 #: CPU seconds one ``rasterize`` call may use (the 7.6 rasterizer checks and the end-to-end

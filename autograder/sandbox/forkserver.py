@@ -315,6 +315,9 @@ class _Spare:
         go_r, self.go_w = os.pipe2(os.O_CLOEXEC)
         try:
             server._request({"op": "fork", "id": self.id}, [req_r, res_w, out_w, status_w, go_r])
+        except OSError as exc:
+            self.close()
+            raise SandboxError(f"the fork server is not running ({exc})") from None
         except BaseException:
             self.close()
             raise
@@ -365,7 +368,11 @@ class ForkedWorker:
                 for directory in self.group.dirs():
                     with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
                         fh.write(str(pid))
-            os.write(go_w, json.dumps(go).encode())  # less than a pipe's atomic write
+            try:
+                os.write(go_w, json.dumps(go).encode())  # less than a pipe's atomic write
+            except OSError as exc:  # its init is gone (the sandbox died under it)
+                raise SandboxError(f"the fork server's module process is gone ({exc}); its "
+                                   f"output: {server._log()!r}") from None
         except BaseException:
             self.kill("")
             self.close()

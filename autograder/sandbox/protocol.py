@@ -134,7 +134,11 @@ def encode_request(request_id: int, op: str, *, prepared: tuple[dict, list[bytes
 #: ``{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }``, spaces, a newline.
 _NPY_HEADER = re.compile(
     rb"\{'descr': '([<>|][biuf][0-9]{1,2})', 'fortran_order': (False|True), "
-    rb"'shape': \((|[0-9]{1,19},|[0-9]{1,19}(?:, [0-9]{1,19})+)\), \} *\n\Z")
+    rb"'shape': \((|(?:0|[1-9][0-9]{0,18}),|(?:0|[1-9][0-9]{0,18})(?:, (?:0|[1-9][0-9]{0,18}))+)"
+    rb"\), \} *\n\Z")
+#: NumPy's own reader refuses longer headers (``_MAX_HEADER_SIZE``), and so does this one,
+#: before looking at the text: a header of millions of dimensions must cost nothing.
+_NPY_MAX_HEADER = 10000
 _NPY_PREFIX = {b"\x93NUMPY\x01\x00": struct.Struct("<H"), b"\x93NUMPY\x02\x00": struct.Struct("<I")}
 
 
@@ -146,6 +150,8 @@ def _decode_canonical(blob: bytes) -> np.ndarray | None:
     if size is None or len(blob) < 8 + size.size:
         return None
     (header_len,) = size.unpack_from(blob, 8)
+    if header_len > _NPY_MAX_HEADER:
+        raise ValueError(f"a .npy header of {header_len} bytes (at most {_NPY_MAX_HEADER})")
     start = 8 + size.size + header_len
     match = _NPY_HEADER.match(blob[8 + size.size:start]) if start <= len(blob) else None
     if match is None:

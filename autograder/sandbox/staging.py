@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
-import marshal
 import os
+import resource
 import stat
-import struct
+import subprocess
 import sys
 from pathlib import Path
 
@@ -64,41 +63,86 @@ def copy_submission(src: Path, dst: Path) -> str | None:
 
 
 
+#: Limits of the compiler process of :func:`precompile`: the source is hostile, and a file
+#: far under intake's cap can make compile() take minutes and gigabytes (closures of many
+#: cells nested many times); past these the process is killed and the worker's own import
+#: compiles what is left, under the run's limits.
+PRECOMPILE_CPU_S = 2
+PRECOMPILE_MEMORY_BYTES = 1 << 30
+PRECOMPILE_FILE_BYTES = 16 << 20
+PRECOMPILE_TIMEOUT_S = 20.0
+
+#: The compiler process (``python -I -S -B -c``: standard library only). Each module's
+#: ``.pyc`` is written to a temporary name and renamed, so a process killed midway leaves only
+#: whole files. Warnings are errors: a module that warns while compiling (a SyntaxWarning)
+#: gets no file, so that the worker compiles it and the student sees the warning as before.
+_COMPILER = """
+import importlib.util, marshal, os, stat, struct, sys, warnings
+folder, sandbox_path, max_bytes = sys.argv[1], sys.argv[2], int(sys.argv[3])
+warnings.simplefilter("error")
+cache = os.path.join(folder, "__pycache__")
+for name in sorted(os.listdir(folder)):
+    path = os.path.join(folder, name)
+    if not name.endswith(".py"):
+        continue
+    try:
+        info = os.stat(path, follow_symlinks=False)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > max_bytes:
+            continue
+        with open(path, "rb") as fh:
+            source = fh.read()
+        code = compile(source, sandbox_path + "/" + name, "exec", dont_inherit=True,
+                       optimize=0)
+        data = importlib.util.MAGIC_NUMBER + struct.pack(
+            "<III", 0, int(info.st_mtime) & 0xFFFFFFFF, info.st_size & 0xFFFFFFFF
+        ) + marshal.dumps(code)
+        if not os.path.isdir(cache):
+            os.mkdir(cache, 0o755)
+        target = os.path.join(cache, name[:-3] + "." + sys.implementation.cache_tag + ".pyc")
+        with open(target + ".part", "wb") as fh:
+            fh.write(data)
+        os.chmod(target + ".part", 0o444)
+        os.replace(target + ".part", target)
+    except Exception:
+        continue
+    print(name[:-3], flush=True)
+"""
+
+
+def _compiler_limits() -> None:  # pragma: no cover - runs in the child
+    resource.setrlimit(resource.RLIMIT_CPU, (PRECOMPILE_CPU_S, PRECOMPILE_CPU_S + 1))
+    resource.setrlimit(resource.RLIMIT_AS, (PRECOMPILE_MEMORY_BYTES,) * 2)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (PRECOMPILE_FILE_BYTES,) * 2)
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+
 def precompile(folder: Path, sandbox_path: str) -> list[str]:
     """Write the bytecode of the top-level modules of a private copy (its ``__pycache__``),
     so that every module run forked for the submission loads it instead of compiling the
     source again (the worker never writes bytecode itself: ``python -B``).
 
-    Compiling reads the source and never runs it; the grader parses every module anyway for
-    the import scan. The files are the timestamp-checked ``.pyc`` of PEP 552 for this
-    interpreter, read-only like the sources: the import system uses one only while the
+    Compiling reads the source and never runs it, but the source is hostile, so it is done in
+    a process of its own with CPU, memory and file-size limits (:data:`PRECOMPILE_CPU_S`
+    ...), never in the grader. The files are the timestamp-checked ``.pyc`` of PEP 552 for
+    this interpreter, read-only like the sources: the import system uses one only while the
     source's size and mtime match it and the interpreter is this one, and compiles the source
-    otherwise. A module that does not compile (a syntax error, a null byte...) or is larger
-    than :data:`MAX_PRECOMPILE_BYTES` gets no file: the worker's import compiles it (and
-    reports what is wrong) as it always did. ``sandbox_path`` is where the folder
-    appears inside the sandbox (the code's file names). Returns the modules written.
+    otherwise. A module that does not compile (a syntax error, a null byte, a warning, the
+    limits...) or is larger than :data:`MAX_PRECOMPILE_BYTES` gets no file: the worker's
+    import compiles it (and reports what is wrong) as it always did. ``sandbox_path`` is where
+    the folder appears inside the sandbox (the code's file names). Returns the modules
+    written.
     """
     if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
         return []
-    written = []
-    cache = folder / "__pycache__"
-    for path in sorted(folder.glob("*.py")):
-        try:
-            info = path.stat()
-            if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_PRECOMPILE_BYTES:
-                continue  # a huge module is compiled by the worker, under its own limits
-            code = compile(path.read_bytes(), f"{sandbox_path}/{path.name}", "exec",
-                           dont_inherit=True, optimize=0)
-            data = importlib.util.MAGIC_NUMBER + struct.pack(
-                "<III", 0, int(info.st_mtime) & 0xFFFFFFFF, info.st_size & 0xFFFFFFFF
-            ) + marshal.dumps(code)
-            if not cache.is_dir():
-                cache.mkdir(mode=0o755)
-            # the name the worker's import looks for (no -O, no PYTHONPYCACHEPREFIX: -I)
-            target = cache / f"{path.stem}.{sys.implementation.cache_tag}.pyc"
-            target.write_bytes(data)
-            target.chmod(0o444)
-        except (SyntaxError, ValueError, OverflowError, RecursionError, MemoryError, OSError):
-            continue
-        written.append(path.stem)
-    return written
+    try:
+        done = subprocess.run(
+            [sys.executable, "-I", "-S", "-B", "-c", _COMPILER, str(folder), sandbox_path,
+             str(MAX_PRECOMPILE_BYTES)], stdin=subprocess.DEVNULL, capture_output=True,
+            timeout=PRECOMPILE_TIMEOUT_S, preexec_fn=_compiler_limits, check=False,
+            env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
+    except subprocess.TimeoutExpired:
+        return sorted(p.name.split(".")[0] for p in (folder / "__pycache__").glob("*.pyc")) \
+            if (folder / "__pycache__").is_dir() else []
+    except OSError:
+        return []
+    return done.stdout.decode("ascii", "replace").split()

@@ -404,17 +404,20 @@ def _zygote(config):
     sys.path.append(config["site"])
     import numpy as np
 
-    sys.path.insert(0, config["path"])
-    _STUDENT_DIR[0] = os.path.realpath(config["path"])
+    # What every module run's _serve imports, and the standard modules student code commonly
+    # does (loaded here once, from the trusted interpreter, instead of in every module run).
+    # Before the submission goes on the path: a student's typing.py must never run here.
+    for name in _ZYGOTE_PRELOAD:
+        __import__(name)
     libc = ctypes.CDLL(None, use_errno=True)
     libc.mount.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_ulong,
                            ctypes.c_char_p]
     _checked(libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0), libc, "PR_SET_CHILD_SUBREAPER")
     _libc()  # loaded once, for every module run's prctl and keyctl
-    # What every module run's _serve imports, and the standard modules student code commonly
-    # does (loaded here once, from the trusted interpreter, instead of in every module run).
-    for name in _ZYGOTE_PRELOAD:
-        __import__(name)
+    # From here on the zygote and the inits it forks import nothing (every module they use is
+    # loaded above); only the module workers import, from the submission first.
+    sys.path.insert(0, config["path"])
+    _STUDENT_DIR[0] = os.path.realpath(config["path"])
     ctl = socket.socket(fileno=config["ctl"])
     inits = {}
     ctl.send(json.dumps({"hello": os.getpid()}).encode())

@@ -188,3 +188,43 @@ def test_the_next_runs_tree_is_forked_ahead_and_goes_with_the_server(tmp_path):
         assert init in tree
     time.sleep(0.2)
     assert not tree & _descendants(0)  # every live process descends from pid 0 (init, kthreadd)
+
+
+def test_precompiling_a_compiler_bomb_is_cut_off_by_its_limits(tmp_path):
+    # N names used inside D nested lambdas: D closures of N cells each, a 0.47 MB file whose
+    # compile() takes about 20 s and 1 GiB; the compiler process's limits stop it, the module
+    # is left to the worker (under the run's limits) and the modules before it keep theirs
+    import time
+
+    from autograder.sandbox import staging
+
+    names = ",".join(f"v{i:x}" for i in range(40000))
+    (tmp_path / "normals.py").write_text(f"def f({names}):\n return {'lambda:' * 200}({names})\n")
+    (tmp_path / "color.py").write_text("X = 1\n")
+    start = time.monotonic()
+    written = staging.precompile(tmp_path, "/submission")
+    assert time.monotonic() - start < staging.PRECOMPILE_TIMEOUT_S
+    assert written == ["color"]
+    assert [p.name.split(".")[0] for p in (tmp_path / "__pycache__").glob("*.pyc")] == ["color"]
+
+
+def test_a_module_that_warns_is_compiled_by_the_worker_so_the_student_sees_it(tmp_path):
+    from autograder.sandbox import staging
+
+    (tmp_path / "diffuse.py").write_text("def f():\n    return 1 is 1\n")
+    assert staging.precompile(tmp_path, "/submission") == []
+    with forkserver.ForkServer(tmp_path) as server:
+        run = server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST)
+    assert run.calls[0].ok and "SyntaxWarning" in run.output
+
+
+def test_the_zygote_never_imports_a_submissions_file(tmp_path):
+    # files named like standard modules the zygote loads before forking: the zygote must take
+    # them from the interpreter (it puts the submission on its path only afterwards), so none
+    # of them runs there, as root, and the module runs work
+    for name in ("dataclasses", "typing", "copy", "numbers", "enum"):
+        (tmp_path / f"{name}.py").write_text("import os\nos._exit(9)\n")
+    (tmp_path / "diffuse.py").write_text("def f():\n    return 2\n")
+    with forkserver.ForkServer(tmp_path) as server:
+        run = server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST)
+    assert run.calls[0].ok and run.calls[0].values[0] == 2

@@ -401,6 +401,20 @@ def test_decoder_refuses_canonical_headers_that_lie():
     np.testing.assert_array_equal(protocol.decode_array(odd), np.arange(6.0).reshape(2, 3))
     with pytest.raises(ValueError):
         protocol.decode_array(good.replace(b"'<f8'", b"'<u16'")[:len(good)])
+    # what NumPy's reader refuses stays refused: leading zeros, headers over its 10 000 bytes
+    # (one of millions of dimensions is refused before its text is looked at)
+    zeros = good.replace(b"(2, 3), } ", b"(02, 3), }", 1)  # same length: one pad space less
+    assert len(zeros) == len(good)
+    with pytest.raises(ValueError):
+        np.load(io.BytesIO(zeros), allow_pickle=False)
+    with pytest.raises(ValueError):
+        protocol.decode_array(zeros)
+    dims = b"(" + b"0, " * 4_000_000 + b"0), }"
+    header = b"{'descr': '<f8', 'fortran_order': False, 'shape': " + dims + b"\n"
+    huge = b"\x93NUMPY\x02\x00" + struct.pack("<I", len(header)) + header
+    assert protocol._NPY_MAX_HEADER < len(header)
+    with pytest.raises(ValueError, match="header"):
+        protocol.decode_array(huge)
 
 
 # --------------------------------------------------------------------------- broken modules
