@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import resource
 import stat
 import subprocess
 import sys
@@ -77,7 +76,13 @@ PRECOMPILE_TIMEOUT_S = 20.0
 #: whole files. Warnings are errors: a module that warns while compiling (a SyntaxWarning)
 #: gets no file, so that the worker compiles it and the student sees the warning as before.
 _COMPILER = """
-import importlib.util, marshal, os, stat, struct, sys, warnings
+import resource, sys
+cpu, memory, file_bytes = (int(v) for v in sys.argv[4:7])
+resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+resource.setrlimit(resource.RLIMIT_FSIZE, (file_bytes, file_bytes))
+resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+import importlib.util, marshal, os, stat, struct, warnings
 folder, sandbox_path, max_bytes = sys.argv[1], sys.argv[2], int(sys.argv[3])
 warnings.simplefilter("error")
 cache = os.path.join(folder, "__pycache__")
@@ -109,13 +114,6 @@ for name in sorted(os.listdir(folder)):
 """
 
 
-def _compiler_limits() -> None:  # pragma: no cover - runs in the child
-    resource.setrlimit(resource.RLIMIT_CPU, (PRECOMPILE_CPU_S, PRECOMPILE_CPU_S + 1))
-    resource.setrlimit(resource.RLIMIT_AS, (PRECOMPILE_MEMORY_BYTES,) * 2)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (PRECOMPILE_FILE_BYTES,) * 2)
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-
-
 def precompile(folder: Path, sandbox_path: str) -> list[str]:
     """Write the bytecode of the top-level modules of a private copy (its ``__pycache__``),
     so that every module run forked for the submission loads it instead of compiling the
@@ -136,9 +134,12 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
         return []
     try:
         done = subprocess.run(
+            # the limits are set by the process itself before it reads a source (no
+            # preexec_fn: the grader is not forked, the interpreter is spawned)
             [sys.executable, "-I", "-S", "-B", "-c", _COMPILER, str(folder), sandbox_path,
-             str(MAX_PRECOMPILE_BYTES)], stdin=subprocess.DEVNULL, capture_output=True,
-            timeout=PRECOMPILE_TIMEOUT_S, preexec_fn=_compiler_limits, check=False,
+             str(MAX_PRECOMPILE_BYTES), str(PRECOMPILE_CPU_S), str(PRECOMPILE_MEMORY_BYTES),
+             str(PRECOMPILE_FILE_BYTES)], stdin=subprocess.DEVNULL, capture_output=True,
+            timeout=PRECOMPILE_TIMEOUT_S, check=False,
             env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
     except subprocess.TimeoutExpired:
         return sorted(p.name.split(".")[0] for p in (folder / "__pycache__").glob("*.pyc")) \
