@@ -57,17 +57,17 @@ def _baseline(on: bool):
         yield
         return
     saved = (forkserver.usable, report._PNG_CACHE_SIZE, rubric.IMPORT_CPU_S,
-             protocol._decode_canonical)
+             protocol._canonical_header)
     forkserver.usable = lambda: False
     report._PNG_CACHE_SIZE = 0
     report._PNG_CACHE.clear()
     rubric.IMPORT_CPU_S = rubric.CALL_CPU_S
-    protocol._decode_canonical = lambda blob: None
+    protocol._canonical_header = lambda blob: None
     try:
         yield
     finally:
         (forkserver.usable, report._PNG_CACHE_SIZE, rubric.IMPORT_CPU_S,
-         protocol._decode_canonical) = saved
+         protocol._canonical_header) = saved
 
 
 class _Timed:

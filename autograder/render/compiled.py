@@ -276,18 +276,6 @@ def _kernel(xs, ys, zs, faces, width, height, face_id, bary, zbuf):
     _raster_kernel(tf, ti, *_bands(height), face_id, bary, zbuf)
 
 
-def _setup(xy, depth, faces, width, height):
-    """Checked, snapped inputs set up per triangle: the tables ``(tf, ti)``."""
-    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
-    snapped = pipeline._snap(xy)
-    n = faces.shape[0]
-    tf = np.empty((n, _F_COLUMNS))
-    ti = np.zeros((n, _I_COLUMNS), dtype=np.int64)
-    _setup_kernel(np.ascontiguousarray(snapped[:, 0]), np.ascontiguousarray(snapped[:, 1]),
-                  np.ascontiguousarray(depth), faces, width, height, tf, ti)
-    return tf, ti
-
-
 _COMPILE_SECONDS = None
 
 

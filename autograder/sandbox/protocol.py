@@ -142,10 +142,11 @@ _NPY_MAX_HEADER = 10000
 _NPY_PREFIX = {b"\x93NUMPY\x01\x00": struct.Struct("<H"), b"\x93NUMPY\x02\x00": struct.Struct("<I")}
 
 
-def _decode_canonical(blob: bytes) -> np.ndarray | None:
-    """The array of a blob whose header is exactly what ``np.save`` writes for a numeric
-    array (the genuine worker's), read without evaluating the header's text; None for any
-    other header, which :func:`decode_array` then hands to NumPy's own (slower) reader."""
+def _canonical_header(blob: bytes) -> tuple[tuple[int, ...], bool, np.dtype, int] | None:
+    """``(shape, fortran_order, dtype, data offset)`` of a blob whose header is exactly what
+    ``np.save`` writes for a numeric array (the genuine worker's), read without evaluating
+    the header's text; None for any other header, which :func:`decode_array` then hands to
+    NumPy's own (slower) reader."""
     size = _NPY_PREFIX.get(blob[:8])
     if size is None or len(blob) < 8 + size.size:
         return None
@@ -162,22 +163,11 @@ def _decode_canonical(blob: bytes) -> np.ndarray | None:
     except TypeError:  # e.g. '<u16': not a type; NumPy's reader says so
         return None
     shape = tuple(int(d) for d in dims.split(b",") if d.strip())
-    if len(shape) > MAX_NDIM:
-        raise ValueError(f"{len(shape)} dimensions (at most {MAX_NDIM})")
-    if math.prod(shape) * dtype.itemsize != len(blob) - start:
-        raise ValueError("array data length does not match its header")
-    flat = np.frombuffer(blob, dtype=dtype, count=math.prod(shape), offset=start)
-    array = flat.reshape(shape, order="F" if fortran == b"True" else "C").copy(order="K")
-    if not array.dtype.isnative:
-        array = array.astype(array.dtype.newbyteorder("="))
-    return array
+    return shape, fortran == b"True", dtype, start
 
 
-def decode_array(blob: bytes) -> np.ndarray:
-    """A ``.npy`` blob as a native-byte-order numeric array; ValueError for anything else."""
-    fast = _decode_canonical(bytes(blob))
-    if fast is not None:
-        return fast
+def _numpy_header(blob: bytes) -> tuple[tuple[int, ...], bool, np.dtype, int]:
+    """The same from NumPy's own header reader (any layout it accepts)."""
     stream = io.BytesIO(blob)
     try:
         version = np.lib.format.read_magic(stream)
@@ -191,17 +181,28 @@ def decode_array(blob: bytes) -> np.ndarray:
         raise
     except Exception as exc:  # malformed header text: report, never propagate odd types
         raise ValueError(f"malformed .npy header ({type(exc).__name__})") from None
+    return tuple(shape), fortran, dtype, stream.tell()
+
+
+def decode_array(blob: bytes) -> np.ndarray:
+    """A ``.npy`` blob as a native-byte-order numeric array; ValueError for anything else."""
+    blob = bytes(blob)
+    header = _canonical_header(blob)
+    shape, fortran, dtype, start = header if header is not None else _numpy_header(blob)
     if dtype.kind not in NUMERIC_KINDS or dtype.fields is not None or dtype.subdtype is not None:
         raise ValueError(f"dtype {dtype} is not numeric")
     if len(shape) > MAX_NDIM:
         raise ValueError(f"{len(shape)} dimensions (at most {MAX_NDIM})")
     count = math.prod(shape)
-    if count * dtype.itemsize != len(blob) - stream.tell():
+    if count * dtype.itemsize != len(blob) - start:
         raise ValueError("array data length does not match its header")
-    stream.seek(0)
-    array = np.load(stream, allow_pickle=False)
-    if type(array) is not np.ndarray or array.dtype != dtype or array.shape != tuple(shape):
-        raise ValueError("array does not match its header")
+    if header is not None:  # the data as it lies after the header, copied (writable, owned)
+        flat = np.frombuffer(blob, dtype=dtype, count=count, offset=start)
+        array = flat.reshape(shape, order="F" if fortran else "C").copy(order="K")
+    else:
+        array = np.load(io.BytesIO(blob), allow_pickle=False)
+        if type(array) is not np.ndarray or array.dtype != dtype or array.shape != shape:
+            raise ValueError("array does not match its header")
     if not array.dtype.isnative:
         array = array.astype(array.dtype.newbyteorder("="))
     return array

@@ -110,7 +110,6 @@ for name in sorted(os.listdir(folder)):
         os.replace(target + ".part", target)
     except Exception:
         continue
-    print(name[:-3], flush=True)
 """
 
 
@@ -133,7 +132,7 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
     if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
         return []
     try:
-        done = subprocess.run(
+        subprocess.run(
             # the limits are set by the process itself before it reads a source (no
             # preexec_fn: the grader is not forked, the interpreter is spawned)
             [sys.executable, "-I", "-S", "-B", "-c", _COMPILER, str(folder), sandbox_path,
@@ -141,9 +140,6 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
              str(PRECOMPILE_FILE_BYTES)], stdin=subprocess.DEVNULL, capture_output=True,
             timeout=PRECOMPILE_TIMEOUT_S, check=False,
             env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
-    except subprocess.TimeoutExpired:
-        return sorted(p.name.split(".")[0] for p in (folder / "__pycache__").glob("*.pyc")) \
-            if (folder / "__pycache__").is_dir() else []
-    except OSError:
-        return []
-    return done.stdout.decode("ascii", "replace").split()
+    except (subprocess.TimeoutExpired, OSError):
+        pass  # what it wrote before it was stopped is whole and stays
+    return sorted(path.name.split(".")[0] for path in (folder / "__pycache__").glob("*.pyc"))

@@ -180,10 +180,8 @@ def test_the_next_runs_tree_is_forked_ahead_and_goes_with_the_server(tmp_path):
         assert ahead is not None
         assert server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST).calls[0].ok
         assert server._spare is not None and server._spare.id > ahead.id
-        deadline = time.monotonic() + 5
-        while server._spare.id not in server._inbox and time.monotonic() < deadline:
-            server._inbox.update({m["id"]: (m, p) for m, p in [server._receive(0.1)] if m})
-        _, init = server._inbox[server._spare.id]  # the waiting tree's init said it is ready
+        ready, init = server._await(server._spare.id, 5.0)  # the waiting tree's init
+        assert ready.get("ready")
         tree = _descendants(server.proc.pid)
         assert init in tree
     time.sleep(0.2)

@@ -380,7 +380,7 @@ def test_decoder_reads_every_numeric_array_as_numpy_does(version):
             base = rng.normal(size=shape) * 100
             for array in (base.astype(dtype), np.asfortranarray(base.astype(dtype))):
                 blob = _saved(array, version)
-                assert protocol._decode_canonical(blob) is not None  # not NumPy's reader
+                assert protocol._canonical_header(blob) is not None  # not NumPy's reader
                 got = protocol.decode_array(blob)
                 want = np.load(io.BytesIO(blob), allow_pickle=False)
                 assert got.dtype == want.dtype.newbyteorder("=") and got.dtype.isnative
