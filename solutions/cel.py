@@ -54,8 +54,12 @@ def _as_width(width):
 
 ### BEGIN SOLUTION module-level helpers of the reference
 def _dot(a, b):
-    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``."""
-    return np.sum(a * b, axis=-1)
+    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``.
+
+    The three products added left to right, as ``np.sum(a * b, axis=-1)`` adds them (and, like
+    it, from +0.0), written out: NumPy reduces over such a short axis many times slower.
+    """
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2] + 0.0
 
 
 ### END SOLUTION

@@ -47,8 +47,12 @@ def _as_angle(x, name):
 
 ### BEGIN SOLUTION module-level helpers of the reference
 def _dot(a, b):
-    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``."""
-    return np.sum(a * b, axis=-1)
+    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``.
+
+    The three products added left to right, as ``np.sum(a * b, axis=-1)`` adds them (and, like
+    it, from +0.0), written out: NumPy reduces over such a short axis many times slower.
+    """
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2] + 0.0
 
 
 ### END SOLUTION
@@ -74,15 +78,18 @@ def normalize(v):
     # Squaring 1e200 overflows and squaring 1e-200 underflows to zero, so first divide by the
     # largest absolute component: the scaled vector has its largest component at +-1 and a
     # length between 1 and sqrt(3), which squares safely in any precision.
-    biggest = np.max(np.abs(v), axis=-1, keepdims=True)
-    out = np.zeros_like(v)
-    # ``where=biggest != 0`` skips exactly the zero vectors (NaN input still propagates).
+    # (Component by component on 1-D arrays, not np.max/np.sum over the last axis: NumPy
+    # reduces and broadcasts over an axis of length 3 many times slower.)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    biggest = np.maximum(np.maximum(np.abs(x), np.abs(y)), np.abs(z))
     # Underflow of a component that is tiny next to the largest one is harmless (it adds
     # nothing to the length); inf input would give inf/inf, which we leave as NaN quietly.
     with np.errstate(under="ignore", invalid="ignore"):
-        scaled = np.divide(v, biggest, out=out.copy(), where=biggest != 0)
-        length = np.sqrt(np.sum(scaled * scaled, axis=-1, keepdims=True))
-        return np.divide(scaled, length, out=out, where=biggest != 0)
+        x, y, z = x / biggest, y / biggest, z / biggest
+        length = np.sqrt((x * x + y * y) + z * z)  # the squares added left to right
+        unit = np.stack([x / length, y / length, z / length], axis=-1)
+    unit[biggest == 0] = 0.0  # exactly the zero vectors (0/0 above); NaN input stays NaN
+    return unit
     ### END SOLUTION
 
 

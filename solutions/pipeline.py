@@ -598,35 +598,34 @@ def _fragments(tri, width, height):
         step = max(1, CHUNK // (ny * nx))
         for lo in range(start, end, step):
             sl = slice(lo, min(lo + step, end))
-            t = owner[sl]
-            ii = bi0[sl, None] + np.arange(ny)  # (g, ny) candidate rows
-            jj = bj0[sl, None] + np.arange(nx)  # (g, nx) candidate columns
+            # Candidates are laid out (row, column, triangle): the g triangles of the batch on
+            # the last axis, so every broadcast below runs along long contiguous rows.
+            ii = bi0[sl] + np.arange(ny)[:, None]  # (ny, g) candidate rows
+            jj = bj0[sl] + np.arange(nx)[:, None]  # (nx, g) candidate columns
             py = ii + 0.5
             px = jj + 0.5
             if ny > 4 or nx > 4:  # padded block: drop candidates past the bounding box
-                inside = (ii <= item["i1"][sl, None])[:, :, None] & (
-                    jj <= item["j1"][sl, None])[:, None, :]
+                inside = (ii <= item["i1"][sl])[:, None, :] & (jj <= item["j1"][sl])[None, :, :]
             else:
-                inside = np.ones((t.size, ny, nx), dtype=bool)
-            ax, ay = item["ax"][:, sl, None], item["ay"][:, sl, None]  # (3 edges, g, 1)
-            sdx, sdy = item["sdx"][:, sl, None], item["sdy"][:, sl, None]
-            threshold = item["threshold"][:, sl, None, None]
+                inside = np.ones((ny, nx, sl.stop - sl.start), dtype=bool)
+            ax, ay = item["ax"][:, sl], item["ay"][:, sl]  # (3 edges, g)
+            sdx, sdy, threshold = item["sdx"][:, sl], item["sdy"][:, sl], item["threshold"][:, sl]
             with np.errstate(over="ignore", invalid="ignore"):
                 for k in range(3):
                     # s * edge_function(a, b, p), written per axis so rows and columns broadcast
-                    across = sdx[k] * (py - ay[k])  # (g, ny)
-                    down = sdy[k] * (px - ax[k])  # (g, nx)
-                    inside &= (across[:, :, None] - down[:, None, :]) > threshold[k]
+                    across = sdx[k] * (py - ay[k])  # (ny, g)
+                    down = sdy[k] * (px - ax[k])  # (nx, g)
+                    inside &= (across[:, None, :] - down[None, :, :]) > threshold[k]
                 hit = np.flatnonzero(inside)
                 if hit.size == 0:
                     continue
-                row = item["z0"][sl, None] + item["dzdy"][sl, None] * (py - item["y0"][sl, None])
-                col = item["dzdx"][sl, None] * (px - item["x0"][sl, None])
-                z = (row[:, :, None] + col[:, None, :]).ravel()[hit]
-            g, rest = np.divmod(hit, ny * nx)
-            y, x = np.divmod(rest, nx)
+                row = item["z0"][sl] + item["dzdy"][sl] * (py - item["y0"][sl])  # (ny, g)
+                col = item["dzdx"][sl] * (px - item["x0"][sl])  # (nx, g)
+                z = (row[:, None, :] + col[None, :, :]).ravel()[hit]
+            y, rest = np.divmod(hit, nx * inside.shape[2])
+            x, g = np.divmod(rest, inside.shape[2])
             pixel = (bi0[sl][g] + y) * width + (bj0[sl][g] + x)
-            out.append((pixel, t[g], z))
+            out.append((pixel, owner[sl][g], z))
     return tuple(np.concatenate(column) for column in zip(*out, strict=True))
 
 

@@ -49,8 +49,12 @@ def _as_nonnegative(x, name):
 
 ### BEGIN SOLUTION module-level helpers of the reference
 def _dot(a, b):
-    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``."""
-    return np.sum(a * b, axis=-1)
+    """Dot product over the last axis, broadcasting: ``(..., 3), (..., 3) -> (...)``.
+
+    The three products added left to right, as ``np.sum(a * b, axis=-1)`` adds them (and, like
+    it, from +0.0), written out: NumPy reduces over such a short axis many times slower.
+    """
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2] + 0.0
 
 
 def _specular_power(cosine, facing, shininess):
@@ -147,8 +151,11 @@ def half_vector(l, v):
     total = l + v
     # As in pbrt: test the sum for zero length before normalising, so opposite vectors give a
     # zero half vector by definition rather than by whatever the division would make of it.
-    opposite = np.all(total == 0.0, axis=-1, keepdims=True)
-    return np.where(opposite, 0.0, normalize(total)).astype(total.dtype)
+    zero = total == 0.0  # (each component on its own: np.all over the last axis is slow)
+    opposite = zero[..., 0] & zero[..., 1] & zero[..., 2]
+    half = normalize(total)
+    half[opposite] = 0.0
+    return half
     ### END SOLUTION
 
 
