@@ -38,11 +38,21 @@ printed before and after. OpenBLAS is held to one thread (``OPENBLAS_NUM_THREADS
 set): its threads spin for a while after each matrix product (the vertex transform is one)
 and would take the second core from whichever renderer runs next. This is a measurement
 script, never a test.
+
+The allocator: a NumPy frame allocates and frees its working set (tens of MB) every frame, and
+glibc's default hands freed memory back to the kernel at once, so the next frame takes a page
+fault on every 4 KiB page again (about 3 us each on this project's VM: up to 40 % of a NumPy
+frame at ico6 512^2; 0.1-0.4 % of the pages a frame touches in llvmpipe or the fused
+renderer, which reuse their buffers). By default the benchmark keeps freed memory in the
+process for every renderer alike (``mallopt(M_TOP_PAD, 256 MiB)``, what a long-running
+renderer or ``MALLOC_TOP_PAD_=268435456`` in the environment does); ``--allocator default``
+measures glibc's default instead. The choice is printed.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import math
 import os
 import subprocess
@@ -127,17 +137,25 @@ def naive_rasterize(xy, depth, faces, width, height):
 
 
 class _TimedRasterizer:
-    """Wraps a rasterizer and accumulates the seconds spent inside it."""
+    """Wraps a rasterizer and accumulates the seconds spent inside it (in its ``covered``
+    form too, which the renderer calls when the rasterizer has one)."""
 
     def __init__(self, rasterize):
         self.rasterize = rasterize
         self.seconds = 0.0
+        if getattr(rasterize, "covered", None) is not None:
+            self.covered = self._timed(rasterize.covered)
+
+    def _timed(self, fn):
+        def timed(*args):
+            start = time.perf_counter()
+            out = fn(*args)
+            self.seconds += time.perf_counter() - start
+            return out
+        return timed
 
     def __call__(self, *args):
-        start = time.perf_counter()
-        out = self.rasterize(*args)
-        self.seconds += time.perf_counter() - start
-        return out
+        return self._timed(self.rasterize)(*args)
 
 
 class _Staged:
@@ -235,13 +253,13 @@ def time_gl(scene, repeats):
 CONFIGS = [(5, 512), (5, 1024), (6, 512), (6, 1024)]
 
 
-def gl_single_thread_times(repeats):
+def gl_single_thread_times(repeats, allocator):
     """{(subdivisions, size): ms} of llvmpipe restricted to one thread (LP_NUM_THREADS=1),
     measured in a fresh process (Mesa reads the variable when the context is made)."""
     env = {**os.environ, "LP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--gl-only",
-                           "--repeats", str(repeats)], env=env, capture_output=True, text=True,
-                          cwd=ROOT, check=False)
+                           "--repeats", str(repeats), "--allocator", allocator], env=env,
+                          capture_output=True, text=True, cwd=ROOT, check=False)
     times = {}
     for line in done.stdout.splitlines():
         sub, size, ms = line.split()
@@ -266,14 +284,35 @@ def numba_compile_times():
 
 # --------------------------------------------------------------------------- main
 
+#: glibc's mallopt parameter: extra memory kept at the top of the heap when it grows or shrinks.
+_M_TOP_PAD = -2
+TOP_PAD = 256 << 20
+
+
+def keep_freed_memory() -> str:
+    """Let this process keep up to :data:`TOP_PAD` bytes of freed heap (see the module
+    docstring); says what was done."""
+    try:
+        libc = ctypes.CDLL(None)
+        ok = libc.mallopt(_M_TOP_PAD, TOP_PAD) == 1
+    except (OSError, AttributeError):  # not glibc
+        ok = False
+    return (f"freed memory kept (mallopt M_TOP_PAD {TOP_PAD >> 20} MiB)" if ok
+            else "glibc's default (mallopt not available)")
+
+
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
                         help="fewer repeats, the naive loop run once")
     parser.add_argument("--repeats", type=int, default=None, help="frames per configuration")
+    parser.add_argument("--allocator", choices=("keep", "default"), default="keep",
+                        help="keep freed memory in the process (default) or glibc's default "
+                             "(freed memory back to the kernel at once)")
     parser.add_argument("--gl-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    allocator = keep_freed_memory() if args.allocator == "keep" else "glibc's default"
     repeats = args.repeats or (3 if args.quick else 7)
     if args.gl_only:  # the child process of gl_single_thread_times
         for subdivisions, size in CONFIGS:
@@ -286,6 +325,7 @@ def main(argv=None) -> int:
           f"{compiled.BACKEND}, {os.cpu_count()} cpus, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     print(f"OpenGL: {gl_reason if gl_ok else 'unavailable: ' + gl_reason}")
+    print(f"allocator: {allocator}")
     print(f"best of {max(repeats, 5)} frames, the renderers taking turns ({naive_repeats} for "
           "the naive loop, after them); shared machine: numbers are noisy\n")
 
@@ -295,7 +335,7 @@ def main(argv=None) -> int:
         print(f"numba kernel: cold compile {compile_times[0]:.2f} s, cache load "
               f"{compile_times[1]:.2f} s (fresh processes; not in the frame times)\n")
 
-    gl_one = gl_single_thread_times(repeats) if gl_ok else {}
+    gl_one = gl_single_thread_times(repeats, args.allocator) if gl_ok else {}
     threads = compiled.threads()
     header = (f"{'mesh':>10} {'size':>5} {'renderer':>24} {'raster':>7} {'resolve':>7} "
               f"{'shade':>7} {'encode':>7} {'ms':>8} {'cpu ms':>8} {'÷ llvmpipe':>10}")

@@ -78,6 +78,28 @@ MATERIAL_MODELS = ("lambert", "phong", "blinn", "cel")
 #: A degenerate camera basis (eye on target, up along the view direction) is below this length.
 _BASIS_EPS = 1e-12
 
+#: Threads the renderer may use (1: only the calling thread). The frame's work is split into
+#: blocks (batches of candidate pixels, blocks of covered pixels) that do not depend on each
+#: other, and NumPy lets go of the interpreter lock inside its loops, so blocks run side by
+#: side on several cores. The images do not depend on it: each block is computed exactly as it
+#: would be on one thread.
+THREADS = 1
+
+_POOLS = {}
+
+
+def _map(fn, items):
+    """``[fn(item) for item in items]``, on :data:`THREADS` threads (in order)."""
+    items = list(items)
+    if THREADS <= 1 or len(items) < 2:
+        return [fn(item) for item in items]
+    if THREADS not in _POOLS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOLS[THREADS] = ThreadPoolExecutor(max_workers=THREADS,
+                                             thread_name_prefix="lightlab-render")
+    return list(_POOLS[THREADS].map(fn, items))
+
 
 # --------------------------------------------------------------------------- input checks
 
@@ -363,6 +385,8 @@ def rasterize(xy, depth, faces, width, height):
     """
     # YOUR CODE HERE
     raise NotImplementedError('rasterize: bounding box, edge functions at pixel centres with the top-left rule, z-test')
+
+
 
 
 def perspective_correct(bary, w):
@@ -772,7 +796,10 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     samples : {1, 4, 16}
         Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
     rasterizer : callable, optional
-        A function with the arguments and results of :func:`rasterize` (default: it).
+        A function with the arguments and results of :func:`rasterize` (default: it). If it
+        has a ``covered`` attribute, that is called instead, with the same arguments, for the
+        covered pixels alone: ``(pixels (n,) increasing flat indices, face (n,), bary (n, 3),
+        z (n,))``, so no full-frame arrays are made (the reference rasterizer has one).
     buffers : iterable of str, optional
         The channels to compute (names in :data:`CHANNELS`); all of them by default.
     dtype : {numpy.float64, numpy.float32}
@@ -798,20 +825,34 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     ndc, w = perspective_divide(geo.clip)
     xy, depth = viewport(ndc, width, height)
     raster = rasterize if rasterizer is None else rasterizer
-    tri_id, bary, zbuf = raster(xy, depth, geo.tri, width, height)
-    tri_id, zbuf = np.asarray(tri_id), np.asarray(zbuf)
-    mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
-    pixels = np.flatnonzero(mask)
-    t = tri_id.reshape(-1)[pixels]
+    covered = getattr(raster, "covered", None)
+    if covered is not None:  # a rasterizer that can give its covered pixels alone (no frames)
+        pixels, t, bary, z = covered(xy, depth, geo.tri, width, height)
+        near = z <= 1.0  # depth > 1: beyond the far plane
+        if not near.all():
+            pixels, t, bary, z = pixels[near], t[near], bary[near], z[near]
+        mask = np.zeros(height * width, dtype=bool)
+        mask[pixels] = True
+        mask = mask.reshape(height, width)
+    else:
+        tri_id, bary, zbuf = raster(xy, depth, geo.tri, width, height)
+        tri_id, zbuf = np.asarray(tri_id), np.asarray(zbuf)
+        mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
+        pixels = np.flatnonzero(mask)
+        t = tri_id.reshape(-1)[pixels]
+        bary = np.asarray(bary).reshape(-1, 3)[pixels]
+        z = zbuf.reshape(-1)[pixels]
     face = geo.face[t]
     out = dict.fromkeys(CHANNELS)
     surface = [name for name in ("position", "normal", "bary") if name in wanted]
     if surface:  # interpolated GBUFFER_BLOCK pixels at a time (at least once: maybe 0 pixels)
-        bary = np.asarray(bary).reshape(-1, 3)
-        for start in range(0, max(pixels.size, 1), GBUFFER_BLOCK):
+
+        def interpolate(start):
             block = slice(start, start + GBUFFER_BLOCK)
-            values = _surface(geo, w, bary[pixels[block]].astype(dtype, copy=False), t[block],
-                              surface)
+            return block, _surface(geo, w, bary[block].astype(dtype, copy=False), t[block],
+                                   surface)
+
+        for block, values in _map(interpolate, range(0, max(pixels.size, 1), GBUFFER_BLOCK)):
             for name in surface:
                 if out[name] is None:
                     out[name] = np.empty((pixels.size, 3), dtype=values[name].dtype)
@@ -821,7 +862,7 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     if "face_id" in wanted:
         out["face_id"] = geo.face_local[face]
     if "depth" in wanted:
-        out["depth"] = zbuf.reshape(-1)[pixels].astype(dtype)
+        out["depth"] = z.astype(dtype)
     return GBuffer(mask, pixels, **out)
 
 
@@ -988,11 +1029,14 @@ SHADE_BLOCK = 16384
 def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
     out = np.empty((len(normal), 3))
-    for start in range(0, len(normal), SHADE_BLOCK):
+
+    def block(start):
         block = slice(start, start + SHADE_BLOCK)
         out[block] = _shade_material(scene, index, material,
                                      None if position is None else position[block],
                                      normal[block], planned)
+
+    _map(block, range(0, len(normal), SHADE_BLOCK))
     return out
 
 
@@ -1051,9 +1095,12 @@ def encode_frame(background, gb, colours):
     row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
     image8.reshape(height, 3 * width)[:] = row
     codes = np.empty((gb.pixels.size, 3), dtype=np.uint8)
-    for start in range(0, gb.pixels.size, SHADE_BLOCK):
+
+    def block(start):
         block = slice(start, start + SHADE_BLOCK)
         codes[block] = encode_srgb8(colours[block])
+
+    _map(block, range(0, gb.pixels.size, SHADE_BLOCK))
     image8.reshape(-1, 3)[gb.pixels] = codes
     return image8
 

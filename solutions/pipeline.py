@@ -71,6 +71,28 @@ MATERIAL_MODELS = ("lambert", "phong", "blinn", "cel")
 #: A degenerate camera basis (eye on target, up along the view direction) is below this length.
 _BASIS_EPS = 1e-12
 
+#: Threads the renderer may use (1: only the calling thread). The frame's work is split into
+#: blocks (batches of candidate pixels, blocks of covered pixels) that do not depend on each
+#: other, and NumPy lets go of the interpreter lock inside its loops, so blocks run side by
+#: side on several cores. The images do not depend on it: each block is computed exactly as it
+#: would be on one thread.
+THREADS = 1
+
+_POOLS = {}
+
+
+def _map(fn, items):
+    """``[fn(item) for item in items]``, on :data:`THREADS` threads (in order)."""
+    items = list(items)
+    if THREADS <= 1 or len(items) < 2:
+        return [fn(item) for item in items]
+    if THREADS not in _POOLS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOLS[THREADS] = ThreadPoolExecutor(max_workers=THREADS,
+                                             thread_name_prefix="lightlab-render")
+    return list(_POOLS[THREADS].map(fn, items))
+
 
 # --------------------------------------------------------------------------- input checks
 
@@ -593,39 +615,41 @@ def _fragments(tri, width, height):
     # contiguous slice of these arrays (no gathering per batch).
     item = {name: tri[name].take(owner, axis=-1) for name in (
         "ax", "ay", "sdx", "sdy", "threshold", "x0", "y0", "z0", "dzdx", "dzdy", "i1", "j1")}
+
+    def batch(job):
+        sl, ny, nx = job
+        # Candidates are laid out (row, column, triangle): the g triangles of the batch on the
+        # last axis, so every broadcast below runs along long contiguous rows.
+        ii = bi0[sl] + np.arange(ny)[:, None]  # (ny, g) candidate rows
+        jj = bj0[sl] + np.arange(nx)[:, None]  # (nx, g) candidate columns
+        py = ii + 0.5
+        px = jj + 0.5
+        if ny > 4 or nx > 4:  # padded block: drop candidates past the bounding box
+            inside = (ii <= item["i1"][sl])[:, None, :] & (jj <= item["j1"][sl])[None, :, :]
+        else:
+            inside = np.ones((ny, nx, sl.stop - sl.start), dtype=bool)
+        ax, ay = item["ax"][:, sl], item["ay"][:, sl]  # (3 edges, g)
+        sdx, sdy, threshold = item["sdx"][:, sl], item["sdy"][:, sl], item["threshold"][:, sl]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(3):
+                # s * edge_function(a, b, p), written per axis so rows and columns broadcast
+                across = sdx[k] * (py - ay[k])  # (ny, g)
+                down = sdy[k] * (px - ax[k])  # (nx, g)
+                inside &= (across[:, None, :] - down[None, :, :]) > threshold[k]
+            hit = np.flatnonzero(inside)
+            row = item["z0"][sl] + item["dzdy"][sl] * (py - item["y0"][sl])  # (ny, g)
+            col = item["dzdx"][sl] * (px - item["x0"][sl])  # (nx, g)
+            z = (row[:, None, :] + col[None, :, :]).ravel()[hit]
+        y, rest = np.divmod(hit, nx * inside.shape[2])
+        x, g = np.divmod(rest, inside.shape[2])
+        return (bi0[sl][g] + y) * width + (bj0[sl][g] + x), owner[sl][g], z
+
+    jobs = []
     for start, end in zip(starts, ends, strict=True):
         ny, nx = int(rows[start]), int(cols[start])
         step = max(1, CHUNK // (ny * nx))
-        for lo in range(start, end, step):
-            sl = slice(lo, min(lo + step, end))
-            # Candidates are laid out (row, column, triangle): the g triangles of the batch on
-            # the last axis, so every broadcast below runs along long contiguous rows.
-            ii = bi0[sl] + np.arange(ny)[:, None]  # (ny, g) candidate rows
-            jj = bj0[sl] + np.arange(nx)[:, None]  # (nx, g) candidate columns
-            py = ii + 0.5
-            px = jj + 0.5
-            if ny > 4 or nx > 4:  # padded block: drop candidates past the bounding box
-                inside = (ii <= item["i1"][sl])[:, None, :] & (jj <= item["j1"][sl])[None, :, :]
-            else:
-                inside = np.ones((ny, nx, sl.stop - sl.start), dtype=bool)
-            ax, ay = item["ax"][:, sl], item["ay"][:, sl]  # (3 edges, g)
-            sdx, sdy, threshold = item["sdx"][:, sl], item["sdy"][:, sl], item["threshold"][:, sl]
-            with np.errstate(over="ignore", invalid="ignore"):
-                for k in range(3):
-                    # s * edge_function(a, b, p), written per axis so rows and columns broadcast
-                    across = sdx[k] * (py - ay[k])  # (ny, g)
-                    down = sdy[k] * (px - ax[k])  # (nx, g)
-                    inside &= (across[:, None, :] - down[None, :, :]) > threshold[k]
-                hit = np.flatnonzero(inside)
-                if hit.size == 0:
-                    continue
-                row = item["z0"][sl] + item["dzdy"][sl] * (py - item["y0"][sl])  # (ny, g)
-                col = item["dzdx"][sl] * (px - item["x0"][sl])  # (nx, g)
-                z = (row[:, None, :] + col[None, :, :]).ravel()[hit]
-            y, rest = np.divmod(hit, nx * inside.shape[2])
-            x, g = np.divmod(rest, inside.shape[2])
-            pixel = (bi0[sl][g] + y) * width + (bj0[sl][g] + x)
-            out.append((pixel, owner[sl][g], z))
+        jobs += [(slice(lo, min(lo + step, end)), ny, nx) for lo in range(start, end, step)]
+    out += _map(batch, jobs)
     return tuple(np.concatenate(column) for column in zip(*out, strict=True))
 
 
@@ -650,14 +674,19 @@ def _resolve(pixel, local, z, n_pixels):
 
 def _barycentrics(tri, pixel, local, width):
     """Screen-space barycentrics ``(n, 3)`` of pixel centres in their triangles."""
-    py = pixel // width + 0.5
-    px = pixel % width + 0.5
     bary = np.empty((3, pixel.size))
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(3):  # edge by edge, on long 1-D rows (take: the fast 1-D gather)
-            sdx, sdy, ax, ay, absarea = (tri[name][k].take(local)
-                                         for name in ("sdx", "sdy", "ax", "ay", "absarea"))
-            bary[k] = (sdx * (py - ay) - sdy * (px - ax)) / absarea
+
+    def block(start):
+        sl = slice(start, start + GBUFFER_BLOCK)
+        i, j = np.divmod(pixel[sl], width)
+        py, px, t = i + 0.5, j + 0.5, local[sl]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(3):  # edge by edge, on 1-D rows (take: the fast 1-D gather)
+                sdx, sdy, ax, ay, absarea = (tri[name][k].take(t)
+                                             for name in ("sdx", "sdy", "ax", "ay", "absarea"))
+                bary[k, sl] = (sdx * (py - ay) - sdy * (px - ax)) / absarea
+
+    _map(block, range(0, pixel.size, GBUFFER_BLOCK))
     return bary.T
 ### END SOLUTION
 
@@ -713,16 +742,32 @@ def rasterize(xy, depth, faces, width, height):
         size. Degenerate (zero-area) and off-screen triangles simply draw nothing.
     """
     ### BEGIN SOLUTION bounding box, edge functions at pixel centres with the top-left rule, z-test
-    xy, depth, faces, width, height = _rasterize_inputs(xy, depth, faces, width, height)
-    tri = _setup(xy, depth, faces, width, height)
-    pixel, local, zbuf = _resolve(*_fragments(tri, width, height), width * height)
-    face_id = np.full(width * height, -1, dtype=np.int64)
-    bary = np.zeros((width * height, 3))
-    face_id[pixel] = tri["tri"][local]
-    bary[pixel] = _barycentrics(tri, pixel, local, width)
+    pixel, face, weights, z = _rasterize_covered(xy, depth, faces, width, height)
+    face_id = np.full(height * width, -1, dtype=np.int64)
+    bary = np.zeros((height * width, 3))
+    zbuf = np.full(height * width, np.inf)
+    face_id[pixel], bary[pixel], zbuf[pixel] = face, weights, z
     return (face_id.reshape(height, width), bary.reshape(height, width, 3),
             zbuf.reshape(height, width))
     ### END SOLUTION
+
+
+### BEGIN SOLUTION
+def _rasterize_covered(xy, depth, faces, width, height):
+    """:func:`rasterize` for the covered pixels only, without its full-frame arrays.
+
+    Returns ``pixel (n,)`` the covered pixels' flat indices ``i * width + j`` in increasing
+    order, and what rasterize's frames hold there: ``face (n,)``, ``bary (n, 3)``, ``z (n,)``.
+    The renderer asks for this form (see :func:`gbuffer`): it needs only these pixels.
+    """
+    xy, depth, faces, width, height = _rasterize_inputs(xy, depth, faces, width, height)
+    tri = _setup(xy, depth, faces, width, height)
+    pixel, local, zbuf = _resolve(*_fragments(tri, width, height), width * height)
+    return pixel, tri["tri"][local], _barycentrics(tri, pixel, local, width), zbuf[pixel]
+
+
+rasterize.covered = _rasterize_covered
+### END SOLUTION
 
 
 def perspective_correct(bary, w):
@@ -1143,7 +1188,10 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     samples : {1, 4, 16}
         Samples per pixel; the buffers are ``k = sqrt(samples)`` times larger on each axis.
     rasterizer : callable, optional
-        A function with the arguments and results of :func:`rasterize` (default: it).
+        A function with the arguments and results of :func:`rasterize` (default: it). If it
+        has a ``covered`` attribute, that is called instead, with the same arguments, for the
+        covered pixels alone: ``(pixels (n,) increasing flat indices, face (n,), bary (n, 3),
+        z (n,))``, so no full-frame arrays are made (the reference rasterizer has one).
     buffers : iterable of str, optional
         The channels to compute (names in :data:`CHANNELS`); all of them by default.
     dtype : {numpy.float64, numpy.float32}
@@ -1169,20 +1217,34 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     ndc, w = perspective_divide(geo.clip)
     xy, depth = viewport(ndc, width, height)
     raster = rasterize if rasterizer is None else rasterizer
-    tri_id, bary, zbuf = raster(xy, depth, geo.tri, width, height)
-    tri_id, zbuf = np.asarray(tri_id), np.asarray(zbuf)
-    mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
-    pixels = np.flatnonzero(mask)
-    t = tri_id.reshape(-1)[pixels]
+    covered = getattr(raster, "covered", None)
+    if covered is not None:  # a rasterizer that can give its covered pixels alone (no frames)
+        pixels, t, bary, z = covered(xy, depth, geo.tri, width, height)
+        near = z <= 1.0  # depth > 1: beyond the far plane
+        if not near.all():
+            pixels, t, bary, z = pixels[near], t[near], bary[near], z[near]
+        mask = np.zeros(height * width, dtype=bool)
+        mask[pixels] = True
+        mask = mask.reshape(height, width)
+    else:
+        tri_id, bary, zbuf = raster(xy, depth, geo.tri, width, height)
+        tri_id, zbuf = np.asarray(tri_id), np.asarray(zbuf)
+        mask = (tri_id >= 0) & (zbuf <= 1.0)  # depth > 1: beyond the far plane
+        pixels = np.flatnonzero(mask)
+        t = tri_id.reshape(-1)[pixels]
+        bary = np.asarray(bary).reshape(-1, 3)[pixels]
+        z = zbuf.reshape(-1)[pixels]
     face = geo.face[t]
     out = dict.fromkeys(CHANNELS)
     surface = [name for name in ("position", "normal", "bary") if name in wanted]
     if surface:  # interpolated GBUFFER_BLOCK pixels at a time (at least once: maybe 0 pixels)
-        bary = np.asarray(bary).reshape(-1, 3)
-        for start in range(0, max(pixels.size, 1), GBUFFER_BLOCK):
+
+        def interpolate(start):
             block = slice(start, start + GBUFFER_BLOCK)
-            values = _surface(geo, w, bary[pixels[block]].astype(dtype, copy=False), t[block],
-                              surface)
+            return block, _surface(geo, w, bary[block].astype(dtype, copy=False), t[block],
+                                   surface)
+
+        for block, values in _map(interpolate, range(0, max(pixels.size, 1), GBUFFER_BLOCK)):
             for name in surface:
                 if out[name] is None:
                     out[name] = np.empty((pixels.size, 3), dtype=values[name].dtype)
@@ -1192,7 +1254,7 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     if "face_id" in wanted:
         out["face_id"] = geo.face_local[face]
     if "depth" in wanted:
-        out["depth"] = zbuf.reshape(-1)[pixels].astype(dtype)
+        out["depth"] = z.astype(dtype)
     return GBuffer(mask, pixels, **out)
 
 
@@ -1359,11 +1421,14 @@ SHADE_BLOCK = 16384
 def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
     out = np.empty((len(normal), 3))
-    for start in range(0, len(normal), SHADE_BLOCK):
+
+    def block(start):
         block = slice(start, start + SHADE_BLOCK)
         out[block] = _shade_material(scene, index, material,
                                      None if position is None else position[block],
                                      normal[block], planned)
+
+    _map(block, range(0, len(normal), SHADE_BLOCK))
     return out
 
 
@@ -1422,9 +1487,12 @@ def encode_frame(background, gb, colours):
     row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
     image8.reshape(height, 3 * width)[:] = row
     codes = np.empty((gb.pixels.size, 3), dtype=np.uint8)
-    for start in range(0, gb.pixels.size, SHADE_BLOCK):
+
+    def block(start):
         block = slice(start, start + SHADE_BLOCK)
         codes[block] = encode_srgb8(colours[block])
+
+    _map(block, range(0, gb.pixels.size, SHADE_BLOCK))
     image8.reshape(-1, 3)[gb.pixels] = codes
     return image8
 

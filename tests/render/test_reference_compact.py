@@ -214,3 +214,149 @@ def test_perspective_correct_is_the_plain_numpy_expression(dtype):
             got = pipeline.perspective_correct(b, ww)
         assert got.dtype == expected.dtype and got.shape == expected.shape
         assert got.tobytes() == expected.tobytes()
+
+
+# --------------------------------------------------------------------------- 7.3/7.4 helpers
+
+
+def _special_vectors(dtype):
+    """Every combination of signed zeros, infinities, NaN, huge and tiny components, then
+    random vectors of every magnitude."""
+    rng = np.random.default_rng(16)
+    combos = np.array(np.meshgrid(_SPECIAL, _SPECIAL, _SPECIAL)).reshape(3, -1).T
+    with np.errstate(over="ignore"):
+        scaled = rng.standard_normal((4000, 3)) * 10.0 ** rng.integers(-300, 300, (4000, 3))
+        return np.concatenate([combos, scaled, -np.zeros((3, 3))]).astype(dtype)
+
+
+def _same_bits(got, expected):
+    """Equal dtype, shape and bits, NaN payloads aside (NumPy's own paths differ in those)."""
+    got, expected = np.asarray(got), np.asarray(expected)
+    assert got.dtype == expected.dtype and got.shape == expected.shape
+    nan = np.isnan(expected)
+    assert np.array_equal(np.isnan(got), nan)
+    assert got[~nan].tobytes() == expected[~nan].tobytes()
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_normalize_dot_and_half_vector_are_the_plain_numpy_expressions(dtype):
+    """diffuse.normalize, the sections' _dot and specular.half_vector combine the three
+    components one by one (NumPy's reductions over a length-3 axis are 10-30x slower): bit
+    for bit the np.max / np.sum / np.all formulas they replace, signed zeros included."""
+    from solutions import cel, diffuse, specular
+
+    v = _special_vectors(dtype)
+    w = v[np.random.default_rng(17).permutation(len(v))]
+    with np.errstate(all="ignore"):
+        biggest = np.max(np.abs(v), axis=-1, keepdims=True)
+        scaled = np.divide(v, biggest, out=np.zeros_like(v), where=biggest != 0)
+        length = np.sqrt(np.sum(scaled * scaled, axis=-1, keepdims=True))
+        _same_bits(diffuse.normalize(v),
+                   np.divide(scaled, length, out=np.zeros_like(v), where=biggest != 0))
+        for module in (diffuse, specular, cel):
+            for b in (w, w[5], w.astype(np.float64)):
+                _same_bits(module._dot(v, b), np.sum(v * b, axis=-1))
+        for a, b in ((v, w), (v, -v), (v[:1], w)):
+            total = a + b
+            expected = np.where(np.all(total == 0.0, axis=-1, keepdims=True), 0.0,
+                                diffuse.normalize(total)).astype(total.dtype)
+            _same_bits(specular.half_vector(a, b), expected)
+    assert diffuse.normalize(v[0]).shape == (3,)  # one vector in, one out
+
+
+# --------------------------------------------------------------------------- the covered form
+
+
+def _soup(rng, n, size):
+    xy = rng.uniform(-0.2 * size, 1.2 * size, (3 * n, 2))
+    xy[::7] = np.round(xy[::7])  # vertices on the pixel grid: the fill rule decides
+    depth = rng.uniform(0.0, 1.5, 3 * n)  # some beyond the far plane (1)
+    return xy, depth, np.arange(3 * n).reshape(n, 3)
+
+
+def test_rasterize_covered_is_the_frames_at_the_covered_pixels():
+    """``rasterize.covered`` (what the renderer calls) is rasterize's frames read at the
+    pixels it covers, and those pixels are exactly the covered ones, in increasing order."""
+    rng = np.random.default_rng(18)
+    for n, size in ((1, 9), (40, 33), (400, 64)):
+        xy, depth, faces = _soup(rng, n, size)
+        face_id, bary, zbuf = pipeline.rasterize(xy, depth, faces, size, size - 3)
+        pixels, face, weights, z = pipeline.rasterize.covered(xy, depth, faces, size, size - 3)
+        assert np.array_equal(pixels, np.flatnonzero(face_id >= 0))
+        assert np.array_equal(face, face_id.reshape(-1)[pixels])
+        assert weights.tobytes() == bary.reshape(-1, 3)[pixels].tobytes()
+        assert z.tobytes() == zbuf.reshape(-1)[pixels].tobytes()
+        assert face.dtype == np.int64 and weights.shape == (pixels.size, 3)
+
+
+def _far_scene():
+    """Two spheres, the far one partly beyond the far plane: the G-buffer must drop exactly
+    the fragments with depth > 1, on either of its paths."""
+    material = sc.Material(albedo=(0.7, 0.6, 0.5), ambient=0.1, ks=0.4, shininess=12.0,
+                           model="blinn")
+    near = sc.icosphere(2, material=material)
+    far = sc.Object(vertices=near.vertices * 2.0 + np.array([1.5, 0.0, -7.0]), faces=near.faces,
+                    normals=near.normals, material=material)
+    camera = sc.Camera(eye=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), far=9.0, width=64,
+                       height=48)
+    return sc.Scene(camera, (near, far), (sc.DirectionalLight(direction=(-1.0, -1.0, -1.0)),))
+
+
+def test_gbuffer_is_the_same_from_a_rasterizer_without_the_covered_form():
+    """A rasterizer with only rasterize's frames (a student's) and the reference with its
+    covered form give the same G-buffer, channel by channel, far-plane fragments dropped."""
+    def frames_only(*args):
+        return pipeline.rasterize(*args)
+
+    for scene in (_far_scene(), _clipped_flat_scene(), check_scenes.shade()):
+        compact = pipeline.gbuffer(scene)
+        frames = pipeline.gbuffer(scene, rasterizer=frames_only)
+        for name in ("mask", "pixels", *pipeline.CHANNELS):
+            a, b = getattr(compact, name), getattr(frames, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+    scene = _far_scene()
+    face_id, _, zbuf = pipeline.rasterize(*_projected(scene))
+    beyond = (face_id >= 0) & (zbuf > 1.0)
+    assert beyond.any()  # the scene has pixels beyond the far plane
+    assert not pipeline.gbuffer(scene).mask[beyond].any()
+
+
+def _projected(scene):
+    camera = scene.camera
+    geo = pipeline.scene_geometry(scene, pipeline.camera_matrix(camera))
+    ndc, _ = pipeline.perspective_divide(geo.clip)
+    xy, depth = pipeline.viewport(ndc, camera.width, camera.height)
+    return xy, depth, geo.tri, camera.width, camera.height
+
+
+# --------------------------------------------------------------------------- threads
+
+
+def test_map_keeps_the_order_on_any_number_of_threads(monkeypatch):
+    for threads in (1, 2, 3):
+        monkeypatch.setattr(pipeline, "THREADS", threads)
+        assert pipeline._map(lambda x: x * x, range(50)) == [x * x for x in range(50)]
+        assert pipeline._map(lambda x: x, []) == []
+
+
+@pytest.mark.parametrize("name, scene, samples, shading",
+                         [s for s in SCENES if s[0] in ("check:shade", "check:cel",
+                                                        "check:spot")] + [
+                             ("clipped", _clipped_flat_scene(), 4, "pixel"),
+                             ("far", _far_scene(), 1, "gouraud")],
+                         ids=lambda x: x if isinstance(x, str) else "")
+def test_images_do_not_depend_on_the_threads(monkeypatch, name, scene, samples, shading):
+    """With THREADS = 2 or 3 (and blocks small enough that every stage has several), the
+    rasterizer, the G-buffer, the shading and the encoding give the very images of one
+    thread."""
+    monkeypatch.setattr(pipeline, "GBUFFER_BLOCK", 97)
+    monkeypatch.setattr(pipeline, "SHADE_BLOCK", 89)
+    monkeypatch.setattr(pipeline, "CHUNK", 512)
+    monkeypatch.setattr(pipeline, "THREADS", 1)
+    linear = pipeline.render(scene, samples=samples, shading=shading)
+    image8 = pipeline.render(scene, srgb8=True)
+    for threads in (2, 3):
+        monkeypatch.setattr(pipeline, "THREADS", threads)
+        assert pipeline.render(scene, samples=samples, shading=shading).tobytes() == \
+            linear.tobytes(), threads
+        assert np.array_equal(pipeline.render(scene, srgb8=True), image8), threads
