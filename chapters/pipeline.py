@@ -457,6 +457,10 @@ class GBuffer(NamedTuple):
     Compact: every buffer after ``pixels`` has one row per *covered* pixel, in the order of
     ``pixels``, not one per pixel of the frame (:meth:`full` spreads one over the frame). A
     buffer the render does not need is None (see :func:`plan`).
+
+    The ``(N, 3)`` buffers are component-major in memory (Fortran order: all x, then all y,
+    then all z), so the shading's elementwise steps run along long contiguous rows; indexing
+    and values are those of any ``(N, 3)`` array.
     """
 
     #: (H, W) bool: the covered pixels
@@ -854,8 +858,8 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
 
         for block, values in _map(interpolate, range(0, max(pixels.size, 1), GBUFFER_BLOCK)):
             for name in surface:
-                if out[name] is None:
-                    out[name] = np.empty((pixels.size, 3), dtype=values[name].dtype)
+                if out[name] is None:  # component-major (see GBuffer)
+                    out[name] = np.empty((3, pixels.size), dtype=values[name].dtype).T
                 out[name][block] = values[name]
     if "object_id" in wanted:
         out["object_id"] = geo.face_object[face]

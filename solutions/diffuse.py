@@ -87,7 +87,8 @@ def normalize(v):
     with np.errstate(under="ignore", invalid="ignore"):
         x, y, z = x / biggest, y / biggest, z / biggest
         length = np.sqrt((x * x + y * y) + z * z)  # the squares added left to right
-        unit = np.stack([x / length, y / length, z / length], axis=-1)
+        unit = np.empty_like(v)  # in v's memory layout (component-major buffers stay so)
+        unit[..., 0], unit[..., 1], unit[..., 2] = x / length, y / length, z / length
     unit[biggest == 0] = 0.0  # exactly the zero vectors (0/0 above); NaN input stays NaN
     return unit
     ### END SOLUTION

@@ -640,9 +640,11 @@ def _fragments(tri, width, height):
             row = item["z0"][sl] + item["dzdy"][sl] * (py - item["y0"][sl])  # (ny, g)
             col = item["dzdx"][sl] * (px - item["x0"][sl])  # (nx, g)
             z = (row[:, None, :] + col[None, :, :]).ravel()[hit]
-        y, rest = np.divmod(hit, nx * inside.shape[2])
-        x, g = np.divmod(rest, inside.shape[2])
-        return (bi0[sl][g] + y) * width + (bj0[sl][g] + x), owner[sl][g], z
+        g = inside.shape[2]  # hit = (y * nx + x) * g + triangle (// by a constant: fast)
+        y = hit // (nx * g)
+        x = (hit - y * (nx * g)) // g
+        g = hit - (y * nx + x) * g
+        return (bi0[sl].take(g) + y) * width + (bj0[sl].take(g) + x), owner[sl].take(g), z
 
     jobs = []
     for start, end in zip(starts, ends, strict=True):
@@ -849,6 +851,10 @@ class GBuffer(NamedTuple):
     Compact: every buffer after ``pixels`` has one row per *covered* pixel, in the order of
     ``pixels``, not one per pixel of the frame (:meth:`full` spreads one over the frame). A
     buffer the render does not need is None (see :func:`plan`).
+
+    The ``(N, 3)`` buffers are component-major in memory (Fortran order: all x, then all y,
+    then all z), so the shading's elementwise steps run along long contiguous rows; indexing
+    and values are those of any ``(N, 3)`` array.
     """
 
     #: (H, W) bool: the covered pixels
@@ -1246,8 +1252,8 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
 
         for block, values in _map(interpolate, range(0, max(pixels.size, 1), GBUFFER_BLOCK)):
             for name in surface:
-                if out[name] is None:
-                    out[name] = np.empty((pixels.size, 3), dtype=values[name].dtype)
+                if out[name] is None:  # component-major (see GBuffer)
+                    out[name] = np.empty((3, pixels.size), dtype=values[name].dtype).T
                 out[name][block] = values[name]
     if "object_id" in wanted:
         out["object_id"] = geo.face_object[face]
