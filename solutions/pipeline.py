@@ -1336,6 +1336,19 @@ def light_vectors(light, position):
     raise ValueError(f"light.kind: expected 'directional', 'point' or 'spot', got {kind!r}")
 
 
+def _repeated(colour, like):
+    """A colour ``(3,)`` repeated at every point of ``like (N, 3)``, in its memory layout.
+
+    The shading multiplies colours with per-point scalars (``albedo * diffuse[..., None]``);
+    NumPy runs such a broadcast of a length-3 vector row by row, 3 numbers at a time, but an
+    operation between two arrays of one layout along whole contiguous columns (the G-buffer's
+    are component-major), many times faster. The values are the same.
+    """
+    out = np.empty_like(like, dtype=colour.dtype)
+    out[...] = colour
+    return out
+
+
 def _shade_material(scene, index, material, position, normal, planned):
     """Linear colours (N, 3) of points of one material (``index``: its first object)."""
     from .cel import cel_shade
@@ -1353,10 +1366,10 @@ def _shade_material(scene, index, material, position, normal, planned):
             lights.append(light_vectors(light, position))
         else:  # a directional light: one l and one radiance for every point (no buffer)
             l, radiance = light_vectors(light, np.zeros(3, n.dtype))
-            lights.append((np.broadcast_to(l, n.shape), np.broadcast_to(radiance, n.shape)))
+            lights.append((np.broadcast_to(l, n.shape), _repeated(radiance, n)))
     # The lambert model has no specular term and never reads v, so n stands in for it there.
     v = view_vectors(scene, position) if m.model != "lambert" or planned.full else n
-    albedo = np.asarray(m.albedo, dtype=np.float64).astype(n.dtype)
+    albedo = _repeated(np.asarray(m.albedo, dtype=np.float64).astype(n.dtype), n)
     if m.model == "cel":
         if len(lights) != 1:
             raise ValueError(f"objects[{index}].material: a 'cel' material needs exactly one "
