@@ -984,7 +984,7 @@ def _shade_material(scene, index, material, position, normal, planned):
                          width=m.outline_width, line_color=m.line_color)
     if not lights:  # no light: only the ambient term
         return np.broadcast_to(m.ambient * albedo, n.shape)
-    out = np.zeros(n.shape)
+    out = np.zeros_like(n, dtype=np.float64)  # in n's layout (see _repeated)
     for q, (l, radiance) in enumerate(lights):  # the ambient term once, with the first light
         out += shade(n, l, v, albedo=albedo, light_color=radiance,
                      ambient=m.ambient if q == 0 else 0.0, ks=m.ks, shininess=m.shininess,
@@ -1016,7 +1016,7 @@ def shade_pixels(scene, gb, planned=None):
         Linear RGB of the pixels ``gb.pixels``, in their order.
     """
     planned = plan(scene) if planned is None else planned
-    colours = np.empty((gb.pixels.size, 3))
+    colours = np.empty((3, gb.pixels.size)).T  # component-major, like the G-buffer
     if gb.pixels.size == 0:
         return colours
     groups = _material_groups(scene)
@@ -1045,7 +1045,7 @@ SHADE_BLOCK = 16384
 
 def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
-    out = np.empty((len(normal), 3))
+    out = np.empty((3, len(normal))).T  # component-major, like the G-buffer
 
     def block(start):
         block = slice(start, start + SHADE_BLOCK)
