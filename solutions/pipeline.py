@@ -550,7 +550,7 @@ def _setup(xy, depth, faces, width, height):
         dzdy = np.divide(ex1 * ez2 - ex2 * ez1, det, out=np.zeros_like(det), where=det != 0)
     return {
         "x0": x[0], "y0": y[0], "z0": z[0], "dzdx": dzdx, "dzdy": dzdy,
-        "tri": t,
+        "tri": t, "winding": winding[0].take(t),
         # s folded into the edge: s * e is computed exactly (a sign flip) as sdx*(..)-sdy*(..)
         "ax": ax.take(t, axis=1), "ay": ay.take(t, axis=1), "sdx": s * dx, "sdy": s * dy,
         "absarea": np.abs(area.take(t, axis=1)),
@@ -560,12 +560,15 @@ def _setup(xy, depth, faces, width, height):
     }
 
 
-def _work_items(tri):
-    """(triangle, first row, first column, rows, columns) blocks of candidate pixels."""
-    ny = tri["i1"] - tri["i0"] + 1
-    nx = tri["j1"] - tri["j0"] + 1
-    small = np.flatnonzero((ny <= TILE) & (nx <= TILE))
-    big = np.flatnonzero((ny > TILE) | (nx > TILE))
+def _work_items(tri, sel=None):
+    """(triangle, first row, first column, rows, columns) blocks of candidate pixels of the
+    triangles ``sel`` (indices into ``tri``; default all)."""
+    sel = np.arange(tri["tri"].size) if sel is None else sel
+    ny = tri["i1"][sel] - tri["i0"][sel] + 1
+    nx = tri["j1"][sel] - tri["j0"][sel] + 1
+    small = sel[(ny <= TILE) & (nx <= TILE)]
+    big = sel[(ny > TILE) | (nx > TILE)]
+    ny, nx = tri["i1"] - tri["i0"] + 1, tri["j1"] - tri["j0"] + 1
     items = [(small, tri["i0"][small], tri["j0"][small],
               _size_class(ny[small]), _size_class(nx[small]))]
     if big.size:
@@ -596,15 +599,16 @@ def _work_items(tri):
     return [np.concatenate(column) for column in zip(*items, strict=True)]
 
 
-def _fragments(tri, width, height):
-    """Every (pixel, triangle) pair with the pixel centre covered, and its depth.
+def _fragments(tri, width, height, sel=None):
+    """Every (pixel, triangle) pair with the pixel centre covered, and its depth, for the
+    triangles ``sel`` (indices into ``tri``; default all).
 
     Returns ``pixel (n,)`` flat index ``i * width + j``, ``local (n,)`` index into the
     triangles of ``tri`` (see :func:`_setup`) and ``z (n,)``. Blocks of candidate pixels are
     batched by size; each batch evaluates the three edge functions of all its triangles on all
     their candidate pixels at once (rows and columns broadcast against each other).
     """
-    owner, bi0, bj0, rows, cols = _work_items(tri)
+    owner, bi0, bj0, rows, cols = _work_items(tri, sel)
     out = [(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))]
     key = rows * (TILE + 1) + cols
     order = np.argsort(key, kind="stable")
@@ -653,6 +657,106 @@ def _fragments(tri, width, height):
         jobs += [(slice(lo, min(lo + step, end)), ny, nx) for lo in range(start, end, step)]
     out += _map(batch, jobs)
     return tuple(np.concatenate(column) for column in zip(*out, strict=True))
+
+
+#: Side in pixels of the finest tiles of the depth pyramid (see :func:`_visible_fragments`).
+HIZ_TILE = 8
+
+
+def _visible_fragments(tri, width, height):
+    """The fragments of :func:`_fragments`, less those of triangles that are hidden entirely.
+
+    Both windings are drawn, so for a closed mesh seen from outside half the triangles face
+    away and lie behind the other half. The triangles of one winding (the nearer on average)
+    are rasterized first and their z-buffer summarised in a pyramid of tile maxima; a
+    triangle of the other winding whose every fragment is certainly farther than the farthest
+    depth already drawn over its bounding box can neither win nor tie a z-test there, so its
+    pixels are never enumerated. The result of :func:`_resolve` is exactly that of all the
+    fragments (the test is conservative: rounding, NaN and empty tiles keep a triangle).
+    """
+    winding = tri["winding"]
+    first = winding > 0
+    if first.all() or not first.any():
+        return _fragments(tri, width, height)
+    if np.mean(tri["z0"][first]) > np.mean(tri["z0"][~first]):
+        first = ~first
+    pixel, local, z = _fragments(tri, width, height, np.flatnonzero(first))
+    zbuf = np.full(width * height, np.inf)
+    np.minimum.at(zbuf, pixel, z)  # NaN stays NaN there: nothing behind it is skipped
+    rest = np.flatnonzero(~first)
+    rest = rest[~_hidden(tri, rest, _depth_pyramid(zbuf, width, height))]
+    more = _fragments(tri, width, height, rest)
+    return tuple(np.concatenate(pair) for pair in zip((pixel, local, z), more, strict=True))
+
+
+def _depth_pyramid(zbuf, width, height):
+    """Tile maxima of a z-buffer ``(width * height,)``: level ``L`` is ``(rows, columns)`` of
+    tiles of ``HIZ_TILE * 2**L`` pixels, each the farthest depth in it (-inf past the frame's
+    edge, where no bounding box reaches); the last level is one tile over the whole frame."""
+    side = HIZ_TILE
+    rows, cols = -(-height // side) * side, -(-width // side) * side
+    z = zbuf.reshape(height, width)
+    if (rows, cols) != (height, width):
+        z = np.full((rows, cols), -np.inf)
+        z[:height, :width] = zbuf.reshape(height, width)
+    # the maximum of each column over the tile's rows, then over the tile's columns
+    level = z.reshape(rows // side, side, cols).max(axis=1)
+    level = level.reshape(rows // side, cols // side, side).max(axis=2)
+    levels = [level]
+    while level.shape != (1, 1):
+        r, c = level.shape
+        padded = np.full((r + r % 2, c + c % 2), -np.inf)
+        padded[:r, :c] = level
+        level = np.maximum(np.maximum(padded[0::2, 0::2], padded[1::2, 0::2]),
+                           np.maximum(padded[0::2, 1::2], padded[1::2, 1::2]))
+        levels.append(level)
+    return levels
+
+
+def _depth_floor(tri, sel):
+    """A lower bound of the depth of every fragment of the triangles ``sel``.
+
+    A fragment's depth is the plane ``(z0 + dzdy (py - y0)) + dzdx (px - x0)`` at a covered
+    pixel centre, which lies in the box of pixel centres ``[j0, j1] x [i0, i1] + 0.5``: the
+    plane is least at a corner of that box, and the rounding of its evaluation is below
+    ``2**-50 (|z0| + |dzdy| |py - y0| + |dzdx| |px - x0|)``; the bound subtracts 8 times that
+    (NaN where anything overflows: such a triangle is never skipped).
+    """
+    i0, i1, j0, j1 = (tri[name][sel] for name in ("i0", "i1", "j0", "j1"))
+    x0, y0, z0 = tri["x0"][sel], tri["y0"][sel], tri["z0"][sel]
+    dzdx, dzdy = tri["dzdx"][sel], tri["dzdy"][sel]
+    with np.errstate(over="ignore", invalid="ignore"):
+        dy0, dy1 = dzdy * (i0 + 0.5 - y0), dzdy * (i1 + 0.5 - y0)
+        dx0, dx1 = dzdx * (j0 + 0.5 - x0), dzdx * (j1 + 0.5 - x0)
+        size = np.abs(z0) + np.maximum(np.abs(dy0), np.abs(dy1)) \
+            + np.maximum(np.abs(dx0), np.abs(dx1))
+        return (z0 + np.minimum(dy0, dy1)) + np.minimum(dx0, dx1) - 2.0**-47 * size
+
+
+def _hidden(tri, sel, levels):
+    """Which of the triangles ``sel`` lie, every fragment, strictly behind the pyramid's
+    depths over their bounding boxes (their :func:`_depth_floor` beyond the farthest depth
+    of the tiles over the box). A box of side ``e`` is covered by at most 2 x 2 tiles of the
+    first level whose tiles are at least ``e`` wide.
+    """
+    nearest = _depth_floor(tri, sel)
+    i0, i1, j0, j1 = (tri[name][sel] for name in ("i0", "i1", "j0", "j1"))
+    extent = np.maximum(i1 - i0, j1 - j0) + 1
+    tile_sides = HIZ_TILE * 2 ** np.arange(len(levels))
+    level_of = np.searchsorted(tile_sides, extent)  # the first level with tiles >= extent
+    farthest = np.full(sel.size, np.inf)
+    for index in range(int(level_of.max()) + 1 if sel.size else 0):
+        m = np.flatnonzero(level_of == index)
+        if m.size == 0:
+            continue
+        grid, side = levels[index], tile_sides[index]
+        top, bottom = i0[m] // side * grid.shape[1], i1[m] // side * grid.shape[1]
+        left, right = j0[m] // side, j1[m] // side
+        tiles = grid.ravel()  # the four corner tiles, by flat index (take: the fast gather)
+        farthest[m] = np.maximum(np.maximum(tiles.take(top + left), tiles.take(top + right)),
+                                 np.maximum(tiles.take(bottom + left),
+                                            tiles.take(bottom + right)))
+    return nearest > farthest  # NaN anywhere: False (kept)
 
 
 def _resolve(pixel, local, z, n_pixels):
@@ -764,7 +868,7 @@ def _rasterize_covered(xy, depth, faces, width, height):
     """
     xy, depth, faces, width, height = _rasterize_inputs(xy, depth, faces, width, height)
     tri = _setup(xy, depth, faces, width, height)
-    pixel, local, zbuf = _resolve(*_fragments(tri, width, height), width * height)
+    pixel, local, zbuf = _resolve(*_visible_fragments(tri, width, height), width * height)
     return pixel, tri["tri"][local], _barycentrics(tri, pixel, local, width), zbuf[pixel]
 
 

@@ -360,3 +360,141 @@ def test_images_do_not_depend_on_the_threads(monkeypatch, name, scene, samples, 
         assert pipeline.render(scene, samples=samples, shading=shading).tobytes() == \
             linear.tobytes(), threads
         assert np.array_equal(pipeline.render(scene, srgb8=True), image8), threads
+
+
+# --------------------------------------------------------------------------- hidden triangles
+
+
+def _resolved(tri, width, height, fragments):
+    return pipeline._resolve(*fragments, width * height)
+
+
+def _visibility_cases():
+    """(name, xy, depth, faces, width, height): triangle soups of both windings at random
+    depths (partly hidden, partly over the background), meshes seen from outside and from
+    inside, NaN depths, coplanar pairs of opposite windings (z ties), huge triangles."""
+    rng = np.random.default_rng(19)
+    for n, size in ((30, 24), (300, 64), (2000, 96)):
+        xy, depth, faces = _soup(rng, n, size)
+        flip = rng.random(n) < 0.5  # both windings, about half each
+        faces[flip] = faces[flip][:, ::-1]
+        yield f"soup{n}", xy, depth, faces, size, size - 5
+    for n, size, reach in ((3000, 64, 3.0), (6000, 80, 5.0), (1500, 40, 1.5)):
+        # small triangles, many layers deep: hidden, half-hidden and visible ones of the
+        # second winding, boxes reaching over the background and over several tiles
+        centre = rng.uniform(0, size, (n, 1, 2))
+        xy = (centre + rng.uniform(-reach, reach, (n, 3, 2))).reshape(-1, 2)
+        depth = np.repeat(rng.uniform(0.1, 0.9, n), 3) + rng.uniform(-0.01, 0.01, 3 * n)
+        yield f"small{n}", xy, depth, np.arange(3 * n).reshape(n, 3), size, size
+    xy, depth, faces = _soup(rng, 200, 40)
+    depth[::13] = np.nan
+    yield "nan", xy, depth, faces, 40, 40
+    for name, eye in (("outside", (0.3, 0.2, 3.0)), ("inside", (0.0, 0.0, 0.5))):
+        sphere = sc.icosphere(3, material=sc.Material())
+        scene = sc.Scene(sc.Camera(eye=eye, target=(0.0, 0.0, -1.0), near=0.05, width=80,
+                                   height=60), (sphere,), ())
+        yield (f"sphere-{name}", *_projected(scene))
+    # coplanar pairs: the same three vertices in both orders, the first of each pair facing
+    # the other way from the nearer winding, so a tie must go to it (the lower index)
+    base = rng.uniform(0, 48, (60, 2))
+    tri = rng.integers(0, 60, (40, 3))
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    pairs = np.concatenate([np.stack([t, t[[0, 2, 1]]]) for t in tri])
+    depth = rng.uniform(0.2, 0.8, 60)
+    yield "coplanar", base, depth, pairs, 48, 48
+    flat = np.full(60, 0.5)
+    yield "coplanar-flat", base, flat, pairs, 48, 48
+    big = np.array([[-1e5, -1e5], [1e5, -1e5], [0.0, 1e5], [5.0, 5.0], [30.0, 8.0], [9.0, 28.0]])
+    yield ("huge", big, np.array([0.9, 0.9, 0.9, 0.1, 0.5, 0.3]),
+           np.array([[0, 2, 1], [3, 4, 5]]), 32, 32)
+
+
+def _oriented(xy, faces, sign):
+    """``faces`` reordered where needed so that every triangle has the winding ``sign``."""
+    a, b, c = (xy[faces[:, k]] for k in range(3))
+    area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    return np.where((np.sign(area) == sign)[:, None], faces, faces[:, [0, 2, 1]])
+
+
+def _layers(rng, size, step, reach, tie_copies):
+    """A wall of small triangles of one winding at depth 0.3 with holes, and behind it small
+    triangles of the other winding at 0.6, some over the holes (partly visible), most hidden;
+    with ``tie_copies`` the wall's first triangles again in the other winding and at lower
+    indices: exactly as near as the wall, so the z-test's tie must go to them."""
+    k = size // step + 1
+    grid = np.stack(np.meshgrid(np.arange(k), np.arange(k)), -1).reshape(-1, 2) * float(step)
+    quad = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)).ravel()
+    wall = np.concatenate([np.stack([quad, quad + 1, quad + k + 1], 1),
+                           np.stack([quad, quad + k + 1, quad + k], 1)])
+    wall = _oriented(grid, wall[rng.random(len(wall)) > 0.08], 1)  # holes
+    n = 4 * len(wall)
+    centre = rng.uniform(0, size, (n, 1, 2))
+    back = (centre + rng.uniform(-reach, reach, (n, 3, 2))).reshape(-1, 2)
+    xy = np.concatenate([grid, back])
+    depth = np.concatenate([np.full(len(grid), 0.3), np.full(len(back), 0.6)])
+    behind = _oriented(xy, len(grid) + np.arange(n * 3).reshape(n, 3), -1)
+    faces = [wall, behind]
+    if tie_copies:
+        faces.insert(0, wall[: len(wall) // 2][:, [0, 2, 1]])
+    return xy, depth, np.concatenate(faces)
+
+
+def _layer_cases():
+    rng = np.random.default_rng(20)
+    for size, step, reach, ties in ((64, 4, 3.0, True), (96, 3, 7.0, True),
+                                    (80, 5, 12.0, False), (45, 2, 2.0, True)):
+        yield (f"layers{size}-{step}-{reach:g}", *_layers(rng, size, step, reach, ties),
+               size, size - 3)
+
+
+VISIBILITY = list(_visibility_cases()) + list(_layer_cases())
+
+
+@pytest.mark.parametrize("name, xy, depth, faces, width, height", VISIBILITY,
+                         ids=[c[0] for c in VISIBILITY])
+def test_skipping_hidden_triangles_changes_no_pixel(name, xy, depth, faces, width, height):
+    """The rasterizer draws one winding first and skips the other's triangles that lie
+    behind what is drawn: the z-test's result (pixels, winners, depths) is exactly that of
+    every fragment, ties to the lower index included."""
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
+    tri = pipeline._setup(xy, depth, faces, width, height)
+    everything = _resolved(tri, width, height, pipeline._fragments(tri, width, height))
+    visible = _resolved(tri, width, height, pipeline._visible_fragments(tri, width, height))
+    for a, b in zip(everything, visible, strict=True):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_hidden_triangles_are_skipped_on_a_closed_mesh():
+    """Seen from outside, most of a sphere's far side is skipped (and with it most of its
+    fragments), so the test above is not passing by skipping nothing."""
+    sphere = sc.icosphere(4, material=sc.Material())
+    scene = sc.Scene(sc.Camera(eye=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), width=256,
+                               height=256), (sphere,), ())
+    xy, depth, faces, width, height = pipeline._rasterize_inputs(*_projected(scene))
+    tri = pipeline._setup(xy, depth, faces, width, height)
+    every = pipeline._fragments(tri, width, height)[0].size
+    visible = pipeline._visible_fragments(tri, width, height)[0].size
+    assert visible < 0.6 * every
+
+
+def test_depth_floor_is_below_every_fragment():
+    """The bound that decides skipping is at or below every fragment the rasterizer makes,
+    also for steep depth planes (slivers, depths of 1e6 over a pixel), large coordinates
+    and depths far from zero, where the plane's rounding is largest."""
+    rng = np.random.default_rng(21)
+    for scale, depth_scale, offset in ((3.0, 1.0, 0.0), (0.7, 1e6, 0.0), (40.0, 1e3, 1e8),
+                                       (2.0, 1e-9, 0.5), (1.5, 1e12, -1e12)):
+        n = 4000
+        centre = rng.uniform(0, 60, (n, 1, 2))
+        xy = (centre + scale * rng.standard_normal((n, 3, 2))).reshape(-1, 2)
+        depth = offset + depth_scale * rng.standard_normal(3 * n)
+        xy, depth, faces, w, h = pipeline._rasterize_inputs(
+            xy, depth, np.arange(3 * n).reshape(n, 3), 64, 64)
+        tri = pipeline._setup(xy, depth, faces, w, h)
+        pixel, local, z = pipeline._fragments(tri, w, h)
+        least = np.full(tri["tri"].size, np.inf)
+        np.minimum.at(least, local, z)
+        floor = pipeline._depth_floor(tri, np.arange(tri["tri"].size))
+        drawn = np.isfinite(least)
+        assert drawn.sum() > 100
+        assert np.all(~(floor[drawn] > least[drawn])), (scale, depth_scale, offset)
