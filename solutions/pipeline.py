@@ -71,11 +71,11 @@ MATERIAL_MODELS = ("lambert", "phong", "blinn", "cel")
 #: A degenerate camera basis (eye on target, up along the view direction) is below this length.
 _BASIS_EPS = 1e-12
 
-#: Threads the renderer may use (1: only the calling thread). The frame's work is split into
-#: blocks (batches of candidate pixels, blocks of covered pixels) that do not depend on each
-#: other, and NumPy lets go of the interpreter lock inside its loops, so blocks run side by
-#: side on several cores. The images do not depend on it: each block is computed exactly as it
-#: would be on one thread.
+#: Threads the renderer may use (1: only the calling thread). The per-pixel work after the
+#: z-test (barycentrics, the G-buffer, shading, encoding) is split into blocks of covered
+#: pixels that do not depend on each other, and NumPy lets go of the interpreter lock inside
+#: its loops, so blocks run side by side on several cores. The images do not depend on it:
+#: each block is computed exactly as it would be on one thread.
 THREADS = 1
 
 _POOLS = {}
@@ -655,7 +655,8 @@ def _fragments(tri, width, height, sel=None):
         ny, nx = int(rows[start]), int(cols[start])
         step = max(1, CHUNK // (ny * nx))
         jobs += [(slice(lo, min(lo + step, end)), ny, nx) for lo in range(start, end, step)]
-    out += _map(batch, jobs)
+    # (one thread: the batches' many short steps gain nothing from THREADS, measured)
+    out += [batch(job) for job in jobs]
     return tuple(np.concatenate(column) for column in zip(*out, strict=True))
 
 
