@@ -1610,14 +1610,13 @@ def encode_frame(background, gb, colours):
     # One row of background codes, copied to every row (faster than broadcasting 3 bytes).
     row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
     image8.reshape(height, 3 * width)[:] = row
-    codes = np.empty((gb.pixels.size, 3), dtype=np.uint8)
+    flat = image8.reshape(-1, 3)
 
-    def block(start):
+    def block(start):  # the blocks' pixels are distinct: they may be written side by side
         block = slice(start, start + SHADE_BLOCK)
-        codes[block] = encode_srgb8(colours[block])
+        flat[gb.pixels[block]] = encode_srgb8(colours[block])
 
     _map(block, range(0, gb.pixels.size, SHADE_BLOCK))
-    image8.reshape(-1, 3)[gb.pixels] = codes
     return image8
 
 
