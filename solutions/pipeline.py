@@ -1430,14 +1430,14 @@ def light_vectors(light, position):
     kind = getattr(light, "kind", None)
     if kind == "directional":
         l = directional_light_vector(vec(light.direction), position)
-        return l, np.broadcast_to(strength, l.shape).copy()
+        return l, _repeated(strength, l)
     if kind == "point":
         l = point_light_vector(vec(light.position), position)
-        return l, np.broadcast_to(strength, l.shape).copy()
+        return l, _repeated(strength, l)
     if kind == "spot":
         l = point_light_vector(vec(light.position), position)
         factor = spot_light_factor(l, vec(light.direction), light.inner_deg, light.outer_deg)
-        return l, strength * np.asarray(factor, dtype)[..., None]
+        return l, _repeated(strength, l) * np.asarray(factor, dtype)[..., None]
     raise ValueError(f"light.kind: expected 'directional', 'point' or 'spot', got {kind!r}")
 
 
