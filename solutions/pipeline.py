@@ -498,8 +498,10 @@ def _rasterize_inputs(xy, depth, faces, width, height):
 
 def _size_class(n):
     """Candidate-grid side for a bounding box side of ``n`` pixels (1 <= n <= TILE): ``n``
-    itself up to 4, else rounded up to an even number (few sizes, little padding)."""
-    return np.where(n <= 4, n, (n + 1) // 2 * 2)
+    itself up to 4, else the next of 6, 8, 12, 16, 24, 32 (about 1.4x apart: few sizes, so few
+    batches, and a third of padding at most)."""
+    sides = np.r_[1, 2, 3, 4, TILE * np.array([3, 4, 6, 8, 12, 16]) // 16]
+    return sides[np.searchsorted(sides, n)]
 
 
 def _setup(xy, depth, faces, width, height):
