@@ -1528,13 +1528,25 @@ def shade_pixels(scene, gb, planned=None):
     if gb.object_id is None:
         raise ValueError("gb.object_id: a scene with several materials needs the object ids")
     for material, members in groups:  # every object is in one group: every row gets a colour
-        sel = np.isin(gb.object_id, members)
-        if not sel.any():
+        rows = np.flatnonzero(np.isin(gb.object_id, members))
+        if rows.size == 0:
             continue
-        position = None if gb.position is None else gb.position[sel]
-        colours[sel] = _shade_blocks(scene, members[0], material, position, gb.normal[sel],
-                                     planned)
+        position = None if gb.position is None else _take_rows(gb.position, rows)
+        shaded = _shade_blocks(scene, members[0], material, position,
+                               _take_rows(gb.normal, rows), planned)
+        for k in range(3):  # column by column, as _take_rows reads them
+            colours[:, k][rows] = shaded[:, k]
     return colours
+
+
+def _take_rows(values, rows):
+    """``values[rows]`` of an ``(N, 3)`` buffer, component-major like the G-buffer: gathered
+    column by column (a gather of whole rows from a component-major array, or through a
+    boolean mask, is several times slower)."""
+    out = np.empty((values.shape[1], rows.size), dtype=values.dtype).T
+    for k in range(values.shape[1]):
+        out[:, k] = values[:, k].take(rows)
+    return out
 
 
 #: Pixels shaded at a time by :func:`shade_pixels`. Shading makes a few dozen temporary
