@@ -783,8 +783,8 @@ def _surface(geo, w, bary, t, wanted):
     if "normal" in wanted:
         normal = _unit(_interpolate(weights, geo.normals, corners))
         if geo.face_normal is not None:  # objects without normals: flat shading
-            flat = geo.flat[geo.face_object[face]]
-            normal[flat] = geo.face_normal[face[flat]]
+            rows = np.flatnonzero(geo.flat[geo.face_object[face]])
+            _set_rows(normal, rows, _take_rows(geo.face_normal, face[rows]))
         out["normal"] = normal
     return out
 
@@ -1033,8 +1033,7 @@ def shade_pixels(scene, gb, planned=None):
         position = None if gb.position is None else _take_rows(gb.position, rows)
         shaded = _shade_blocks(scene, members[0], material, position,
                                _take_rows(gb.normal, rows), planned)
-        for k in range(3):  # column by column, as _take_rows reads them
-            colours[:, k][rows] = shaded[:, k]
+        _set_rows(colours, rows, shaded)
     return colours
 
 
@@ -1046,6 +1045,12 @@ def _take_rows(values, rows):
     for k in range(values.shape[1]):
         out[:, k] = values[:, k].take(rows)
     return out
+
+
+def _set_rows(out, rows, values):
+    """``out[rows] = values`` for ``(N, 3)`` buffers, column by column (see _take_rows)."""
+    for k in range(out.shape[1]):
+        out[:, k][rows] = values[:, k]
 
 
 #: Pixels shaded at a time by :func:`shade_pixels`. Shading makes a few dozen temporary
