@@ -140,8 +140,9 @@ def _pixel_range(lo, hi, size):
 #: Columns of the per-triangle set-up table: three edges (a_x, a_y, s dx, s dy, |area|), then
 #: the depth plane (z_0, x_0, y_0, dz/dx, dz/dy).
 _F_COLUMNS = 20
-#: Integer columns: drawable (0/1), first and last row, first and last column, then whether the
-#: top-left rule gives each edge's own pixel centres to the triangle (0/1).
+#: Integer columns: drawable (0: no; else the triangle's winding on the screen, +1 or -1),
+#: first and last row, first and last column, then whether the top-left rule gives each edge's
+#: own pixel centres to the triangle (0/1).
 _I_COLUMNS = 8
 
 
@@ -181,7 +182,7 @@ def _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti):  # pragma: no 
     tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9] = ax1, ay1, sdx1, sdy1, area1
     tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14] = ax2, ay2, sdx2, sdy2, area2
     tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19] = z0, x0, y0, dzdx, dzdy
-    ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = 1, i0, i1, j0, j1
+    ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = int(w0), i0, i1, j0, j1
     ti[f, 5], ti[f, 6], ti[f, 7] = own0, own1, own2
 
 
@@ -726,74 +727,122 @@ _BAND_ROWS = 1 << _BAND_SHIFT
 
 
 @_jit
-def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no cover
+def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # pragma: no cover
     """:func:`_raster_band` for the triangles ``items[lo:hi]`` (increasing indices) over rows
-    ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics.
+    ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics; ``column_max``
+    (at least as long as a row) is scratch.
+
+    Each pixel ends with what the reference's resolve gives it: of the fragments with the
+    smallest depth (NaN never wins), the one of the lowest index. That does not depend on the
+    order the fragments come in when a fragment replaces the one held on a smaller depth, or
+    on the same depth with a lower index (or over an empty pixel), so the triangles go in two
+    passes: first those of the winding whose first vertices are nearer on average (on a closed
+    surface, the side facing the camera), in index order; then the others, each skipped
+    where no pixel of its rows can take its fragment: the smallest depth its plane gives at
+    any pixel centre of its bounding box in these rows is more than the largest held in
+    those columns. That smallest depth is the plane's own expression at one corner of the box:
+    each rounded operation is monotone in its operands, so the expression is monotone in the
+    row and in the column (in the directions of the slopes' signs).
 
     The same float expressions decide coverage and depth, evaluated without branches (the
     tests combined with ``&``, the z-buffer written through selects): the triangles are a
     few pixels wide, and a mispredicted branch at each end of each row cost more than the
     arithmetic.
     """
-    for k in range(lo, hi):
+    width = zbuf.shape[1]
+    near_sum, far_sum = 0.0, 0.0
+    n_near = n_far = 0
+    for k in range(lo, hi):  # which winding goes first: the one nearer on average
         f = items[k]
-        i0 = max(ti[f, 1], r0)
-        i1 = min(ti[f, 2], r1)
-        j0, j1 = ti[f, 3], ti[f, 4]
-        own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
-        ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
-        ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
-        ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
-        z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
-        # Wide triangles: each row narrowed to the columns within a pixel of where the edges
-        # cross it. While coordinates and edge vectors stay below _NARROW_LIMIT, the estimate
-        # and the exact test's own boundary are both far closer than a pixel to the true
-        # crossing, so every column dropped fails the exact test; the columns kept are
-        # decided by it.
-        narrow = j1 - j0 >= _NARROW_WIDTH and max(
-            max(max(abs(ax0), abs(ax1)), max(abs(ax2), abs(sdx0))),
-            max(max(abs(sdx1), abs(sdx2)), max(abs(ay0), max(abs(ay1), abs(ay2))))
-        ) < _NARROW_LIMIT
-        inv0 = inv1 = inv2 = 0.0
-        if narrow:
-            inv0 = 1.0 / sdy0 if sdy0 != 0.0 else 0.0
-            inv1 = 1.0 / sdy1 if sdy1 != 0.0 else 0.0
-            inv2 = 1.0 / sdy2 if sdy2 != 0.0 else 0.0
-        for i in range(i0, i1 + 1):
-            pyc = i + 0.5
-            across0 = sdx0 * (pyc - ay0)
-            across1 = sdx1 * (pyc - ay1)
-            across2 = sdx2 * (pyc - ay2)
-            zrow = z0 + dzdy * (pyc - y0)
-            r = i - r0
-            ja, jb = j0, j1
-            if narrow:
-                lo, hi = float(j0), float(j1)
-                # sdy > 0: inside up to the crossing; sdy < 0: from the crossing on
-                c0 = ax0 + across0 * inv0
-                c1 = ax1 + across1 * inv1
-                c2 = ax2 + across2 * inv2
-                hi = min(hi, c0 + 0.5) if sdy0 > 0.0 else hi
-                lo = max(lo, c0 - 1.5) if sdy0 < 0.0 else lo
-                hi = min(hi, c1 + 0.5) if sdy1 > 0.0 else hi
-                lo = max(lo, c1 - 1.5) if sdy1 < 0.0 else lo
-                hi = min(hi, c2 + 0.5) if sdy2 > 0.0 else hi
-                lo = max(lo, c2 - 1.5) if sdy2 < 0.0 else lo
-                if not lo <= hi:
+        if ti[f, 0] > 0:
+            near_sum += tf[f, 15]
+            n_near += 1
+        else:
+            far_sum += tf[f, 15]
+            n_far += 1
+    first = 1 if n_far == 0 or (n_near > 0 and near_sum * n_far <= far_sum * n_near) else -1
+    for second in range(2):
+        if second == 1:
+            if n_near == 0 or n_far == 0:
+                break
+            for j in range(width):
+                column_max[j] = zbuf[0, j]
+            for i in range(1, r1 - r0 + 1):
+                for j in range(width):
+                    column_max[j] = max(column_max[j], zbuf[i, j])
+        for k in range(lo, hi):
+            f = items[k]
+            if (ti[f, 0] == first) == (second == 1):
+                continue
+            i0 = max(ti[f, 1], r0)
+            i1 = min(ti[f, 2], r1)
+            j0, j1 = ti[f, 3], ti[f, 4]
+            z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
+            if second == 1 and np.isfinite(dzdx) and np.isfinite(dzdy):
+                # the smallest depth of the box (at the row and column the slopes point away
+                # from), against the largest held in its columns
+                least = (z0 + dzdy * (((i0 if dzdy >= 0.0 else i1) + 0.5) - y0)) + dzdx * (
+                    ((j0 if dzdx >= 0.0 else j1) + 0.5) - x0)
+                held_max = column_max[j0]
+                for j in range(j0 + 1, j1 + 1):
+                    held_max = max(held_max, column_max[j])
+                if least > held_max:
                     continue
-                ja, jb = int(np.ceil(lo)), int(np.floor(hi))
-            for j in range(ja, jb + 1):
-                pxc = j + 0.5
-                e0 = across0 - sdy0 * (pxc - ax0)
-                e1 = across1 - sdy1 * (pxc - ax1)
-                e2 = across2 - sdy2 * (pxc - ax2)
-                z = zrow + dzdx * (pxc - x0)
-                old = zbuf[r, j]
-                held = face_id[r, j]
-                win = ((e0 > 0.0) | (own0 & (e0 >= 0.0))) & ((e1 > 0.0) | (own1 & (e1 >= 0.0))) & (
-                    (e2 > 0.0) | (own2 & (e2 >= 0.0))) & ((z < old) | ((z == old) & (held < 0)))
-                zbuf[r, j] = z if win else old
-                face_id[r, j] = f if win else held
+            own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
+            ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
+            ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
+            ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
+            # Wide triangles: each row narrowed to the columns within a pixel of where the
+            # edges cross it. While coordinates and edge vectors stay below _NARROW_LIMIT, the
+            # estimate and the exact test's own boundary are both far closer than a pixel to
+            # the true crossing, so every column dropped fails the exact test; the columns
+            # kept are decided by it.
+            narrow = j1 - j0 >= _NARROW_WIDTH and max(
+                max(max(abs(ax0), abs(ax1)), max(abs(ax2), abs(sdx0))),
+                max(max(abs(sdx1), abs(sdx2)), max(abs(ay0), max(abs(ay1), abs(ay2))))
+            ) < _NARROW_LIMIT
+            inv0 = inv1 = inv2 = 0.0
+            if narrow:
+                inv0 = 1.0 / sdy0 if sdy0 != 0.0 else 0.0
+                inv1 = 1.0 / sdy1 if sdy1 != 0.0 else 0.0
+                inv2 = 1.0 / sdy2 if sdy2 != 0.0 else 0.0
+            for i in range(i0, i1 + 1):
+                pyc = i + 0.5
+                across0 = sdx0 * (pyc - ay0)
+                across1 = sdx1 * (pyc - ay1)
+                across2 = sdx2 * (pyc - ay2)
+                zrow = z0 + dzdy * (pyc - y0)
+                r = i - r0
+                ja, jb = j0, j1
+                if narrow:
+                    lo_, hi_ = float(j0), float(j1)
+                    # sdy > 0: inside up to the crossing; sdy < 0: from the crossing on
+                    c0 = ax0 + across0 * inv0
+                    c1 = ax1 + across1 * inv1
+                    c2 = ax2 + across2 * inv2
+                    hi_ = min(hi_, c0 + 0.5) if sdy0 > 0.0 else hi_
+                    lo_ = max(lo_, c0 - 1.5) if sdy0 < 0.0 else lo_
+                    hi_ = min(hi_, c1 + 0.5) if sdy1 > 0.0 else hi_
+                    lo_ = max(lo_, c1 - 1.5) if sdy1 < 0.0 else lo_
+                    hi_ = min(hi_, c2 + 0.5) if sdy2 > 0.0 else hi_
+                    lo_ = max(lo_, c2 - 1.5) if sdy2 < 0.0 else lo_
+                    if not lo_ <= hi_:
+                        continue
+                    ja, jb = int(np.ceil(lo_)), int(np.floor(hi_))
+                for j in range(ja, jb + 1):
+                    pxc = j + 0.5
+                    e0 = across0 - sdy0 * (pxc - ax0)
+                    e1 = across1 - sdy1 * (pxc - ax1)
+                    e2 = across2 - sdy2 * (pxc - ax2)
+                    z = zrow + dzdx * (pxc - x0)
+                    old = zbuf[r, j]
+                    held = face_id[r, j]
+                    win = ((e0 > 0.0) | (own0 & (e0 >= 0.0))) & (
+                        (e1 > 0.0) | (own1 & (e1 >= 0.0))) & (
+                        (e2 > 0.0) | (own2 & (e2 >= 0.0))) & (
+                        (z < old) | ((z == old) & ((held < 0) | (f < held))))
+                    zbuf[r, j] = z if win else old
+                    face_id[r, j] = f if win else held
 
 
 _SRGB8_THRESHOLDS = None
@@ -1008,6 +1057,7 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
         zbuf = np.empty((_BAND_ROWS, width))
         scratch = np.empty((_SCRATCH, width))
         slots = np.empty((3, width), dtype=np.int64)
+        column_max = np.empty(width)
         while True:
             b = _atomic_add(sync, _NEXT_BAND, 1)
             if b >= n_bands:
@@ -1016,7 +1066,8 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
             r1 = min(r0 + _BAND_ROWS, height) - 1
             face_id[:] = -1
             zbuf[:] = np.inf
-            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf)
+            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf,
+                          column_max)
             _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
                         corners, world, normals, obj_flat, face_normal, face_object, albedo,
                         ambient, ks, shininess, model, light_kind, light_vec, light_axis,

@@ -902,9 +902,10 @@ def test_one_model_directional_light_is_the_reference(model):
                                   color.encode_srgb8(theirs)), (model, shininess, len(lights))
 
 
-def _fused_raster(xy, depth, faces, width, height, raster_items=None):
+def _fused_raster(xy, depth, faces, width, height, raster_items=None, band=None):
     """The fused renderer's band rasterizer (``_raster_items``, or ``raster_items``) over the
-    whole image as one band: ``(face_id, zbuf)``."""
+    whole image as one band, or over bands of ``band`` rows (each with the triangles whose
+    rows reach it, as the renderer bins them): ``(face_id, zbuf)``."""
     xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width,
                                                                  height)
     snapped = pipeline._snap(xy)
@@ -914,12 +915,88 @@ def _fused_raster(xy, depth, faces, width, height, raster_items=None):
     compiled._setup_kernel(np.ascontiguousarray(snapped[:, 0]),
                            np.ascontiguousarray(snapped[:, 1]), depth, faces, width, height,
                            tf, ti)
-    items = np.flatnonzero(ti[:, 0]).astype(np.int64)
     face_id = np.full((height, width), -1, dtype=np.int64)
     zbuf = np.full((height, width), np.inf)
-    (raster_items or compiled._raster_items)(tf, ti, items, 0, len(items), 0, height - 1,
-                                             face_id, zbuf)
+    band = band or height
+    for r0 in range(0, height, band):
+        r1 = min(r0 + band, height) - 1
+        items = np.flatnonzero((ti[:, 0] != 0) & (ti[:, 1] <= r1)
+                               & (ti[:, 2] >= r0)).astype(np.int64)
+        ids = np.full((band, width), -1, dtype=np.int64)
+        depths = np.full((band, width), np.inf)
+        (raster_items or compiled._raster_items)(tf, ti, items, 0, len(items), r0, r1, ids,
+                                                 depths, np.empty(width))
+        face_id[r0:r1 + 1], zbuf[r0:r1 + 1] = ids[:r1 - r0 + 1], depths[:r1 - r0 + 1]
     return face_id, zbuf
+
+
+def _signed_area(corners):
+    """Twice the signed area of a triangle ``(3, 2)``."""
+    (ax, ay), (bx, by), (cx, cy) = corners
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+def _crossing_layers(seed, n=16, width=20, height=14):
+    """Big triangles of random winding over the whole image, each depth plane tilted so that
+    the layers cross: every triangle is in front in some pixels and behind in others, often
+    by a hair (vertex depths from a few values, so many planes share a depth somewhere)."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform([-4, -4], [width + 4, height + 4], (n, 3, 2))
+    xy[:, 0] = (-6, -6)  # a corner off the image: each triangle covers most of it
+    depth = rng.choice([0.2, 0.4, 0.5, 0.6, 0.8], (n, 3))
+    faces = np.arange(3 * n).reshape(n, 3)
+    flip = rng.random(n) < 0.5
+    faces[flip] = faces[flip][:, ::-1]
+    return xy.reshape(-1, 2), depth.reshape(-1), faces, width, height
+
+
+def _backdrop(seed, width=26, height=21, tilted=False):
+    """A backdrop of one winding over the whole image (two triangles), flat at depth 0.5 or
+    tilted (deeper down and to the right), then small triangles of the other winding in
+    front of it, behind it and through it: tilted ones whose planes cross the backdrop's,
+    flat ones at exactly its depth (a tie: the lower index, the small triangle's, wins) or
+    a hair off it."""
+    rng = np.random.default_rng(seed)
+
+    def backdrop_depth(p):
+        return 0.5 + (0.01 * p[..., 0] + 0.02 * p[..., 1] if tilted else 0.0 * p[..., 0])
+
+    n = 40
+    corner = rng.uniform([-1, -1], [width, height], (n, 1, 2))
+    small = corner + rng.uniform(-4, 4, (n, 3, 2))
+    offsets = rng.choice([-0.03, -0.01, 0.0, 0.01, 0.03], (n, 3))
+    flat = rng.random(n) < 0.4
+    offsets[flat] = offsets[flat][:, :1] * rng.choice([0.0, 1e-12, 1.0], (int(flat.sum()), 1))
+    depth = backdrop_depth(small) + offsets
+    if not tilted:
+        depth[flat] = 0.5 + offsets[flat]
+    square = np.array([[-2.0, -2.0], [width + 2, -2.0], [width + 2, height + 2],
+                       [-2.0, height + 2]])
+    xy = np.concatenate([small.reshape(-1, 2), square])
+    depth = np.concatenate([depth.reshape(-1), backdrop_depth(square)])
+    faces = [list(range(3 * k, 3 * k + 3)) for k in range(n)]
+    faces = [f if _signed_area(xy[f]) < 0 else f[::-1] for f in faces]
+    back = [[3 * n, 3 * n + 2, 3 * n + 1], [3 * n, 3 * n + 3, 3 * n + 2]]
+    back = [f if _signed_area(xy[f]) > 0 else f[::-1] for f in back]
+    order = rng.permutation(n + 2)  # the backdrop somewhere among the others
+    return xy, depth, np.array(faces + back)[order], width, height
+
+
+def _in_front_at_the_end(axis):
+    """A backdrop deeper along ``axis`` (0: x, 1: y) by 0.02 a pixel, and a rectangle of the
+    other winding flat at a depth between the backdrop's in its last two columns (rows): it
+    shows only in the last one, so the backdrop's largest depth there must be counted."""
+    lo, hi = np.array([2.2, 4.6]), np.array([12.8, 8.4])  # columns 2..12, rows 5..7
+    if axis == 0:
+        lo, hi = np.array([2.2, 1.2]), np.array([9.8, 6.8])  # columns 2..9, rows 1..6
+    last = (hi[axis] - 0.5) // 1 + 0.5  # the last pixel centre's coordinate along axis
+    square = np.array([[-2.0, -2.0], [18.0, -2.0], [18.0, 10.0], [-2.0, 10.0]])
+    rect = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
+    xy = np.concatenate([square, rect])
+    depth = np.concatenate([0.5 + 0.02 * square[:, axis],
+                            np.full(4, 0.5 + 0.02 * (last - 0.5))])
+    faces = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]])
+    return xy, depth, faces, 16, 8
 
 
 def check_band_rasterizer(raster_items):
@@ -934,16 +1011,30 @@ def check_band_rasterizer(raster_items):
                     [20.5, -1e12]])
     cases.append((big, np.array([0.5, 0.2, 0.7, 0.4, 0.4, 0.3]),
                   np.array([[0, 1, 2], [3, 4, 5]]), 40, 30))
+    # Both windings over one another (the two passes, the skipped triangles): depth ties
+    # across windings, crossing sloped planes, a closed surface; and one winding alone.
+    cases += [_flat_depth_soup(seed, n=24) for seed in range(4)]
+    cases += [_crossing_layers(seed) for seed in range(4)]
+    cases.append(_icosphere(2, size=40)[1:])
+    xy, depth, faces, width, height = _soup(7, spread=12.0)
+    one_winding = np.array([f if _signed_area(xy[f]) > 0 else f[::-1] for f in faces])
+    cases += [(xy, depth, one_winding, width, height),
+              (xy, depth, one_winding[:, ::-1].copy(), width, height)]
+    cases += [_backdrop(seed, tilted=tilted) for seed in range(3) for tilted in (False, True)]
+    cases += [_in_front_at_the_end(0), _in_front_at_the_end(1)]
     for k, args in enumerate(cases):
-        face_id, zbuf = _fused_raster(*args, raster_items=raster_items)
         ref_id, _, ref_z = pipeline.rasterize(*args)
-        if not (np.array_equal(face_id, ref_id) and np.array_equal(zbuf, ref_z)):
-            raise AssertionError(f"case {k}: {int(np.sum(face_id != ref_id))} pixels differ")
+        for band in (None, compiled._BAND_ROWS):
+            face_id, zbuf = _fused_raster(*args, raster_items=raster_items, band=band)
+            if not (np.array_equal(face_id, ref_id) and np.array_equal(zbuf, ref_z)):
+                raise AssertionError(f"case {k}, bands of {band or 'all'} rows: "
+                                     f"{int(np.sum(face_id != ref_id))} pixels differ")
 
 
 def test_fused_band_rasterizer_is_the_reference():
     """The fused renderer's rasterizer: branch-free tests, wide triangles' rows narrowed to
-    within a pixel of their edges before the exact tests."""
+    within a pixel of their edges before the exact tests, the nearer winding first and the
+    triangles of the other skipped where they are hidden."""
     check_band_rasterizer(compiled._raster_items)
 
 
@@ -963,9 +1054,20 @@ def _raster_items_mutant(old, new):
 @pytest.mark.parametrize("old, new", [
     ("c0 + 0.5) if", "c0 - 1.0) if"),  # the row's last column cut one too early
     ("c1 - 1.5) if", "c1 + 0.5) if"),  # the first column one too late
-    ("ja, jb = int(np.ceil(lo)), int(np.floor(hi))", "ja, jb = int(lo) + 1, int(hi)"),
-], ids=["end", "start", "truncation"])
+    ("ja, jb = int(np.ceil(lo_)), int(np.floor(hi_))", "ja, jb = int(lo_) + 1, int(hi_)"),
+    # the two passes and the skipping of hidden triangles
+    ("((held < 0) | (f < held))", "(held < 0)"),
+    ("if least > held_max:", "if least >= held_max:"),
+    ("(i0 if dzdy >= 0.0 else i1)", "(i1 if dzdy >= 0.0 else i0)"),
+    ("(j0 if dzdx >= 0.0 else j1)", "(j1 if dzdx >= 0.0 else j0)"),
+    ("for j in range(j0 + 1, j1 + 1):", "for j in range(j0 + 1, j1):"),
+    ("for i in range(1, r1 - r0 + 1):", "for i in range(1, r1 - r0):"),
+    ("n_far == 0 or (n_near > 0 and near_sum", "(near_sum"),
+], ids=["end", "start", "truncation", "tie-across-passes", "skip-on-tie", "row-corner",
+        "column-corner", "last-column", "last-row", "one-winding"])
 def test_fused_band_rasterizer_mutant_is_rejected(old, new):
-    """Off-by-one narrowing loses pixel centres near the edges: the check sees it."""
+    """Off-by-one narrowing loses pixel centres near the edges; a second-pass fragment that
+    ties on depth must still take the pixel from a higher index; a triangle may be skipped
+    only when every fragment it could make is behind what is held: the check sees each."""
     with pytest.raises(AssertionError):
         check_band_rasterizer(_raster_items_mutant(old, new))
