@@ -498,6 +498,8 @@ def _sun_pass(n, lx, ly, lz, m, nx, ny, nz, vx, vy, vz, diffuse, factor,
 
 #: Rows of the per-worker scratch table of :func:`_shade_band` (one column per pixel of a row).
 _SCRATCH = 16
+#: Elements (one cache line) added to each row of that table (see :func:`_frame_kernel`).
+_PAD = 8
 
 
 @_jit
@@ -561,43 +563,77 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
         # the surface point and its unit normal, in four passes: the gathers (edge functions,
         # w, then positions and normals) stay scalar, the divisions between them run on
         # vectors. Scratch rows are reused: e_k, |area_k|, w_k, then b_k where v goes later.
+        # Neighbouring pixels mostly show the same triangle: the gathers read a triangle's
+        # values once for each run of pixels it covers in the row.
         e0, e1, e2, a0, a1, a2 = vx, vy, vz, ar, ag, ab
         w0, w1, w2, flat = diffuse, factor, cosine, spec
+        last = -1
+        across0 = across1 = across2 = sdy0 = sdy1 = sdy2 = ax0 = ax1 = ax2 = 0.0
+        area0 = area1 = area2 = wv0 = wv1 = wv2 = 0.0
         for k in range(n):
             t = tri_of[k]
+            if t != last:
+                last = t
+                across0, sdy0, ax0 = tf[t, 2] * (pyc - tf[t, 1]), tf[t, 3], tf[t, 0]
+                across1, sdy1, ax1 = tf[t, 7] * (pyc - tf[t, 6]), tf[t, 8], tf[t, 5]
+                across2, sdy2, ax2 = tf[t, 12] * (pyc - tf[t, 11]), tf[t, 13], tf[t, 10]
+                area0, area1, area2 = tf[t, 4], tf[t, 9], tf[t, 14]
+                wv0, wv1, wv2 = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
             pxc = column[k] + 0.5
-            e0[k] = tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])
-            e1[k] = tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])
-            e2[k] = tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])
-            a0[k], a1[k], a2[k] = tf[t, 4], tf[t, 9], tf[t, 14]
-            w0[k], w1[k], w2[k] = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
+            e0[k] = across0 - sdy0 * (pxc - ax0)
+            e1[k] = across1 - sdy1 * (pxc - ax1)
+            e2[k] = across2 - sdy2 * (pxc - ax2)
+            a0[k], a1[k], a2[k] = area0, area1, area2
+            w0[k], w1[k], w2[k] = wv0, wv1, wv2
         _perspective_pass(n, e0, e1, e2, a0, a1, a2, w0, w1, w2)
         b0s, b1s, b2s = e0, e1, e2
+        last = -1
+        q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
+        x0 = y0 = z0 = x1 = y1 = z1 = x2 = y2 = z2 = 0.0
+        m0 = n0 = o0 = m1 = n1 = o1 = m2 = n2 = o2 = 0.0
+        o = 0
+        is_flat = False
         for k in range(n):
             t = tri_of[k]
+            if t != last:
+                last = t
+                if has_clip:
+                    q00, q01, q02 = clip_weights[t, 0, 0], clip_weights[t, 0, 1], clip_weights[
+                        t, 0, 2]
+                    q10, q11, q12 = clip_weights[t, 1, 0], clip_weights[t, 1, 1], clip_weights[
+                        t, 1, 2]
+                    q20, q21, q22 = clip_weights[t, 2, 0], clip_weights[t, 2, 1], clip_weights[
+                        t, 2, 2]
+                f = face[t]
+                k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
+                x0, y0, z0 = world[k0, 0], world[k0, 1], world[k0, 2]
+                x1, y1, z1 = world[k1, 0], world[k1, 1], world[k1, 2]
+                x2, y2, z2 = world[k2, 0], world[k2, 1], world[k2, 2]
+                o = face_object[f]
+                is_flat = obj_flat[o]
+                if is_flat:
+                    m0, n0, o0 = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+                else:
+                    m0, n0, o0 = normals[k0, 0], normals[k0, 1], normals[k0, 2]
+                    m1, n1, o1 = normals[k1, 0], normals[k1, 1], normals[k1, 2]
+                    m2, n2, o2 = normals[k2, 0], normals[k2, 1], normals[k2, 2]
             b0, b1, b2 = b0s[k], b1s[k], b2s[k]
             if has_clip:  # back from a clipped piece to its source face
-                c0 = (b0 * clip_weights[t, 0, 0] + b1 * clip_weights[t, 1, 0]) + (
-                    b2 * clip_weights[t, 2, 0])
-                c1 = (b0 * clip_weights[t, 0, 1] + b1 * clip_weights[t, 1, 1]) + (
-                    b2 * clip_weights[t, 2, 1])
-                c2 = (b0 * clip_weights[t, 0, 2] + b1 * clip_weights[t, 1, 2]) + (
-                    b2 * clip_weights[t, 2, 2])
+                c0 = (b0 * q00 + b1 * q10) + b2 * q20
+                c1 = (b0 * q01 + b1 * q11) + b2 * q21
+                c2 = (b0 * q02 + b1 * q12) + b2 * q22
                 b0, b1, b2 = c0, c1, c2
-            f = face[t]
-            k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
-            px[k] = (b0 * world[k0, 0] + b1 * world[k1, 0]) + b2 * world[k2, 0]
-            py[k] = (b0 * world[k0, 1] + b1 * world[k1, 1]) + b2 * world[k2, 1]
-            pz[k] = (b0 * world[k0, 2] + b1 * world[k1, 2]) + b2 * world[k2, 2]
-            o = face_object[f]
+            px[k] = (b0 * x0 + b1 * x1) + b2 * x2
+            py[k] = (b0 * y0 + b1 * y1) + b2 * y2
+            pz[k] = (b0 * z0 + b1 * z1) + b2 * z2
             obj[k] = o
-            if obj_flat[o]:
-                nx[k], ny[k], nz[k] = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+            if is_flat:
+                nx[k], ny[k], nz[k] = m0, n0, o0
                 flat[k] = 1.0
             else:  # the interpolated vertex normal (made unit below)
-                nx[k] = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
-                ny[k] = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
-                nz[k] = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
+                nx[k] = (b0 * m0 + b1 * m1) + b2 * m2
+                ny[k] = (b0 * n0 + b1 * n1) + b2 * n2
+                nz[k] = (b0 * o0 + b1 * o1) + b2 * o2
                 flat[k] = 0.0
         _unit_pass(n, nx, ny, nz, flat)
         if any_view:  # view vectors (used only where the material has a specular term)
@@ -1055,8 +1091,11 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
             pass
         face_id = np.empty((_BAND_ROWS, width), dtype=np.int64)  # 3. bands
         zbuf = np.empty((_BAND_ROWS, width))
-        scratch = np.empty((_SCRATCH, width))
-        slots = np.empty((3, width), dtype=np.int64)
+        # rows one cache line longer than a row of the image: at 512 or 1024 columns the
+        # rows would otherwise all fall in the same sets of the L1 cache (8 ways), and a pass
+        # over 9 of them misses there every time
+        scratch = np.empty((_SCRATCH, width + _PAD))
+        slots = np.empty((3, width + _PAD), dtype=np.int64)
         column_max = np.empty(width)
         while True:
             b = _atomic_add(sync, _NEXT_BAND, 1)
