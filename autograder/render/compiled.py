@@ -61,6 +61,8 @@ __all__ = ["rasterize", "render", "Renderer", "encode_srgb8", "srgb8_thresholds"
 SUBPIXEL = pipeline.SUBPIXEL
 #: Beyond this magnitude a coordinate is not snapped (the reference's limit).
 _SNAP_LIMIT = pipeline._SNAP_LIMIT
+#: ``e > _INCLUSIVE`` is ``e >= 0`` (the reference's edge threshold for the edges it owns).
+_INCLUSIVE = pipeline._INCLUSIVE
 
 try:  # numba is an optional accelerator; everything works without it.
     import numba as _numba
@@ -709,7 +711,7 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
                     if x >= 1.0:
                         code = n_thresholds
                     elif x > 0.0:  # at most one step up from the bucket's first guess
-                        code = first[int(x * n_buckets)]
+                        code = np.int64(first[int(x * n_buckets)])
                         code += 1 if thresholds[code] <= x else 0
                     image8[i, j, c] = code
         else:
@@ -731,6 +733,7 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
 if _numba is not None:
     from numba import types as _types
     from numba.core import cgutils as _cgutils
+    from llvmlite import ir as _ir
     from numba.extending import intrinsic as _intrinsic
 
     @_intrinsic
@@ -749,11 +752,39 @@ if _numba is not None:
             return builder.atomic_rmw("add", ptr, amount, "seq_cst")
 
         return _types.int64(counter, index, value), codegen
+
+    @_intrinsic
+    def _bits(typingctx, x):  # pragma: no cover - compiled
+        """The bit pattern of the float64 ``x``, as an int64 (a bit cast: no arithmetic)."""
+        if x != _types.float64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.IntType(64))
+
+        return _types.int64(x), codegen
+
+    @_intrinsic
+    def _from_bits(typingctx, i):  # pragma: no cover - compiled
+        """The float64 whose bit pattern is the int64 ``i`` (the inverse of :func:`_bits`)."""
+        if i != _types.int64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.DoubleType())
+
+        return _types.float64(i), codegen
 else:  # pragma: no cover - depends on the environment
     def _atomic_add(counter, index, value):
         before = counter[index]
         counter[index] += value
         return before
+
+    def _bits(x):
+        return int(np.float64(x).view(np.int64))
+
+    def _from_bits(i):
+        return float(np.int64(i).view(np.float64))
 
 
 #: Rows per band of the fused renderer, as a power of two (a band's z-buffer and ids take
@@ -786,6 +817,9 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # 
     arithmetic.
     """
     width = zbuf.shape[1]
+    # the same memory as one row after another, the depths written through bit patterns
+    z_flat = zbuf.view(np.int64).reshape(-1)
+    id_flat = face_id.reshape(-1)
     near_sum, far_sum = 0.0, 0.0
     n_near = n_far = 0
     for k in range(lo, hi):  # which winding goes first: the one nearer on average
@@ -824,7 +858,11 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # 
                     held_max = max(held_max, column_max[j])
                 if least > held_max:
                     continue
-            own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
+            # e > 0, or e >= 0 on an edge the top-left rule gives the triangle: e > its
+            # threshold (no float lies between -smallest_subnormal and 0), as the reference
+            thr0 = _INCLUSIVE if ti[f, 5] != 0 else 0.0
+            thr1 = _INCLUSIVE if ti[f, 6] != 0 else 0.0
+            thr2 = _INCLUSIVE if ti[f, 7] != 0 else 0.0
             ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
             ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
             ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
@@ -848,7 +886,7 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # 
                 across1 = sdx1 * (pyc - ay1)
                 across2 = sdx2 * (pyc - ay2)
                 zrow = z0 + dzdy * (pyc - y0)
-                r = i - r0
+                row = (i - r0) * width
                 ja, jb = j0, j1
                 if narrow:
                     lo_, hi_ = float(j0), float(j1)
@@ -871,14 +909,18 @@ def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # 
                     e1 = across1 - sdy1 * (pxc - ax1)
                     e2 = across2 - sdy2 * (pxc - ax2)
                     z = zrow + dzdx * (pxc - x0)
-                    old = zbuf[r, j]
-                    held = face_id[r, j]
-                    win = ((e0 > 0.0) | (own0 & (e0 >= 0.0))) & (
-                        (e1 > 0.0) | (own1 & (e1 >= 0.0))) & (
-                        (e2 > 0.0) | (own2 & (e2 >= 0.0))) & (
-                        (z < old) | ((z == old) & ((held < 0) | (f < held))))
-                    zbuf[r, j] = z if win else old
-                    face_id[r, j] = f if win else held
+                    u = np.uint64(row + j)  # unsigned: no test for a negative index
+                    old_bits = z_flat[u]
+                    old = _from_bits(old_bits)
+                    held = id_flat[u]
+                    # nearer, or as near with a lower index (unsigned, so that -1, an empty
+                    # pixel, is above every index)
+                    win = (e0 > thr0) & (e1 > thr1) & (e2 > thr2) & (
+                        (z < old) | ((z == old) & (np.uint64(f) < np.uint64(held))))
+                    # both selects on integers: conditional moves (a float select became a
+                    # branch, mispredicted at every edge)
+                    z_flat[u] = _bits(z) if win else old_bits
+                    id_flat[u] = f if win else held
 
 
 _SRGB8_THRESHOLDS = None
@@ -917,11 +959,14 @@ def srgb8_thresholds():
 
 
 def _padded_thresholds():
-    """:func:`srgb8_thresholds` with an infinite 256th threshold (no bounds test needed)."""
+    """:func:`srgb8_thresholds` with an infinite 256th threshold (no bounds test needed), and
+    the first guesses as bytes (every count is at most 255): 16 kB, which stays in the L1
+    cache beside the shading's scratch where the int64 table's 128 kB did not."""
     global _PADDED
     if _PADDED is None:
         thresholds, first = srgb8_thresholds()
-        _PADDED = np.append(thresholds, np.inf), first
+        assert first.max() <= 255
+        _PADDED = np.append(thresholds, np.inf), first.astype(np.uint8)
     return _PADDED
 
 

@@ -1022,6 +1022,13 @@ def check_band_rasterizer(raster_items):
               (xy, depth, one_winding[:, ::-1].copy(), width, height)]
     cases += [_backdrop(seed, tilted=tilted) for seed in range(3) for tilted in (False, True)]
     cases += [_in_front_at_the_end(0), _in_front_at_the_end(1)]
+    # Depths whose plane overflows to +inf inside the triangle: an infinite depth still
+    # claims an empty pixel, and of two such fragments the lower index keeps it (the same
+    # triangle twice, the second with the other winding, so it goes in the other pass).
+    tri = np.array([[4.086788318184517, 9.604703009219822], [8.46185617709431, 4.899627980438499],
+                    [11.877128090275187, 8.114161880002673]])
+    cases.append((np.concatenate([tri, tri]), np.tile([0.5, 1e308, 1e307], 2),
+                  np.array([[0, 1, 2], [3, 5, 4]]), 12, 10))
     for k, args in enumerate(cases):
         ref_id, _, ref_z = pipeline.rasterize(*args)
         for band in (None, compiled._BAND_ROWS):
@@ -1056,14 +1063,17 @@ def _raster_items_mutant(old, new):
     ("c1 - 1.5) if", "c1 + 0.5) if"),  # the first column one too late
     ("ja, jb = int(np.ceil(lo_)), int(np.floor(hi_))", "ja, jb = int(lo_) + 1, int(hi_)"),
     # the two passes and the skipping of hidden triangles
-    ("((held < 0) | (f < held))", "(held < 0)"),
+    ("(np.uint64(f) < np.uint64(held))", "(held < 0)"),
+    ("(np.uint64(f) < np.uint64(held))", "(f < held)"),  # signed: -1 (empty) is below f
+    ("thr1 = _INCLUSIVE if", "thr1 = 0.0 if"),  # the top-left rule lost on one edge
     ("if least > held_max:", "if least >= held_max:"),
     ("(i0 if dzdy >= 0.0 else i1)", "(i1 if dzdy >= 0.0 else i0)"),
     ("(j0 if dzdx >= 0.0 else j1)", "(j1 if dzdx >= 0.0 else j0)"),
     ("for j in range(j0 + 1, j1 + 1):", "for j in range(j0 + 1, j1):"),
     ("for i in range(1, r1 - r0 + 1):", "for i in range(1, r1 - r0):"),
     ("n_far == 0 or (n_near > 0 and near_sum", "(near_sum"),
-], ids=["end", "start", "truncation", "tie-across-passes", "skip-on-tie", "row-corner",
+], ids=["end", "start", "truncation", "tie-across-passes", "signed-tie", "top-left",
+        "skip-on-tie", "row-corner",
         "column-corner", "last-column", "last-row", "one-winding"])
 def test_fused_band_rasterizer_mutant_is_rejected(old, new):
     """Off-by-one narrowing loses pixel centres near the edges; a second-pass fragment that
