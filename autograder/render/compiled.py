@@ -725,10 +725,10 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
 # --------------------------------------------------------------------------- tiles, dynamically
 #
 # The fused renderer's image is cut into bands of a few rows; each triangle is listed in the
-# bands its rows reach (in index order, so each band's z-test sees the fragments in the
-# order a single loop would), and the threads take bands one after the other from a shared
-# counter until none is left: a thread the machine's scheduler holds back takes fewer bands
-# instead of making the others wait for it.
+# bands its rows reach (in index order; each band's z-test keeps, per pixel, the fragment a
+# single loop in index order would keep), and the threads take bands one after the other
+# from a shared counter until none is left: a thread the machine's scheduler holds back takes
+# fewer bands instead of making the others wait for it.
 
 if _numba is not None:
     from numba import types as _types
@@ -1089,10 +1089,11 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
        (:func:`_raster_items`) and shade it at once (:func:`_shade_band`); no full-frame
        buffer.
 
-    A band's pixels depend only on its own triangles, visited in index order, so the image
-    does not depend on which thread did what. A thread waits only for work another thread
-    has taken and is doing. If ``items`` cannot hold the (triangle, band) pairs, phases 2 and
-    3 are skipped; ``sync[_PAIRS]`` says how many there are.
+    A band's pixels depend only on its own triangles (listed in index order, drawn as
+    :func:`_raster_items` says), so the image does not depend on which thread did what. A
+    thread waits only for work another thread has taken and is doing. If ``items`` cannot
+    hold the (triangle, band) pairs, phases 2 and 3 are skipped; ``sync[_PAIRS]`` says how
+    many there are.
     """
     n = tri.shape[0]
     n_chunks = chunk_counts.shape[0]
