@@ -61,6 +61,8 @@ __all__ = ["rasterize", "render", "Renderer", "encode_srgb8", "srgb8_thresholds"
 SUBPIXEL = pipeline.SUBPIXEL
 #: Beyond this magnitude a coordinate is not snapped (the reference's limit).
 _SNAP_LIMIT = pipeline._SNAP_LIMIT
+#: ``e > _INCLUSIVE`` is ``e >= 0`` (the reference's edge threshold for the edges it owns).
+_INCLUSIVE = pipeline._INCLUSIVE
 
 try:  # numba is an optional accelerator; everything works without it.
     import numba as _numba
@@ -140,8 +142,9 @@ def _pixel_range(lo, hi, size):
 #: Columns of the per-triangle set-up table: three edges (a_x, a_y, s dx, s dy, |area|), then
 #: the depth plane (z_0, x_0, y_0, dz/dx, dz/dy).
 _F_COLUMNS = 20
-#: Integer columns: drawable (0/1), first and last row, first and last column, then whether the
-#: top-left rule gives each edge's own pixel centres to the triangle (0/1).
+#: Integer columns: drawable (0: no; else the triangle's winding on the screen, +1 or -1),
+#: first and last row, first and last column, then whether the top-left rule gives each edge's
+#: own pixel centres to the triangle (0/1).
 _I_COLUMNS = 8
 
 
@@ -181,7 +184,7 @@ def _setup_triangle(f, xs, ys, zs, faces, width, height, tf, ti):  # pragma: no 
     tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8], tf[f, 9] = ax1, ay1, sdx1, sdy1, area1
     tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13], tf[f, 14] = ax2, ay2, sdx2, sdy2, area2
     tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19] = z0, x0, y0, dzdx, dzdy
-    ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = 1, i0, i1, j0, j1
+    ti[f, 0], ti[f, 1], ti[f, 2], ti[f, 3], ti[f, 4] = int(w0), i0, i1, j0, j1
     ti[f, 5], ti[f, 6], ti[f, 7] = own0, own1, own2
 
 
@@ -497,6 +500,8 @@ def _sun_pass(n, lx, ly, lz, m, nx, ny, nz, vx, vy, vz, diffuse, factor,
 
 #: Rows of the per-worker scratch table of :func:`_shade_band` (one column per pixel of a row).
 _SCRATCH = 16
+#: Elements (one cache line) added to each row of that table (see :func:`_frame_kernel`).
+_PAD = 8
 
 
 @_jit
@@ -560,43 +565,77 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
         # the surface point and its unit normal, in four passes: the gathers (edge functions,
         # w, then positions and normals) stay scalar, the divisions between them run on
         # vectors. Scratch rows are reused: e_k, |area_k|, w_k, then b_k where v goes later.
+        # Neighbouring pixels mostly show the same triangle: the gathers read a triangle's
+        # values once for each run of pixels it covers in the row.
         e0, e1, e2, a0, a1, a2 = vx, vy, vz, ar, ag, ab
         w0, w1, w2, flat = diffuse, factor, cosine, spec
+        last = -1
+        across0 = across1 = across2 = sdy0 = sdy1 = sdy2 = ax0 = ax1 = ax2 = 0.0
+        area0 = area1 = area2 = wv0 = wv1 = wv2 = 0.0
         for k in range(n):
             t = tri_of[k]
+            if t != last:
+                last = t
+                across0, sdy0, ax0 = tf[t, 2] * (pyc - tf[t, 1]), tf[t, 3], tf[t, 0]
+                across1, sdy1, ax1 = tf[t, 7] * (pyc - tf[t, 6]), tf[t, 8], tf[t, 5]
+                across2, sdy2, ax2 = tf[t, 12] * (pyc - tf[t, 11]), tf[t, 13], tf[t, 10]
+                area0, area1, area2 = tf[t, 4], tf[t, 9], tf[t, 14]
+                wv0, wv1, wv2 = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
             pxc = column[k] + 0.5
-            e0[k] = tf[t, 2] * (pyc - tf[t, 1]) - tf[t, 3] * (pxc - tf[t, 0])
-            e1[k] = tf[t, 7] * (pyc - tf[t, 6]) - tf[t, 8] * (pxc - tf[t, 5])
-            e2[k] = tf[t, 12] * (pyc - tf[t, 11]) - tf[t, 13] * (pxc - tf[t, 10])
-            a0[k], a1[k], a2[k] = tf[t, 4], tf[t, 9], tf[t, 14]
-            w0[k], w1[k], w2[k] = w[tri[t, 0]], w[tri[t, 1]], w[tri[t, 2]]
+            e0[k] = across0 - sdy0 * (pxc - ax0)
+            e1[k] = across1 - sdy1 * (pxc - ax1)
+            e2[k] = across2 - sdy2 * (pxc - ax2)
+            a0[k], a1[k], a2[k] = area0, area1, area2
+            w0[k], w1[k], w2[k] = wv0, wv1, wv2
         _perspective_pass(n, e0, e1, e2, a0, a1, a2, w0, w1, w2)
         b0s, b1s, b2s = e0, e1, e2
+        last = -1
+        q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
+        x0 = y0 = z0 = x1 = y1 = z1 = x2 = y2 = z2 = 0.0
+        m0 = n0 = o0 = m1 = n1 = o1 = m2 = n2 = o2 = 0.0
+        o = 0
+        is_flat = False
         for k in range(n):
             t = tri_of[k]
+            if t != last:
+                last = t
+                if has_clip:
+                    q00, q01, q02 = clip_weights[t, 0, 0], clip_weights[t, 0, 1], clip_weights[
+                        t, 0, 2]
+                    q10, q11, q12 = clip_weights[t, 1, 0], clip_weights[t, 1, 1], clip_weights[
+                        t, 1, 2]
+                    q20, q21, q22 = clip_weights[t, 2, 0], clip_weights[t, 2, 1], clip_weights[
+                        t, 2, 2]
+                f = face[t]
+                k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
+                x0, y0, z0 = world[k0, 0], world[k0, 1], world[k0, 2]
+                x1, y1, z1 = world[k1, 0], world[k1, 1], world[k1, 2]
+                x2, y2, z2 = world[k2, 0], world[k2, 1], world[k2, 2]
+                o = face_object[f]
+                is_flat = obj_flat[o]
+                if is_flat:
+                    m0, n0, o0 = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+                else:
+                    m0, n0, o0 = normals[k0, 0], normals[k0, 1], normals[k0, 2]
+                    m1, n1, o1 = normals[k1, 0], normals[k1, 1], normals[k1, 2]
+                    m2, n2, o2 = normals[k2, 0], normals[k2, 1], normals[k2, 2]
             b0, b1, b2 = b0s[k], b1s[k], b2s[k]
             if has_clip:  # back from a clipped piece to its source face
-                c0 = (b0 * clip_weights[t, 0, 0] + b1 * clip_weights[t, 1, 0]) + (
-                    b2 * clip_weights[t, 2, 0])
-                c1 = (b0 * clip_weights[t, 0, 1] + b1 * clip_weights[t, 1, 1]) + (
-                    b2 * clip_weights[t, 2, 1])
-                c2 = (b0 * clip_weights[t, 0, 2] + b1 * clip_weights[t, 1, 2]) + (
-                    b2 * clip_weights[t, 2, 2])
+                c0 = (b0 * q00 + b1 * q10) + b2 * q20
+                c1 = (b0 * q01 + b1 * q11) + b2 * q21
+                c2 = (b0 * q02 + b1 * q12) + b2 * q22
                 b0, b1, b2 = c0, c1, c2
-            f = face[t]
-            k0, k1, k2 = corners[f, 0], corners[f, 1], corners[f, 2]
-            px[k] = (b0 * world[k0, 0] + b1 * world[k1, 0]) + b2 * world[k2, 0]
-            py[k] = (b0 * world[k0, 1] + b1 * world[k1, 1]) + b2 * world[k2, 1]
-            pz[k] = (b0 * world[k0, 2] + b1 * world[k1, 2]) + b2 * world[k2, 2]
-            o = face_object[f]
+            px[k] = (b0 * x0 + b1 * x1) + b2 * x2
+            py[k] = (b0 * y0 + b1 * y1) + b2 * y2
+            pz[k] = (b0 * z0 + b1 * z1) + b2 * z2
             obj[k] = o
-            if obj_flat[o]:
-                nx[k], ny[k], nz[k] = face_normal[f, 0], face_normal[f, 1], face_normal[f, 2]
+            if is_flat:
+                nx[k], ny[k], nz[k] = m0, n0, o0
                 flat[k] = 1.0
             else:  # the interpolated vertex normal (made unit below)
-                nx[k] = (b0 * normals[k0, 0] + b1 * normals[k1, 0]) + b2 * normals[k2, 0]
-                ny[k] = (b0 * normals[k0, 1] + b1 * normals[k1, 1]) + b2 * normals[k2, 1]
-                nz[k] = (b0 * normals[k0, 2] + b1 * normals[k1, 2]) + b2 * normals[k2, 2]
+                nx[k] = (b0 * m0 + b1 * m1) + b2 * m2
+                ny[k] = (b0 * n0 + b1 * n1) + b2 * n2
+                nz[k] = (b0 * o0 + b1 * o1) + b2 * o2
                 flat[k] = 0.0
         _unit_pass(n, nx, ny, nz, flat)
         if any_view:  # view vectors (used only where the material has a specular term)
@@ -672,7 +711,7 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
                     if x >= 1.0:
                         code = n_thresholds
                     elif x > 0.0:  # at most one step up from the bucket's first guess
-                        code = first[int(x * n_buckets)]
+                        code = np.int64(first[int(x * n_buckets)])
                         code += 1 if thresholds[code] <= x else 0
                     image8[i, j, c] = code
         else:
@@ -686,14 +725,15 @@ def _shade_band(r0, r1, base, face_id, zbuf, tf, w, tri, face, clip_weights, has
 # --------------------------------------------------------------------------- tiles, dynamically
 #
 # The fused renderer's image is cut into bands of a few rows; each triangle is listed in the
-# bands its rows reach (in index order, so each band's z-test sees the fragments in the
-# order a single loop would), and the threads take bands one after the other from a shared
-# counter until none is left: a thread the machine's scheduler holds back takes fewer bands
-# instead of making the others wait for it.
+# bands its rows reach (in index order; each band's z-test keeps, per pixel, the fragment a
+# single loop in index order would keep), and the threads take bands one after the other
+# from a shared counter until none is left: a thread the machine's scheduler holds back takes
+# fewer bands instead of making the others wait for it.
 
 if _numba is not None:
     from numba import types as _types
     from numba.core import cgutils as _cgutils
+    from llvmlite import ir as _ir
     from numba.extending import intrinsic as _intrinsic
 
     @_intrinsic
@@ -712,11 +752,39 @@ if _numba is not None:
             return builder.atomic_rmw("add", ptr, amount, "seq_cst")
 
         return _types.int64(counter, index, value), codegen
+
+    @_intrinsic
+    def _bits(typingctx, x):  # pragma: no cover - compiled
+        """The bit pattern of the float64 ``x``, as an int64 (a bit cast: no arithmetic)."""
+        if x != _types.float64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.IntType(64))
+
+        return _types.int64(x), codegen
+
+    @_intrinsic
+    def _from_bits(typingctx, i):  # pragma: no cover - compiled
+        """The float64 whose bit pattern is the int64 ``i`` (the inverse of :func:`_bits`)."""
+        if i != _types.int64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.DoubleType())
+
+        return _types.float64(i), codegen
 else:  # pragma: no cover - depends on the environment
     def _atomic_add(counter, index, value):
         before = counter[index]
         counter[index] += value
         return before
+
+    def _bits(x):
+        return int(np.float64(x).view(np.int64))
+
+    def _from_bits(i):
+        return float(np.int64(i).view(np.float64))
 
 
 #: Rows per band of the fused renderer, as a power of two (a band's z-buffer and ids take
@@ -726,74 +794,133 @@ _BAND_ROWS = 1 << _BAND_SHIFT
 
 
 @_jit
-def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf):  # pragma: no cover
+def _raster_items(tf, ti, items, lo, hi, r0, r1, face_id, zbuf, column_max):  # pragma: no cover
     """:func:`_raster_band` for the triangles ``items[lo:hi]`` (increasing indices) over rows
-    ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics.
+    ``r0..r1`` (stored from row 0 of ``face_id, zbuf``), without barycentrics; ``column_max``
+    (at least as long as a row) is scratch.
+
+    Each pixel ends with what the reference's resolve gives it: of the fragments with the
+    smallest depth (NaN never wins), the one of the lowest index. That does not depend on the
+    order the fragments come in when a fragment replaces the one held on a smaller depth, or
+    on the same depth with a lower index (or over an empty pixel), so the triangles go in two
+    passes: first those of the winding whose first vertices are nearer on average (on a closed
+    surface, the side facing the camera), in index order; then the others, each skipped
+    where no pixel of its rows can take its fragment: the smallest depth its plane gives at
+    any pixel centre of its bounding box in these rows is more than the largest held in
+    those columns. That smallest depth is the plane's own expression at one corner of the box:
+    each rounded operation is monotone in its operands, so the expression is monotone in the
+    row and in the column (in the directions of the slopes' signs).
 
     The same float expressions decide coverage and depth, evaluated without branches (the
     tests combined with ``&``, the z-buffer written through selects): the triangles are a
     few pixels wide, and a mispredicted branch at each end of each row cost more than the
     arithmetic.
     """
-    for k in range(lo, hi):
+    width = zbuf.shape[1]
+    # the same memory as one row after another, the depths written through bit patterns
+    z_flat = zbuf.view(np.int64).reshape(-1)
+    id_flat = face_id.reshape(-1)
+    near_sum, far_sum = 0.0, 0.0
+    n_near = n_far = 0
+    for k in range(lo, hi):  # which winding goes first: the one nearer on average
         f = items[k]
-        i0 = max(ti[f, 1], r0)
-        i1 = min(ti[f, 2], r1)
-        j0, j1 = ti[f, 3], ti[f, 4]
-        own0, own1, own2 = ti[f, 5] != 0, ti[f, 6] != 0, ti[f, 7] != 0
-        ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
-        ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
-        ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
-        z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
-        # Wide triangles: each row narrowed to the columns within a pixel of where the edges
-        # cross it. While coordinates and edge vectors stay below _NARROW_LIMIT, the estimate
-        # and the exact test's own boundary are both far closer than a pixel to the true
-        # crossing, so every column dropped fails the exact test; the columns kept are
-        # decided by it.
-        narrow = j1 - j0 >= _NARROW_WIDTH and max(
-            max(max(abs(ax0), abs(ax1)), max(abs(ax2), abs(sdx0))),
-            max(max(abs(sdx1), abs(sdx2)), max(abs(ay0), max(abs(ay1), abs(ay2))))
-        ) < _NARROW_LIMIT
-        inv0 = inv1 = inv2 = 0.0
-        if narrow:
-            inv0 = 1.0 / sdy0 if sdy0 != 0.0 else 0.0
-            inv1 = 1.0 / sdy1 if sdy1 != 0.0 else 0.0
-            inv2 = 1.0 / sdy2 if sdy2 != 0.0 else 0.0
-        for i in range(i0, i1 + 1):
-            pyc = i + 0.5
-            across0 = sdx0 * (pyc - ay0)
-            across1 = sdx1 * (pyc - ay1)
-            across2 = sdx2 * (pyc - ay2)
-            zrow = z0 + dzdy * (pyc - y0)
-            r = i - r0
-            ja, jb = j0, j1
-            if narrow:
-                lo, hi = float(j0), float(j1)
-                # sdy > 0: inside up to the crossing; sdy < 0: from the crossing on
-                c0 = ax0 + across0 * inv0
-                c1 = ax1 + across1 * inv1
-                c2 = ax2 + across2 * inv2
-                hi = min(hi, c0 + 0.5) if sdy0 > 0.0 else hi
-                lo = max(lo, c0 - 1.5) if sdy0 < 0.0 else lo
-                hi = min(hi, c1 + 0.5) if sdy1 > 0.0 else hi
-                lo = max(lo, c1 - 1.5) if sdy1 < 0.0 else lo
-                hi = min(hi, c2 + 0.5) if sdy2 > 0.0 else hi
-                lo = max(lo, c2 - 1.5) if sdy2 < 0.0 else lo
-                if not lo <= hi:
+        if ti[f, 0] > 0:
+            near_sum += tf[f, 15]
+            n_near += 1
+        else:
+            far_sum += tf[f, 15]
+            n_far += 1
+    first = 1 if n_far == 0 or (n_near > 0 and near_sum * n_far <= far_sum * n_near) else -1
+    for second in range(2):
+        if second == 1:
+            if n_near == 0 or n_far == 0:
+                break
+            for j in range(width):
+                column_max[j] = zbuf[0, j]
+            for i in range(1, r1 - r0 + 1):
+                for j in range(width):
+                    column_max[j] = max(column_max[j], zbuf[i, j])
+        for k in range(lo, hi):
+            f = items[k]
+            if (ti[f, 0] == first) == (second == 1):
+                continue
+            i0 = max(ti[f, 1], r0)
+            i1 = min(ti[f, 2], r1)
+            j0, j1 = ti[f, 3], ti[f, 4]
+            z0, x0, y0, dzdx, dzdy = tf[f, 15], tf[f, 16], tf[f, 17], tf[f, 18], tf[f, 19]
+            if second == 1 and np.isfinite(dzdx) and np.isfinite(dzdy):
+                # the smallest depth of the box (at the row and column the slopes point away
+                # from), against the largest held in its columns
+                least = (z0 + dzdy * (((i0 if dzdy >= 0.0 else i1) + 0.5) - y0)) + dzdx * (
+                    ((j0 if dzdx >= 0.0 else j1) + 0.5) - x0)
+                held_max = column_max[j0]
+                for j in range(j0 + 1, j1 + 1):
+                    held_max = max(held_max, column_max[j])
+                if least > held_max:
                     continue
-                ja, jb = int(np.ceil(lo)), int(np.floor(hi))
-            for j in range(ja, jb + 1):
-                pxc = j + 0.5
-                e0 = across0 - sdy0 * (pxc - ax0)
-                e1 = across1 - sdy1 * (pxc - ax1)
-                e2 = across2 - sdy2 * (pxc - ax2)
-                z = zrow + dzdx * (pxc - x0)
-                old = zbuf[r, j]
-                held = face_id[r, j]
-                win = ((e0 > 0.0) | (own0 & (e0 >= 0.0))) & ((e1 > 0.0) | (own1 & (e1 >= 0.0))) & (
-                    (e2 > 0.0) | (own2 & (e2 >= 0.0))) & ((z < old) | ((z == old) & (held < 0)))
-                zbuf[r, j] = z if win else old
-                face_id[r, j] = f if win else held
+            # e > 0, or e >= 0 on an edge the top-left rule gives the triangle: e > its
+            # threshold (no float lies between -smallest_subnormal and 0), as the reference
+            thr0 = _INCLUSIVE if ti[f, 5] != 0 else 0.0
+            thr1 = _INCLUSIVE if ti[f, 6] != 0 else 0.0
+            thr2 = _INCLUSIVE if ti[f, 7] != 0 else 0.0
+            ax0, ay0, sdx0, sdy0 = tf[f, 0], tf[f, 1], tf[f, 2], tf[f, 3]
+            ax1, ay1, sdx1, sdy1 = tf[f, 5], tf[f, 6], tf[f, 7], tf[f, 8]
+            ax2, ay2, sdx2, sdy2 = tf[f, 10], tf[f, 11], tf[f, 12], tf[f, 13]
+            # Wide triangles: each row narrowed to the columns within a pixel of where the
+            # edges cross it. While coordinates and edge vectors stay below _NARROW_LIMIT, the
+            # estimate and the exact test's own boundary are both far closer than a pixel to
+            # the true crossing, so every column dropped fails the exact test; the columns
+            # kept are decided by it.
+            narrow = j1 - j0 >= _NARROW_WIDTH and max(
+                max(max(abs(ax0), abs(ax1)), max(abs(ax2), abs(sdx0))),
+                max(max(abs(sdx1), abs(sdx2)), max(abs(ay0), max(abs(ay1), abs(ay2))))
+            ) < _NARROW_LIMIT
+            inv0 = inv1 = inv2 = 0.0
+            if narrow:
+                inv0 = 1.0 / sdy0 if sdy0 != 0.0 else 0.0
+                inv1 = 1.0 / sdy1 if sdy1 != 0.0 else 0.0
+                inv2 = 1.0 / sdy2 if sdy2 != 0.0 else 0.0
+            for i in range(i0, i1 + 1):
+                pyc = i + 0.5
+                across0 = sdx0 * (pyc - ay0)
+                across1 = sdx1 * (pyc - ay1)
+                across2 = sdx2 * (pyc - ay2)
+                zrow = z0 + dzdy * (pyc - y0)
+                row = (i - r0) * width
+                ja, jb = j0, j1
+                if narrow:
+                    lo_, hi_ = float(j0), float(j1)
+                    # sdy > 0: inside up to the crossing; sdy < 0: from the crossing on
+                    c0 = ax0 + across0 * inv0
+                    c1 = ax1 + across1 * inv1
+                    c2 = ax2 + across2 * inv2
+                    hi_ = min(hi_, c0 + 0.5) if sdy0 > 0.0 else hi_
+                    lo_ = max(lo_, c0 - 1.5) if sdy0 < 0.0 else lo_
+                    hi_ = min(hi_, c1 + 0.5) if sdy1 > 0.0 else hi_
+                    lo_ = max(lo_, c1 - 1.5) if sdy1 < 0.0 else lo_
+                    hi_ = min(hi_, c2 + 0.5) if sdy2 > 0.0 else hi_
+                    lo_ = max(lo_, c2 - 1.5) if sdy2 < 0.0 else lo_
+                    if not lo_ <= hi_:
+                        continue
+                    ja, jb = int(np.ceil(lo_)), int(np.floor(hi_))
+                for j in range(ja, jb + 1):
+                    pxc = j + 0.5
+                    e0 = across0 - sdy0 * (pxc - ax0)
+                    e1 = across1 - sdy1 * (pxc - ax1)
+                    e2 = across2 - sdy2 * (pxc - ax2)
+                    z = zrow + dzdx * (pxc - x0)
+                    u = np.uint64(row + j)  # unsigned: no test for a negative index
+                    old_bits = z_flat[u]
+                    old = _from_bits(old_bits)
+                    held = id_flat[u]
+                    # nearer, or as near with a lower index (unsigned, so that -1, an empty
+                    # pixel, is above every index)
+                    win = (e0 > thr0) & (e1 > thr1) & (e2 > thr2) & (
+                        (z < old) | ((z == old) & (np.uint64(f) < np.uint64(held))))
+                    # both selects on integers: conditional moves (a float select became a
+                    # branch, mispredicted at every edge)
+                    z_flat[u] = _bits(z) if win else old_bits
+                    id_flat[u] = f if win else held
 
 
 _SRGB8_THRESHOLDS = None
@@ -832,11 +959,14 @@ def srgb8_thresholds():
 
 
 def _padded_thresholds():
-    """:func:`srgb8_thresholds` with an infinite 256th threshold (no bounds test needed)."""
+    """:func:`srgb8_thresholds` with an infinite 256th threshold (no bounds test needed), and
+    the first guesses as bytes (every count is at most 255): 16 kB, which stays in the L1
+    cache beside the shading's scratch where the int64 table's 128 kB did not."""
     global _PADDED
     if _PADDED is None:
         thresholds, first = srgb8_thresholds()
-        _PADDED = np.append(thresholds, np.inf), first
+        assert first.max() <= 255
+        _PADDED = np.append(thresholds, np.inf), first.astype(np.uint8)
     return _PADDED
 
 
@@ -959,10 +1089,11 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
        (:func:`_raster_items`) and shade it at once (:func:`_shade_band`); no full-frame
        buffer.
 
-    A band's pixels depend only on its own triangles, visited in index order, so the image
-    does not depend on which thread did what. A thread waits only for work another thread
-    has taken and is doing. If ``items`` cannot hold the (triangle, band) pairs, phases 2 and
-    3 are skipped; ``sync[_PAIRS]`` says how many there are.
+    A band's pixels depend only on its own triangles (listed in index order, drawn as
+    :func:`_raster_items` says), so the image does not depend on which thread did what. A
+    thread waits only for work another thread has taken and is doing. If ``items`` cannot
+    hold the (triangle, band) pairs, phases 2 and 3 are skipped; ``sync[_PAIRS]`` says how
+    many there are.
     """
     n = tri.shape[0]
     n_chunks = chunk_counts.shape[0]
@@ -1006,8 +1137,12 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
             pass
         face_id = np.empty((_BAND_ROWS, width), dtype=np.int64)  # 3. bands
         zbuf = np.empty((_BAND_ROWS, width))
-        scratch = np.empty((_SCRATCH, width))
-        slots = np.empty((3, width), dtype=np.int64)
+        # rows one cache line longer than a row of the image: at 512 or 1024 columns the
+        # rows would otherwise all fall in the same sets of the L1 cache (8 ways), and a pass
+        # over 9 of them misses there every time
+        scratch = np.empty((_SCRATCH, width + _PAD))
+        slots = np.empty((3, width + _PAD), dtype=np.int64)
+        column_max = np.empty(width)
         while True:
             b = _atomic_add(sync, _NEXT_BAND, 1)
             if b >= n_bands:
@@ -1016,7 +1151,8 @@ def _frame_kernel(xs, ys, zs, workers, sync, chunk_counts, start, items, tf, ti,
             r1 = min(r0 + _BAND_ROWS, height) - 1
             face_id[:] = -1
             zbuf[:] = np.inf
-            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf)
+            _raster_items(tf, ti, items, start[b], start[b + 1], r0, r1, face_id, zbuf,
+                          column_max)
             _shade_band(r0, r1, r0, face_id, zbuf, tf, w, tri, face, clip_weights, has_clip,
                         corners, world, normals, obj_flat, face_normal, face_object, albedo,
                         ambient, ks, shininess, model, light_kind, light_vec, light_axis,
