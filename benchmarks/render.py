@@ -25,9 +25,7 @@ milliseconds per frame and, for the reference, their split along the path of
 ``pipeline.render(scene, srgb8=True)``: raster (inside the rasterizer), resolve (the rest of
 ``gbuffer``), shade (``shade_pixels``: the covered pixels only) and encode
 (``encode_frame``: ``color.encode_srgb8`` of those pixels and of the background colour, the
-codes put into the frame), on one thread and, as ``reference, N threads``, with
-``pipeline.THREADS = N`` (the per-pixel blocks after the z-test side by side). Next to them,
-Mesa llvmpipe through moderngl/EGL
+codes put into the frame). Next to them, Mesa llvmpipe through moderngl/EGL
 (``autograder.render.opengl``: draw, GLSL shading and sRGB encode, 8-bit readback) on all its
 threads and on one, and each row's ratio to llvmpipe (below 1: faster than llvmpipe). The numba
 kernels' compile time is reported apart (a cold compile and a cache load, each in a fresh
@@ -166,18 +164,10 @@ class _Staged:
     pixel, one by one. ``ms``: the best frame's ms of (raster, resolve, shade, encode, total,
     CPU total)."""
 
-    def __init__(self, scene, rasterize, threads=1):
+    def __init__(self, scene, rasterize):
         self.scene, self.rasterize, self.rows, self.out = scene, rasterize, [], None
-        self.threads = threads
 
     def frame(self):
-        pipeline.THREADS = self.threads
-        try:
-            self._frame()
-        finally:
-            pipeline.THREADS = 1
-
-    def _frame(self):
         scene, timed = self.scene, _TimedRasterizer(self.rasterize)
         c0 = time.process_time()
         t0 = time.perf_counter()
@@ -357,7 +347,6 @@ def main(argv=None) -> int:
         mesh = f"ico{subdivisions} {len(scene.objects[0].faces)}"
         gl = GLFrames(scene) if gl_ok else None
         staged = {"reference (NumPy)": _Staged(scene, pipeline.rasterize),
-                  f"reference, {threads} threads": _Staged(scene, pipeline.rasterize, threads),
                   "reference + numba raster": _Staged(scene, compiled.rasterize)}
         clocks = {**staged, "fused, 1 thread": _Clock(fused(scene, 1)),
                   f"fused, {threads} threads": _Clock(fused(scene, threads)),

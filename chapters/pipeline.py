@@ -78,28 +78,6 @@ MATERIAL_MODELS = ("lambert", "phong", "blinn", "cel")
 #: A degenerate camera basis (eye on target, up along the view direction) is below this length.
 _BASIS_EPS = 1e-12
 
-#: Threads the renderer may use (1: only the calling thread). The per-pixel work after the
-#: z-test (barycentrics, the G-buffer, shading, encoding) is split into blocks of covered
-#: pixels that do not depend on each other, and NumPy lets go of the interpreter lock inside
-#: its loops, so blocks run side by side on several cores. The images do not depend on it:
-#: each block is computed exactly as it would be on one thread.
-THREADS = 1
-
-_POOLS = {}
-
-
-def _map(fn, items):
-    """``[fn(item) for item in items]``, on :data:`THREADS` threads (in order)."""
-    items = list(items)
-    if THREADS <= 1 or len(items) < 2:
-        return [fn(item) for item in items]
-    if THREADS not in _POOLS:
-        from concurrent.futures import ThreadPoolExecutor
-
-        _POOLS[THREADS] = ThreadPoolExecutor(max_workers=THREADS,
-                                             thread_name_prefix="lightlab-render")
-    return list(_POOLS[THREADS].map(fn, items))
-
 
 # --------------------------------------------------------------------------- input checks
 
@@ -850,13 +828,9 @@ def gbuffer(scene, *, samples=1, rasterizer=None, buffers=None, dtype=np.float64
     out = dict.fromkeys(CHANNELS)
     surface = [name for name in ("position", "normal", "bary") if name in wanted]
     if surface:  # interpolated GBUFFER_BLOCK pixels at a time (at least once: maybe 0 pixels)
-
-        def interpolate(start):
+        for start in range(0, max(pixels.size, 1), GBUFFER_BLOCK):
             block = slice(start, start + GBUFFER_BLOCK)
-            return block, _surface(geo, w, bary[block].astype(dtype, copy=False), t[block],
-                                   surface)
-
-        for block, values in _map(interpolate, range(0, max(pixels.size, 1), GBUFFER_BLOCK)):
+            values = _surface(geo, w, bary[block].astype(dtype, copy=False), t[block], surface)
             for name in surface:
                 if out[name] is None:  # component-major (see GBuffer)
                     out[name] = np.empty((3, pixels.size), dtype=values[name].dtype).T
@@ -1064,13 +1038,11 @@ def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
     out = np.empty((3, len(normal))).T  # component-major, like the G-buffer
 
-    def block(start):
+    for start in range(0, len(normal), SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         out[block] = _shade_material(scene, index, material,
                                      None if position is None else position[block],
                                      normal[block], planned)
-
-    _map(block, range(0, len(normal), SHADE_BLOCK))
     return out
 
 
@@ -1130,11 +1102,9 @@ def encode_frame(background, gb, colours):
     image8.reshape(height, 3 * width)[:] = row
     flat = image8.reshape(-1, 3)
 
-    def block(start):  # the blocks' pixels are distinct: they may be written side by side
+    for start in range(0, gb.pixels.size, SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         flat[gb.pixels[block]] = encode_srgb8(colours[block])
-
-    _map(block, range(0, gb.pixels.size, SHADE_BLOCK))
     return image8
 
 

@@ -329,39 +329,6 @@ def _projected(scene):
     return xy, depth, geo.tri, camera.width, camera.height
 
 
-# --------------------------------------------------------------------------- threads
-
-
-def test_map_keeps_the_order_on_any_number_of_threads(monkeypatch):
-    for threads in (1, 2, 3):
-        monkeypatch.setattr(pipeline, "THREADS", threads)
-        assert pipeline._map(lambda x: x * x, range(50)) == [x * x for x in range(50)]
-        assert pipeline._map(lambda x: x, []) == []
-
-
-@pytest.mark.parametrize("name, scene, samples, shading",
-                         [s for s in SCENES if s[0] in ("check:shade", "check:cel",
-                                                        "check:spot")] + [
-                             ("clipped", _clipped_flat_scene(), 4, "pixel"),
-                             ("far", _far_scene(), 1, "gouraud")],
-                         ids=lambda x: x if isinstance(x, str) else "")
-def test_images_do_not_depend_on_the_threads(monkeypatch, name, scene, samples, shading):
-    """With THREADS = 2 or 3 (and blocks small enough that every stage has several), the
-    rasterizer, the G-buffer, the shading and the encoding give the very images of one
-    thread."""
-    monkeypatch.setattr(pipeline, "GBUFFER_BLOCK", 97)
-    monkeypatch.setattr(pipeline, "SHADE_BLOCK", 89)
-    monkeypatch.setattr(pipeline, "CHUNK", 512)
-    monkeypatch.setattr(pipeline, "THREADS", 1)
-    linear = pipeline.render(scene, samples=samples, shading=shading)
-    image8 = pipeline.render(scene, srgb8=True)
-    for threads in (2, 3):
-        monkeypatch.setattr(pipeline, "THREADS", threads)
-        assert pipeline.render(scene, samples=samples, shading=shading).tobytes() == \
-            linear.tobytes(), threads
-        assert np.array_equal(pipeline.render(scene, srgb8=True), image8), threads
-
-
 # --------------------------------------------------------------------------- hidden triangles
 
 
