@@ -123,7 +123,7 @@ def _unit(v):
     length = np.sqrt((x * x + y * y) + z * z)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         unit = v / length
-    unit[np.broadcast_to(~(length > 0), unit.shape)] = 0.0  # zero (or NaN) length: zero
+    unit[~(length[..., 0] > 0)] = 0.0  # zero (or NaN) length: the whole vector zero
     return unit
 
 

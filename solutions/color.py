@@ -207,7 +207,7 @@ def encode_srgb8(linear):
     if np.any(np.isnan(linear)):
         raise ValueError("linear: expected numbers, got NaN (it has no srgb8 code)")
     # float64 for the rounding, so float32 input rounds exactly like float64 input.
-    srgb = linear_to_srgb(linear.astype(np.float64))
+    srgb = linear_to_srgb(linear.astype(np.float64, copy=False))
     return np.floor(SRGB8_MAX * srgb + 0.5).astype(np.uint8)
     ### END SOLUTION
 

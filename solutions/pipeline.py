@@ -116,7 +116,7 @@ def _unit(v):
     length = np.sqrt((x * x + y * y) + z * z)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         unit = v / length
-    unit[np.broadcast_to(~(length > 0), unit.shape)] = 0.0  # zero (or NaN) length: zero
+    unit[~(length[..., 0] > 0)] = 0.0  # zero (or NaN) length: the whole vector zero
     return unit
 
 
@@ -883,7 +883,7 @@ def perspective_correct(bary, w):
         # because NumPy's reduction over such a short axis is slow.
         total = ((scaled[..., 0] + scaled[..., 1]) + scaled[..., 2])[..., np.newaxis]
         weights = scaled / total
-    weights[np.broadcast_to(total == 0, weights.shape)] = 0.0  # the background
+    weights[total[..., 0] == 0] = 0.0  # the background: the whole row zero
     return weights
     ### END SOLUTION
 
