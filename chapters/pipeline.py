@@ -737,9 +737,10 @@ def _interpolate(weights, values, corners):
     return out.T
 
 
-#: Covered pixels interpolated at a time by :func:`gbuffer`: the temporaries of one block stay
-#: in the CPU's cache. The values do not depend on it (each pixel is interpolated on its own).
-GBUFFER_BLOCK = 16384
+#: Covered pixels interpolated at a time by :func:`gbuffer`: the temporaries stay few and
+#: small next to a frame's. The values do not depend on it (each pixel is interpolated on its
+#: own). Measured best of 16 384 / 65 536 / 131 072 on the benchmark's frames.
+GBUFFER_BLOCK = 65536
 
 
 def _surface(geo, w, bary, t, wanted):
@@ -1028,10 +1029,11 @@ def _set_rows(out, rows, values):
 
 
 #: Pixels shaded at a time by :func:`shade_pixels`. Shading makes a few dozen temporary
-#: ``(n, 3)`` arrays; for blocks of this size they stay in the CPU's cache, where NumPy's many
-#: passes over them run faster than over arrays of a whole frame. The colours do not depend on
-#: it: every step of the shading works pixel by pixel.
-SHADE_BLOCK = 16384
+#: ``(n, 3)`` arrays; in blocks they stay small next to a frame's, and each block's Python
+#: overhead (a few hundred NumPy calls) is spread over many pixels: 65 536 was the fastest of
+#: 8 192 ... 131 072 on the benchmark's frames. The colours do not depend on it: every step of
+#: the shading works pixel by pixel.
+SHADE_BLOCK = 65536
 
 
 def _shade_blocks(scene, index, material, position, normal, planned):
