@@ -754,7 +754,8 @@ def _surface(geo, w, bary, t, wanted):
     # (take(..., axis=0) gathers rows like indexing with [t], faster)
     weights = perspective_correct(bary, w.take(geo.tri.take(t, axis=0)))
     if geo.weights is not None:  # back from clipped pieces to their source faces
-        weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
+        # (row by row, as always: einsum's order of the products follows the layout)
+        weights = np.einsum("nk,nkj->nj", np.ascontiguousarray(weights), geo.weights[t])
     corners = geo.faces.take(face, axis=0)
     out = {"bary": weights}
     if "position" in wanted:
@@ -950,15 +951,16 @@ def _shade_material(scene, index, material, position, normal, planned):
             lights.append((np.broadcast_to(l, n.shape), _repeated(radiance, n)))
     # The lambert model has no specular term and never reads v, so n stands in for it there.
     v = view_vectors(scene, position) if m.model != "lambert" or planned.full else n
-    albedo = _repeated(np.asarray(m.albedo, dtype=np.float64).astype(n.dtype), n)
+    colour = np.asarray(m.albedo, dtype=np.float64).astype(n.dtype)
+    albedo = _repeated(colour, n)
     if m.model == "cel":
         if len(lights) != 1:
             raise ValueError(f"objects[{index}].material: a 'cel' material needs exactly one "
                              f"light, the scene has {len(lights)}")
         return cel_shade(n, lights[0][0], v, albedo=albedo, n_tones=m.n_tones,
                          width=m.outline_width, line_color=m.line_color)
-    if not lights:  # no light: only the ambient term
-        return np.broadcast_to(m.ambient * albedo, n.shape)
+    if not lights:  # no light: only the ambient term (one colour, broadcast)
+        return np.broadcast_to(m.ambient * colour, n.shape)
     out = np.zeros_like(n, dtype=np.float64)  # in n's layout (see _repeated)
     for q, (l, radiance) in enumerate(lights):  # the ambient term once, with the first light
         out += shade(n, l, v, albedo=albedo, light_color=radiance,
@@ -1133,7 +1135,9 @@ def _gouraud(scene, gb, planned):
             normals = _unit(np.asarray(obj.normals, dtype=np.float64))
             colours = _shade_material(scene, int(i), obj.material, vertices, normals, planned)
             corner = colours[faces[face]]
-        flat_image[gb.pixels[sel]] = np.einsum("nk,nkc->nc", gb.bary[sel], corner)
+        # (the weights row by row: einsum's order of the three products follows the layout)
+        weights = np.ascontiguousarray(gb.bary[sel])
+        flat_image[gb.pixels[sel]] = np.einsum("nk,nkc->nc", weights, corner)
     return image
 
 

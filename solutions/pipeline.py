@@ -647,22 +647,24 @@ def _visible_fragments(tri, width, height):
     """The fragments of :func:`_fragments`, less those of triangles that are hidden entirely.
 
     Both windings are drawn, so for a closed mesh seen from outside half the triangles face
-    away and lie behind the other half. The triangles of one winding (the nearer on average)
-    are rasterized first and their z-buffer summarised in a pyramid of tile maxima; a
-    triangle of the other winding whose every fragment is certainly farther than the farthest
-    depth already drawn over its bounding box can neither win nor tie a z-test there, so its
-    pixels are never enumerated. The result of :func:`_resolve` is exactly that of all the
-    fragments (the test is conservative: rounding, NaN and empty tiles keep a triangle).
+    away and lie behind the other half. The triangles of one winding (the one whose first
+    vertices are nearer on average) are rasterized first and their z-buffer summarised in a
+    pyramid of tile maxima; a triangle of the other winding whose every fragment is certainly
+    farther than the farthest depth already drawn over its bounding box can neither win nor
+    tie a z-test there, so its pixels are never enumerated. The result of :func:`_resolve` is
+    exactly that of all the fragments (the test is conservative: NaN, overflow and empty
+    tiles keep a triangle).
     """
     winding = tri["winding"]
     first = winding > 0
     if first.all() or not first.any():
         return _fragments(tri, width, height)
-    if np.mean(tri["z0"][first]) > np.mean(tri["z0"][~first]):
-        first = ~first
-    pixel, local, z = _fragments(tri, width, height, np.flatnonzero(first))
-    zbuf = np.full(width * height, np.inf)
-    np.minimum.at(zbuf, pixel, z)  # NaN stays NaN there: nothing behind it is skipped
+    with np.errstate(over="ignore", invalid="ignore"):  # (huge or NaN depths: no warning)
+        if np.mean(tri["z0"][first]) > np.mean(tri["z0"][~first]):
+            first = ~first
+        pixel, local, z = _fragments(tri, width, height, np.flatnonzero(first))
+        zbuf = np.full(width * height, np.inf)
+        np.minimum.at(zbuf, pixel, z)  # NaN stays NaN there: nothing behind it is skipped
     rest = np.flatnonzero(~first)
     rest = rest[~_hidden(tri, rest, _depth_pyramid(zbuf, width, height))]
     more = _fragments(tri, width, height, rest)
@@ -696,11 +698,13 @@ def _depth_pyramid(zbuf, width, height):
 def _depth_floor(tri, sel):
     """A lower bound of the depth of every fragment of the triangles ``sel``.
 
-    A fragment's depth is the plane ``(z0 + dzdy (py - y0)) + dzdx (px - x0)`` at a covered
-    pixel centre, which lies in the box of pixel centres ``[j0, j1] x [i0, i1] + 0.5``: the
-    plane is least at a corner of that box, and the rounding of its evaluation is below
-    ``2**-50 (|z0| + |dzdy| |py - y0| + |dzdx| |px - x0|)``; the bound subtracts 8 times that
-    (NaN where anything overflows: such a triangle is never skipped).
+    A fragment's depth is the plane ``(z0 + dzdy (py - y0)) + dzdx (px - x0)``, evaluated in
+    that order at a covered pixel centre, which lies in the box of pixel centres
+    ``[j0, j1] x [i0, i1] + 0.5``. The same expression at the box's edges, the least of the
+    two rows and of the two columns, is already at or below it: every step is a rounded
+    subtraction, product or sum, and rounding is monotone. The bound subtracts a further
+    ``2**-47 (|z0| + |dzdy| |py - y0| + |dzdx| |px - x0|)`` as a safety allowance (NaN where
+    anything overflows: such a triangle is never skipped).
     """
     i0, i1, j0, j1 = (tri[name][sel] for name in ("i0", "i1", "j0", "j1"))
     x0, y0, z0 = tri["x0"][sel], tri["y0"][sel], tri["z0"][sel]
@@ -743,7 +747,9 @@ def _resolve(pixel, local, z, n_pixels):
     """The z-buffer: per pixel the nearest fragment, ties to the lower triangle index.
 
     Returns the covered pixels' flat indices, the winning triangle of each and the depth
-    buffer ``(n_pixels,)`` (inf where nothing was drawn).
+    buffer ``(n_pixels,)`` (inf where nothing was drawn). Where fragments of depth +0.0 and
+    -0.0 tie, the sign of the zero kept depends on the order of the fragments (the renderer's
+    depths are never -0.0: the viewport maps the near plane to +0.0).
     """
     zbuf = np.full(n_pixels, np.inf)
     nan = np.isnan(z)
@@ -1252,7 +1258,8 @@ def _surface(geo, w, bary, t, wanted):
     # (take(..., axis=0) gathers rows like indexing with [t], faster)
     weights = perspective_correct(bary, w.take(geo.tri.take(t, axis=0)))
     if geo.weights is not None:  # back from clipped pieces to their source faces
-        weights = np.einsum("nk,nkj->nj", weights, geo.weights[t])
+        # (row by row, as always: einsum's order of the products follows the layout)
+        weights = np.einsum("nk,nkj->nj", np.ascontiguousarray(weights), geo.weights[t])
     corners = geo.faces.take(face, axis=0)
     out = {"bary": weights}
     if "position" in wanted:
@@ -1448,15 +1455,16 @@ def _shade_material(scene, index, material, position, normal, planned):
             lights.append((np.broadcast_to(l, n.shape), _repeated(radiance, n)))
     # The lambert model has no specular term and never reads v, so n stands in for it there.
     v = view_vectors(scene, position) if m.model != "lambert" or planned.full else n
-    albedo = _repeated(np.asarray(m.albedo, dtype=np.float64).astype(n.dtype), n)
+    colour = np.asarray(m.albedo, dtype=np.float64).astype(n.dtype)
+    albedo = _repeated(colour, n)
     if m.model == "cel":
         if len(lights) != 1:
             raise ValueError(f"objects[{index}].material: a 'cel' material needs exactly one "
                              f"light, the scene has {len(lights)}")
         return cel_shade(n, lights[0][0], v, albedo=albedo, n_tones=m.n_tones,
                          width=m.outline_width, line_color=m.line_color)
-    if not lights:  # no light: only the ambient term
-        return np.broadcast_to(m.ambient * albedo, n.shape)
+    if not lights:  # no light: only the ambient term (one colour, broadcast)
+        return np.broadcast_to(m.ambient * colour, n.shape)
     out = np.zeros_like(n, dtype=np.float64)  # in n's layout (see _repeated)
     for q, (l, radiance) in enumerate(lights):  # the ambient term once, with the first light
         out += shade(n, l, v, albedo=albedo, light_color=radiance,
@@ -1631,7 +1639,9 @@ def _gouraud(scene, gb, planned):
             normals = _unit(np.asarray(obj.normals, dtype=np.float64))
             colours = _shade_material(scene, int(i), obj.material, vertices, normals, planned)
             corner = colours[faces[face]]
-        flat_image[gb.pixels[sel]] = np.einsum("nk,nkc->nc", gb.bary[sel], corner)
+        # (the weights row by row: einsum's order of the three products follows the layout)
+        weights = np.ascontiguousarray(gb.bary[sel])
+        flat_image[gb.pixels[sel]] = np.einsum("nk,nkc->nc", weights, corner)
     return image
 
 

@@ -371,6 +371,14 @@ def _visibility_cases():
     yield "coplanar", base, depth, pairs, 48, 48
     flat = np.full(60, 0.5)
     yield "coplanar-flat", base, flat, pairs, 48, 48
+    # depths near the float limit: the mean depth of a winding overflows, a plane gives NaN
+    # fragments in the first pass (neither may warn: the suite turns warnings into errors)
+    tri_xy = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]] * 2)
+    yield ("huge-depth", tri_xy, np.array([1e308] * 3 + [0.5] * 3),
+           np.array([[0, 1, 2], [0, 1, 2], [3, 5, 4]]), 4, 4)
+    yield ("nan-plane", np.array([[-4.27, 4.13], [24.76, 25.26], [10.75, 0.084], [-5.02, -5.26],
+                                  [12.9, 7.95]]),
+           np.array([0.588, -1e308, 0.567, 0.795, 0.197]), np.array([[0, 1, 2], [3, 4, 0]]), 1, 17)
     big = np.array([[-1e5, -1e5], [1e5, -1e5], [0.0, 1e5], [5.0, 5.0], [30.0, 8.0], [9.0, 28.0]])
     yield ("huge", big, np.array([0.9, 0.9, 0.9, 0.1, 0.5, 0.3]),
            np.array([[0, 2, 1], [3, 4, 5]]), 32, 32)
@@ -465,3 +473,21 @@ def test_depth_floor_is_below_every_fragment():
         drawn = np.isfinite(least)
         assert drawn.sum() > 100
         assert np.all(~(floor[drawn] > least[drawn])), (scale, depth_scale, offset)
+
+
+def test_gouraud_weights_the_corners_row_by_row_whatever_the_gbuffers_layout():
+    """np.einsum adds its three products in an order that follows its operands' memory
+    layout: the component-major G-buffer must not change Gouraud images (it did, by 1 ulp, for
+    a flat object under no light: ambient colours broadcast to the corners). The image is the
+    einsum of the weights, row by row, as before the layout changed."""
+    material = sc.Material(albedo=(0.5, 0.5, 0.5), model="lambert", ambient=0.2)
+    scene = sc.Scene(sc.Camera(eye=(0.0, 1.2, 4.0), target=(0.0, 0.0, 0.0), width=30,
+                               height=20),
+                     (sc.icosphere(1, 0.5, material=material, smooth=False),), ())
+    planned = pipeline.plan(scene, shading="gouraud")
+    gb = pipeline.gbuffer(scene, buffers=planned.buffers)
+    assert not gb.bary.flags.c_contiguous  # the layout that made the difference
+    corner = np.broadcast_to(0.2 * np.array([0.5, 0.5, 0.5]), (gb.pixels.size, 3, 3))
+    expected = np.einsum("nk,nkc->nc", np.ascontiguousarray(gb.bary), corner)
+    got = pipeline.render(scene, shading="gouraud").reshape(-1, 3)[gb.pixels]
+    assert got.tobytes() == expected.tobytes()
