@@ -40,13 +40,13 @@ and would take the second core from whichever renderer runs next. This is a meas
 script, never a test.
 
 The allocator: a NumPy frame allocates and frees its working set (tens of MB) every frame, and
-glibc's default hands freed memory back to the kernel at once, so the next frame takes a page
-fault on every 4 KiB page again (about 3 us each on this project's VM: up to 40 % of a NumPy
-frame at ico6 512^2; 0.1-0.4 % of the pages a frame touches in llvmpipe or the fused
-renderer, which reuse their buffers). By default the benchmark keeps freed memory in the
-process for every renderer alike (``mallopt(M_TOP_PAD, 256 MiB)``, what a long-running
-renderer or ``MALLOC_TOP_PAD_=268435456`` in the environment does); ``--allocator default``
-measures glibc's default instead. The choice is printed.
+glibc's default hands freed memory back to the kernel at once, so the next frame can take a
+page fault on every 4 KiB page again (about 3 us each on this project's VM; measured: a small
+process rendering ico6 512^2 over and over, 112 -> 64 ms a frame with freed memory kept; in
+this benchmark's long-lived process the difference is 5-10 %). By default the benchmark
+keeps freed memory in the process for every renderer alike (``mallopt(M_TOP_PAD, 256 MiB)``,
+what a long-running renderer or ``MALLOC_TOP_PAD_=268435456`` in the environment does);
+``--allocator default`` measures glibc's default instead. The choice is printed.
 """
 
 from __future__ import annotations
@@ -299,7 +299,6 @@ def keep_freed_memory() -> str:
         ok = False
     return (f"freed memory kept (mallopt M_TOP_PAD {TOP_PAD >> 20} MiB)" if ok
             else "glibc's default (mallopt not available)")
-
 
 
 def main(argv=None) -> int:

@@ -1041,7 +1041,6 @@ SHADE_BLOCK = 65536
 def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
     out = np.empty((3, len(normal))).T  # component-major, like the G-buffer
-
     for start in range(0, len(normal), SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         out[block] = _shade_material(scene, index, material,
@@ -1105,7 +1104,6 @@ def encode_frame(background, gb, colours):
     row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
     image8.reshape(height, 3 * width)[:] = row
     flat = image8.reshape(-1, 3)
-
     for start in range(0, gb.pixels.size, SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         flat[gb.pixels[block]] = encode_srgb8(colours[block])

@@ -474,12 +474,15 @@ def _rasterize_inputs(xy, depth, faces, width, height):
     return xy, depth, np.ascontiguousarray(faces, dtype=np.int64), width, height
 
 
+#: Candidate-grid sides (the last is TILE): ``n`` itself up to 4, then about 1.4x apart, so
+#: few sizes (few batches) and a third of padding at most.
+_GRID_SIDES = np.array([1, 2, 3, 4, 6, 8, 12, 16, 24, 32])
+
+
 def _size_class(n):
-    """Candidate-grid side for a bounding box side of ``n`` pixels (1 <= n <= TILE): ``n``
-    itself up to 4, else the next of 6, 8, 12, 16, 24, 32 (about 1.4x apart: few sizes, so few
-    batches, and a third of padding at most)."""
-    sides = np.r_[1, 2, 3, 4, TILE * np.array([3, 4, 6, 8, 12, 16]) // 16]
-    return sides[np.searchsorted(sides, n)]
+    """Candidate-grid side for a bounding box side of ``n`` pixels (1 <= n <= TILE): the
+    least of :data:`_GRID_SIDES` at or above it."""
+    return _GRID_SIDES[np.searchsorted(_GRID_SIDES, n)]
 
 
 def _setup(xy, depth, faces, width, height):
@@ -544,11 +547,10 @@ def _work_items(tri, sel=None):
     """(triangle, first row, first column, rows, columns) blocks of candidate pixels of the
     triangles ``sel`` (indices into ``tri``; default all)."""
     sel = np.arange(tri["tri"].size) if sel is None else sel
-    ny = tri["i1"][sel] - tri["i0"][sel] + 1
-    nx = tri["j1"][sel] - tri["j0"][sel] + 1
-    small = sel[(ny <= TILE) & (nx <= TILE)]
-    big = sel[(ny > TILE) | (nx > TILE)]
-    ny, nx = tri["i1"] - tri["i0"] + 1, tri["j1"] - tri["j0"] + 1
+    ny = tri["i1"] - tri["i0"] + 1  # (all triangles; indexed by small and big below)
+    nx = tri["j1"] - tri["j0"] + 1
+    fits = (ny[sel] <= TILE) & (nx[sel] <= TILE)
+    small, big = sel[fits], sel[~fits]
     items = [(small, tri["i0"][small], tri["j0"][small],
               _size_class(ny[small]), _size_class(nx[small]))]
     if big.size:
@@ -767,7 +769,6 @@ def _resolve(pixel, local, z, n_pixels):
 def _barycentrics(tri, pixel, local, width):
     """Screen-space barycentrics ``(n, 3)`` of pixel centres in their triangles."""
     bary = np.empty((3, pixel.size))
-
     for start in range(0, pixel.size, GBUFFER_BLOCK):  # blocks of pixels, for the cache
         sl = slice(start, start + GBUFFER_BLOCK)
         i, j = np.divmod(pixel[sl], width)
@@ -1545,7 +1546,6 @@ SHADE_BLOCK = 65536
 def _shade_blocks(scene, index, material, position, normal, planned):
     """:func:`_shade_material` of ``(N, 3)`` points, :data:`SHADE_BLOCK` of them at a time."""
     out = np.empty((3, len(normal))).T  # component-major, like the G-buffer
-
     for start in range(0, len(normal), SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         out[block] = _shade_material(scene, index, material,
@@ -1609,7 +1609,6 @@ def encode_frame(background, gb, colours):
     row = np.tile(encode_srgb8(np.asarray(background, dtype=np.float64)), width)
     image8.reshape(height, 3 * width)[:] = row
     flat = image8.reshape(-1, 3)
-
     for start in range(0, gb.pixels.size, SHADE_BLOCK):
         block = slice(start, start + SHADE_BLOCK)
         flat[gb.pixels[block]] = encode_srgb8(colours[block])

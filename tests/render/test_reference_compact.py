@@ -332,10 +332,6 @@ def _projected(scene):
 # --------------------------------------------------------------------------- hidden triangles
 
 
-def _resolved(tri, width, height, fragments):
-    return pipeline._resolve(*fragments, width * height)
-
-
 def _visibility_cases():
     """(name, xy, depth, faces, width, height): triangle soups of both windings at random
     depths (partly hidden, partly over the background), meshes seen from outside and from
@@ -433,8 +429,9 @@ def test_skipping_hidden_triangles_changes_no_pixel(name, xy, depth, faces, widt
     every fragment, ties to the lower index included."""
     xy, depth, faces, width, height = pipeline._rasterize_inputs(xy, depth, faces, width, height)
     tri = pipeline._setup(xy, depth, faces, width, height)
-    everything = _resolved(tri, width, height, pipeline._fragments(tri, width, height))
-    visible = _resolved(tri, width, height, pipeline._visible_fragments(tri, width, height))
+    everything = pipeline._resolve(*pipeline._fragments(tri, width, height), width * height)
+    visible = pipeline._resolve(*pipeline._visible_fragments(tri, width, height),
+                                width * height)
     for a, b in zip(everything, visible, strict=True):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
