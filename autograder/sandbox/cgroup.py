@@ -95,6 +95,18 @@ class Group:
     def dirs(self) -> list[str]:
         return [d for d in (self.v2, *self.v1.values()) if d]
 
+    def set_limits(self, memory_bytes: int, max_procs: int) -> None:
+        """Cap the group at ``memory_bytes`` and ``max_procs`` (where it caps them at all)."""
+        if "memory" in self.v1:
+            directory = self.v1["memory"]
+            _write(os.path.join(directory, "memory.limit_in_bytes"), str(memory_bytes))
+            _write(os.path.join(directory, "memory.memsw.limit_in_bytes"), str(memory_bytes))
+        elif "memory" in self.limited:
+            _write(os.path.join(self.v2, "memory.max"), str(memory_bytes))
+        if "pids" in self.limited:
+            directory = self.v1.get("pids") or self.v2
+            _write(os.path.join(directory, "pids.max"), str(max_procs))
+
     def enter(self) -> None:
         """Move the calling process into every part (run in the child before exec)."""
         pid = str(os.getpid())

@@ -73,11 +73,13 @@ from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, np
 from autograder.sandbox.protocol import ReplyReader
 from autograder.sandbox.runner import DEFAULT_LIMITS
 from autograder.sandbox.runner import run_module as _run_module
-from autograder.sandbox.staging import copy_submission, precompile
+from autograder.sandbox.staging import copy_submission, start_precompile
 
 #: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID.
 ZYGOTE_CAPS = ("CAP_SYS_ADMIN",)
 _UCRED = struct.Struct("3i")  # pid, uid, gid of SCM_CREDENTIALS
+#: How long a run waits beyond the start timeout for a spare's cgroup set-up to finish.
+SETUP_WAIT_S = 5.0
 
 
 def usable() -> bool:
@@ -116,6 +118,10 @@ class ForkServer:
         self._spare: _Spare | None = None
         #: messages read while waiting for another id's: id -> (message, sender's pid)
         self._inbox: dict = {}
+        #: guards the inbox; one waiting thread at a time reads the control socket
+        self._rx = threading.Condition()
+        self._reading = False
+        self._rx_closed = False
         self.proc: subprocess.Popen | None = None
         self.ctl: socket.socket | None = None
         try:
@@ -123,12 +129,16 @@ class ForkServer:
             problem = copy_submission(self.submission_dir, sub_dir)
             if problem is not None:
                 raise ValueError(problem)
-            # compiled once here instead of in every module run (a pipeline run imports four)
-            precompile(sub_dir, iso.SANDBOX_SUBMISSION)
-            os.chmod(self.run_dir, 0o711)
-            if process.interrupted():
-                raise SandboxError("grading was interrupted")
-            self._start(sub_dir)
+            # compiled once here instead of in every module run (a pipeline run imports
+            # four), while the sandbox starts
+            compiling = start_precompile(sub_dir, iso.SANDBOX_SUBMISSION)
+            try:
+                os.chmod(self.run_dir, 0o711)
+                if process.interrupted():
+                    raise SandboxError("grading was interrupted")
+                self._start(sub_dir)
+            finally:
+                compiling.wait()
             with process._LIVE_LOCK:  # an interrupted grader kills it with the workers
                 process._LIVE[self] = ""
             if process.interrupted():
@@ -172,8 +182,11 @@ class ForkServer:
             theirs.close()
             os.close(info_w)
         self.inner_pid = read_child_pid(info_r)
-        hello, _ = self._receive(STARTUP_TIMEOUT_S)
-        if hello is None or "hello" not in hello:
+        try:
+            hello, _ = self._receive(STARTUP_TIMEOUT_S)
+        except (EOFError, ValueError):
+            hello = None
+        if not isinstance(hello, dict) or "hello" not in hello:
             raise SandboxError(f"the fork server did not start; its output: {self._log()!r}")
 
     def _log(self) -> str:
@@ -183,7 +196,8 @@ class ForkServer:
             return ""
 
     def _receive(self, timeout: float) -> tuple[dict | None, int | None]:
-        """One message from the zygote or a module init, and the sender's host pid."""
+        """One message from the zygote or a module init, and the sender's host pid; (None,
+        None) when none came in ``timeout``. Raises EOFError once the socket is closed."""
         sel = selectors.DefaultSelector()
         sel.register(self.ctl, selectors.EVENT_READ)
         try:
@@ -197,34 +211,54 @@ class ForkServer:
             if level == socket.SOL_SOCKET and kind == socket.SCM_CREDENTIALS:
                 pid = _UCRED.unpack(data[:_UCRED.size])[0]
         if not msg:
-            return None, pid
+            raise EOFError("the fork server's control socket is closed")
         return json.loads(msg), pid
 
     def _await(self, run_id: int, timeout: float) -> tuple[dict | None, int | None]:
         """The next message about module run ``run_id`` (its init's ready, the zygote's
         error or kill confirmation); messages about other runs that arrive first are kept for
-        their own wait. (None, None) on a timeout or a closed socket."""
+        their own wait. (None, None) on a timeout or a closed socket.
+
+        Two threads may wait at once (the run being killed, the next run's tree being set up,
+        see :class:`_Spare`): one reads the socket, the other waits for what it posts."""
         deadline = time.monotonic() + timeout
-        while run_id not in self._inbox:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None, None
-            msg, pid = self._receive(left)
-            if msg is None:
-                return None, None
-            if isinstance(msg, dict) and isinstance(msg.get("id"), int):
-                self._inbox[msg["id"]] = (msg, pid)
-        return self._inbox.pop(run_id)
+        while True:
+            with self._rx:
+                while True:
+                    if run_id in self._inbox:
+                        return self._inbox.pop(run_id)
+                    left = deadline - time.monotonic()
+                    if self._rx_closed or left <= 0:
+                        return None, None
+                    if not self._reading:
+                        break
+                    self._rx.wait(left)
+                self._reading = True
+            msg, pid, closed = None, None, True
+            try:
+                msg, pid = self._receive(left)  # (None, None): a timeout, seen above next
+                closed = False
+            except (EOFError, OSError, ValueError):
+                pass  # shut down under us (close), or not a message of ours
+            finally:
+                with self._rx:
+                    self._reading = False
+                    if closed:
+                        self._rx_closed = True
+                    elif isinstance(msg, dict) and isinstance(msg.get("id"), int):
+                        self._inbox[msg["id"]] = (msg, pid)
+                    self._rx.notify_all()
 
-    def _prefork(self) -> None:
+    def _prefork(self, limits: Limits) -> None:
         """Ask the zygote for the next module run's tree now: it is forked (namespaces,
-        ``/tmp``, its init) while the current run works, and its init waits until a run takes
-        it (cgroup, limits and uid are given then, in :class:`ForkedWorker`)."""
+        ``/tmp``, its init) and put in its cgroup while the current run works, and its init
+        waits until a run takes it (the run's limits and uid are given then, in
+        :class:`ForkedWorker`)."""
         if self._spare is None:
-            self._spare = _Spare(self)
+            self._spare = _Spare(self, limits)
 
-    def _take_spare(self) -> _Spare:
-        self._prefork()
+    def _take_spare(self, limits: Limits) -> _Spare:
+        self._prefork(limits)
         spare, self._spare = self._spare, None
         return spare
 
@@ -272,6 +306,11 @@ class ForkServer:
         """Kill the whole sandbox (every module process with it) and remove its files."""
         with process._LIVE_LOCK:
             process._LIVE.pop(self, None)
+        if getattr(self, "ctl", None) is not None:  # wakes a spare's setup still waiting
+            try:
+                self.ctl.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
         if getattr(self, "_spare", None) is not None:  # its tree dies with the sandbox
             self._spare.close()
             self._spare = None
@@ -305,10 +344,23 @@ class ForkServer:
 
 class _Spare:
     """A module run's process tree asked of the zygote ahead of its run: the pipes of its
-    worker, and its init, which waits on ``go_w`` for the run's limits and uid."""
+    worker, and its init, which waits on ``go_w`` for the run's limits and uid.
 
-    def __init__(self, server: ForkServer) -> None:
+    A thread of its own waits for the init's ready and moves it into a fresh cgroup made
+    with the limits of the run that asked for it (the next run's are nearly always the same;
+    :meth:`take` adjusts them where not). The move is what costs: the kernel's first cgroup
+    migration after a quiet spell waits for an RCU grace period (about 7 ms here), so it is
+    done while the current run works, not before the next one starts."""
+
+    def __init__(self, server: ForkServer, limits: Limits) -> None:
+        self.server = server
         self.id = next(server._ids)
+        self.pid: int | None = None
+        self.group = None
+        self.error: str | None = None
+        self._limits = (limits.tree_memory_bytes, limits.max_procs)
+        self._taken = False
+        self.thread: threading.Thread | None = None
         req_r, self.req_w = os.pipe2(os.O_CLOEXEC)
         self.res_r, res_w = os.pipe2(os.O_CLOEXEC)
         self.out_r, out_w = os.pipe2(os.O_CLOEXEC)
@@ -325,8 +377,48 @@ class _Spare:
         finally:
             for fd in (req_r, res_w, out_w, status_w, go_r):
                 os.close(fd)
+        self.thread = threading.Thread(target=self._setup, name=f"lightlab-spare-{self.id}",
+                                       daemon=True)
+        self.thread.start()
+
+    def _setup(self) -> None:
+        try:
+            reply, pid = self.server._await(self.id, STARTUP_TIMEOUT_S)
+            if reply is None or not reply.get("ready") or not pid:
+                why = reply.get("error") if reply else "no answer"
+                self.error = (f"the fork server could not start a module process: {why}; "
+                              f"its output: {self.server._log()!r}")
+                return
+            self.pid = pid
+            self.group = cgroup.create(*self._limits)
+            if self.group is not None:  # the tree's init, before it forks the worker
+                for directory in self.group.dirs():
+                    with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
+                        fh.write(str(pid))
+        except BaseException as exc:  # noqa: BLE001 - reported to the run that takes it
+            self.error = f"the fork server could not set up a module process: {exc}"
+
+    def take(self, limits: Limits) -> tuple[int, object]:
+        """The ready tree's init pid and its cgroup (limits set to ``limits``), for one run."""
+        self.thread.join(STARTUP_TIMEOUT_S + SETUP_WAIT_S)
+        self._taken = True
+        if self.thread.is_alive():
+            raise SandboxError("the fork server did not start a module process in time; its "
+                               f"output: {self.server._log()!r}")
+        if self.error is not None:
+            raise SandboxError(self.error)
+        wanted = (limits.tree_memory_bytes, limits.max_procs)
+        if self.group is not None and wanted != self._limits:
+            self.group.set_limits(*wanted)
+        return self.pid, self.group
 
     def close(self) -> None:
+        """Close the pipes; a tree nobody took loses its cgroup (the init dies with them)."""
+        if self.thread is not None and self.thread.is_alive():
+            self.thread.join(STARTUP_TIMEOUT_S)
+        if not self._taken and self.group is not None:
+            self.group.remove()
+            self.group = None
         for fd in (self.req_w, self.res_r, self.out_r, self.status_r, self.go_w):
             try:
                 os.close(fd)
@@ -345,7 +437,7 @@ class ForkedWorker:
         self.pid: int | None = None
         self._status: int | None = None
         self.group = None
-        spare = server._take_spare()
+        spare = server._take_spare(limits)
         self.id = spare.id
         self.req_w, self.res_r, self.out_r, self.status_r = (spare.req_w, spare.res_r,
                                                              spare.out_r, spare.status_r)
@@ -356,24 +448,19 @@ class ForkedWorker:
               "config": {"uid": uid,
                          "rlimits": {"RLIMIT_NPROC": nproc_limit(uid, limits.max_procs)}}}
         try:
-            self.group = cgroup.create(limits.tree_memory_bytes, limits.max_procs)
-            server._prefork()  # the next run's tree, forked while this one works
-            reply, pid = server._await(self.id, STARTUP_TIMEOUT_S)
-            if reply is None or not reply.get("ready") or not pid:
-                why = reply.get("error") if reply else "no answer"
-                raise SandboxError(f"the fork server could not start a module process: {why}; "
-                                   f"its output: {server._log()!r}")
-            self.pid = pid
+            try:
+                pid, self.group = spare.take(limits)
+            finally:
+                self.pid = spare.pid  # killed below if the take failed after the ready
+                if self.group is None:
+                    self.group = spare.group
             self.sampler = TreeSampler(pid)
-            if self.group is not None:  # the tree's init, before it forks the worker
-                for directory in self.group.dirs():
-                    with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
-                        fh.write(str(pid))
             try:
                 os.write(go_w, json.dumps(go).encode())  # less than a pipe's atomic write
             except OSError as exc:  # its init is gone (the sandbox died under it)
                 raise SandboxError(f"the fork server's module process is gone ({exc}); its "
                                    f"output: {server._log()!r}") from None
+            server._prefork(limits)  # the next run's tree, forked while this one works
         except BaseException:
             self.kill("")
             self.close()

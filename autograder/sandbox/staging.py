@@ -6,6 +6,7 @@ import os
 import stat
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 #: Caps on the private copy of a submission (intake already keeps only six small modules).
@@ -129,17 +130,49 @@ def precompile(folder: Path, sandbox_path: str) -> list[str]:
     the folder appears inside the sandbox (the code's file names). Returns the modules
     written.
     """
-    if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
-        return []
-    try:
-        subprocess.run(
-            # the limits are set by the process itself before it reads a source (no
-            # preexec_fn: the grader is not forked, the interpreter is spawned)
-            [sys.executable, "-I", "-S", "-B", "-c", _COMPILER, str(folder), sandbox_path,
-             str(MAX_PRECOMPILE_BYTES), str(PRECOMPILE_CPU_S), str(PRECOMPILE_MEMORY_BYTES),
-             str(PRECOMPILE_FILE_BYTES)], stdin=subprocess.DEVNULL, capture_output=True,
-            timeout=PRECOMPILE_TIMEOUT_S, check=False,
-            env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
-    except (subprocess.TimeoutExpired, OSError):
-        pass  # what it wrote before it was stopped is whole and stays
-    return sorted(path.name.split(".")[0] for path in (folder / "__pycache__").glob("*.pyc"))
+    return start_precompile(folder, sandbox_path).wait()
+
+
+class Precompiling:
+    """The compiler process of :func:`precompile`, started; :meth:`wait` ends it (at
+    :data:`PRECOMPILE_TIMEOUT_S` from its start at the latest) and returns the modules
+    written. The fork server starts its sandbox meanwhile: nothing there reads the copy's
+    bytecode before the first module run, which starts after :meth:`wait`."""
+
+    def __init__(self, folder: Path, sandbox_path: str) -> None:
+        self.folder = Path(folder)
+        self.started = time.monotonic()
+        self.proc: subprocess.Popen | None = None
+        if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
+            return
+        try:
+            self.proc = subprocess.Popen(
+                # the limits are set by the process itself before it reads a source (no
+                # preexec_fn: the grader is not forked, the interpreter is spawned)
+                [sys.executable, "-I", "-S", "-B", "-c", _COMPILER, str(folder), sandbox_path,
+                 str(MAX_PRECOMPILE_BYTES), str(PRECOMPILE_CPU_S), str(PRECOMPILE_MEMORY_BYTES),
+                 str(PRECOMPILE_FILE_BYTES)], stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
+        except OSError:
+            self.proc = None
+
+    def wait(self) -> list[str]:
+        if self.proc is not None:
+            left = PRECOMPILE_TIMEOUT_S - (time.monotonic() - self.started)
+            try:
+                self.proc.wait(timeout=max(left, 0.0))
+            except subprocess.TimeoutExpired:
+                self.proc.kill()  # what it wrote before it was stopped is whole and stays
+                self.proc.wait()
+            self.proc = None
+        if sys.implementation.cache_tag is None:  # pragma: no cover
+            return []
+        return sorted(path.name.split(".")[0]
+                      for path in (self.folder / "__pycache__").glob("*.pyc"))
+
+
+def start_precompile(folder: Path, sandbox_path: str) -> Precompiling:
+    """:func:`precompile`, started in the background."""
+    return Precompiling(folder, sandbox_path)
+

@@ -6,6 +6,7 @@ starts, a crash or hang costs only that module, and each run has its own uid and
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
@@ -171,8 +172,11 @@ def _descendants(pid: int) -> set[int]:
 
 def test_the_next_runs_tree_is_forked_ahead_and_goes_with_the_server(tmp_path):
     # while a run works, the zygote forks the next run's tree (its init waits for the run's
-    # limits); a run takes it, and closing the server leaves no process of either behind
+    # limits) and the grader puts that init in its cgroup; a run takes it, and closing the
+    # server leaves no process and no cgroup of either behind
     import time
+
+    from autograder.sandbox import cgroup
 
     (tmp_path / "diffuse.py").write_text("def f():\n    return 1\n")
     with forkserver.ForkServer(tmp_path) as server:
@@ -180,13 +184,44 @@ def test_the_next_runs_tree_is_forked_ahead_and_goes_with_the_server(tmp_path):
         ahead = server._spare
         assert ahead is not None
         assert server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST).calls[0].ok
-        assert server._spare is not None and server._spare.id > ahead.id
-        ready, init = server._await(server._spare.id, 5.0)  # the waiting tree's init
-        assert ready.get("ready")
+        spare = server._spare
+        assert spare is not None and spare.id > ahead.id
+        spare.thread.join(5.0)  # the waiting tree's init, set up while nobody waits for it
+        assert spare.error is None and spare.pid
         tree = _descendants(server.proc.pid)
-        assert init in tree
+        assert spare.pid in tree
+        if spare.group is not None:
+            assert spare.group.pids() == [spare.pid]
     time.sleep(0.2)
     assert not tree & _descendants(0)  # every live process descends from pid 0 (init, kthreadd)
+    assert cgroup.leftovers() == []
+
+
+def test_a_spare_made_for_other_limits_takes_the_runs_own(tmp_path):
+    # the next run's tree is made with the current run's limits; a run with other limits
+    # sets its own on the group before its worker starts
+    from autograder.sandbox import cgroup
+
+    (tmp_path / "diffuse.py").write_text("def f():\n    return 1\n")
+    few = dataclasses.replace(FAST, max_procs=6, tree_memory_bytes=300 << 20)
+    with forkserver.ForkServer(tmp_path) as server:
+        assert server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+        spare = server._spare
+        spare.thread.join(5.0)
+        if not cgroup.ENABLED or spare.group is None or not spare.group.limited:
+            pytest.skip("no memory or pids cgroup here")
+        group = spare.group
+        _, taken = spare.take(few)
+        assert taken is group
+        caps = {"pids": ("pids.max", "6"), "memory": ("memory.limit_in_bytes", str(300 << 20))}
+        for controller in group.limited:
+            name, want = caps[controller]
+            directory = group.v1.get(controller) or group.v2
+            if controller == "memory" and controller not in group.v1:
+                name = "memory.max"
+            assert Path(directory, name).read_text().strip() == want
+        group.remove()  # taken by no run: the test removes it
+        spare.group = None
 
 
 def test_precompiling_a_compiler_bomb_is_cut_off_by_its_limits(tmp_path):
