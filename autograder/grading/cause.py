@@ -253,54 +253,48 @@ def answer(request) -> Answer:
 
 
 def resolve(send: Callable, calls: Sequence, over_budget: Callable[[], bool]):
-    """Run ``calls`` (``send(calls) -> RunResult``), answering their stand-ins' requests: a
-    call that asks is sent again, in a fresh worker, with the answer added. Returns
-    ``(import_error, results)``, each result a :class:`StoodIn`."""
+    """Run ``calls`` (``send(calls) -> RunResult``), answering their stand-ins' questions as
+    they are asked, in the same worker (:mod:`autograder.sandbox.standin`): at most
+    :data:`MAX_ANSWERS` per call, none once ``over_budget()``, none for a function the call
+    does not stand in. Returns ``(import_error, results)``, each result a :class:`StoodIn`."""
     calls = list(calls)
-    final: list = [None] * len(calls)
     used: list[set] = [set() for _ in calls]
     asked: list[list] = [[] for _ in calls]
-    todo = list(range(len(calls)))
-    for attempt in range(MAX_ANSWERS + 1):
-        if attempt and over_budget():
-            for i in todo:
-                final[i] = CallResult(False, (), "not run: the stand-ins' time budget ran out",
-                                      False, 0.0)
-            break
-        rr = send([calls[i] for i in todo])
-        if rr.import_error:
-            return rr.import_error, []
-        got = list(rr.calls)
-        nxt = []
-        for k, i in enumerate(todo):
-            r = got[k] if k < len(got) else None
-            q = request_of(r) if isinstance(calls[i], StandInCall) else None
-            if q is None:
-                final[i] = r
-                continue
+    refused: list[str | None] = [None] * len(calls)
+
+    def answerer(i: int) -> Callable:
+        def ask(q: Request) -> Answer | None:
             if q.name not in calls[i].names:  # forged: nothing is answered for it
-                final[i] = CallResult(False, (), f"asked for a stand-in of {q.name[:80]}, "
-                                      f"which this call does not stand in", False, 0.0)
-                continue
-            if attempt == MAX_ANSWERS or over_budget():
-                final[i] = CallResult(False, (), f"{q.name} was called with more different "
-                                      f"arguments than a stand-in answers", False, 0.0)
-                continue
-            used[i].add(q.name)
+                refused[i] = (f"asked for a stand-in of {q.name[:80]}, which this call does "
+                              f"not stand in")
+                return None
+            if len(asked[i]) >= MAX_ANSWERS or over_budget():
+                refused[i] = (f"{q.name} was called with more different arguments than a "
+                              f"stand-in answers")
+                return None
             a = answer(q)
+            used[i].add(q.name)
             asked[i].append((q, a))
-            calls[i] = calls[i].with_answer(a)
-            nxt.append(i)
-        todo = nxt
-        if not todo:
-            break
+            return a
+        return ask
+
+    sent = [replace(c, answerer=answerer(i)) if isinstance(c, StandInCall) else c
+            for i, c in enumerate(calls)]
+    rr = send(sent)
+    if rr.import_error:
+        return rr.import_error, []
     out = []
-    for r, u, pairs in zip(final, used, asked, strict=True):
+    got = list(rr.calls)
+    for i in range(len(calls)):
+        r = got[i] if i < len(got) else None
         if r is None:
             r = CallResult(False, (), "not run: the module's time budget ran out", False, 0.0)
+        elif isinstance(calls[i], StandInCall) and request_of(r) is not None:
+            r = CallResult(False, (), refused[i] or "a stand-in's question was not answered",
+                           False, r.seconds)
         out.append(StoodIn(r.ok, tuple(r.values), r.error, r.timed_out, r.seconds,
                            getattr(r, "warnings", 0), getattr(r, "cpu_seconds", 0.0),
-                           tuple(sorted(u)), tuple(pairs)))
+                           tuple(sorted(used[i])), tuple(asked[i])))
     return None, out
 
 

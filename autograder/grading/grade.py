@@ -52,8 +52,8 @@ from autograder.grading.engine import CheckResult, SubmissionRun, run_checks
 from autograder.grading.report import write_report
 from autograder.grading.results import is_complete, write_grades_csv
 from autograder.sandbox import (
-    STRONG,
     WeakIsolationError,
+    is_strong,
     keep_private,
     require_strong_isolation,
 )
@@ -112,7 +112,7 @@ def require_isolation(allow_weak: bool, warn) -> str:
         level = require_strong_isolation(allow_weak)
     except WeakIsolationError as exc:
         raise LightlabError(str(exc)) from None
-    if level not in STRONG:
+    if not is_strong(level):
         warn(f"grading with weak isolation {level!r} (no bubblewrap): {weakness(level)}; "
              "the level is recorded in every results.json and report")
     return level

@@ -66,7 +66,7 @@ from autograder.grading.grade import grade_one, require_isolation
 from autograder.grading.report import IMAGE_ORDER
 from autograder.grading.results import (SECTION_NUMBER, fix_first_line, fmt_points,
                                          student_dir)
-from autograder.sandbox import STRONG, keep_private
+from autograder.sandbox import is_strong, keep_private
 from autograder.sandbox import isolation as iso
 from autograder.sandbox.policy import INSTALL_HINT, weakness
 from autograder.sandbox.seccomp import unavailable_reason as seccomp_unavailable
@@ -477,7 +477,7 @@ def probe_main(*, allow_weak_isolation: bool = False) -> int:
     closure = f"Landlock ABI {abi}" if abi else "no Landlock in this kernel"
     print(f"lightlab: isolation available here: {level} (seccomp filter {filt}, {closure}): "
           f"{weakness(level)}")
-    if level in STRONG or allow_weak_isolation:
+    if is_strong(level) or allow_weak_isolation:
         return 0
     print(f"lightlab: {level!r} is too weak to grade with: {INSTALL_HINT}; or rebuild the "
           "bundle with `lightlab gradescope --allow-weak-isolation` to grade anyway")

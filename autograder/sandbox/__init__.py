@@ -15,7 +15,12 @@ from autograder.sandbox.isolation import (
     isolation_available,
 )
 from autograder.sandbox.limits import Call, CallResult, Limits, RunResult, SandboxError
-from autograder.sandbox.policy import STRONG, WeakIsolationError, require_strong_isolation
+from autograder.sandbox.policy import (
+    STRONG,
+    WeakIsolationError,
+    is_strong,
+    require_strong_isolation,
+)
 from autograder.sandbox.runner import run_module
 from autograder.sandbox.uiddrop import keep_private
 
@@ -33,6 +38,7 @@ __all__ = [
     "SandboxError",
     "WeakIsolationError",
     "isolation_available",
+    "is_strong",
     "keep_private",
     "require_strong_isolation",
     "run_module",

@@ -45,8 +45,9 @@ None of them guarantees protection against a kernel exploit through an allowed c
 closes the time a read takes as a channel (see docs/security.md).
 
 ``rlimits+unshare`` and ``rlimits`` are weak (no Landlock: the host's files are readable, and
-under ``rlimits`` without seccomp the network is open): grading refuses them unless weak
-isolation is allowed explicitly.
+under ``rlimits`` without seccomp the network is open), and so is ``uid-drop`` on a kernel
+without Landlock (the host's world-readable files stay readable): grading refuses them unless
+weak isolation is allowed explicitly (:func:`is_strong`).
 """
 
 from __future__ import annotations
@@ -60,8 +61,19 @@ INSTALL_HINT = ("install bubblewrap (Debian/Ubuntu: apt-get install bubblewrap),
                 "with libseccomp2 installed and an interpreter other users can read (the "
                 "uid-drop level), or on a kernel with Landlock (Linux 5.13+) with libseccomp2 "
                 "(the landlock level)")
-#: The levels good enough to grade with, best first.
+#: The levels good enough to grade with, best first (uid-drop only where Landlock closes the
+#: host's files: :func:`is_strong`).
 STRONG = (iso.BUBBLEWRAP, iso.UIDDROP, iso.LANDLOCK)
+
+
+def is_strong(level: str) -> bool:
+    """Whether ``level`` is good enough to grade with here: student code reads nothing but
+    the interpreter, NumPy and its own copy. uid-drop is, only where Landlock closes the
+    host's other world-readable files (without it, a stray copy of a reference anywhere on
+    the host is readable)."""
+    if level == iso.UIDDROP:
+        return iso.landlock_abi() >= 1
+    return level in STRONG
 
 
 class WeakIsolationError(SandboxError):
@@ -100,7 +112,7 @@ def weakness(level: str) -> str:
 
 
 def require_strong_isolation(allow_weak: bool) -> str:
-    """The isolation level to grade with; refuse anything weaker than the landlock level unless
+    """The isolation level to grade with; refuse a level that is not :func:`is_strong` unless
     ``allow_weak``.
 
     Returns
@@ -117,8 +129,15 @@ def require_strong_isolation(allow_weak: bool) -> str:
         could do in it, and how to install bubblewrap.
     """
     level = iso.isolation_available()
-    if level in STRONG or allow_weak:
+    if is_strong(level) or allow_weak:
         return level
+    if level == iso.UIDDROP:
+        raise WeakIsolationError(
+            "refusing to grade with isolation 'uid-drop' on a kernel without Landlock: "
+            f"{weakness(level)}; install bubblewrap (Debian/Ubuntu: apt-get install "
+            "bubblewrap), or grade on a kernel with Landlock (Linux 5.13+, not blocked by the "
+            "container's seccomp profile), or allow weak isolation explicitly "
+            "(lightlab grade --allow-weak-isolation) to run anyway")
     raise WeakIsolationError(
         f"refusing to grade with weak isolation {level!r} (neither bubblewrap, uid-drop nor "
         f"Landlock is usable here): "

@@ -402,6 +402,26 @@ def _serve(run: Run, worker: Worker, calls: tuple[Call, ...], ids: list[int],
         cpu_start = worker.cpu_seconds()
         kind, got = run.exchange(worker, payload, ids[index], deadline,
                                  (cpu_start, limits.call_cpu_s))
+        answerer = getattr(calls[index], "answerer", None)
+        unanswered = False
+        while answerer is not None and kind is Exchange.REPLY and got.status == STATUS_VALUES:
+            question = standin.request_of(CallResult(True, got.values, None, False, 0.0))
+            if question is None:
+                break
+            asked_at = time.monotonic()
+            answer = answerer(question)
+            if answer is None:  # the question stays the result; its worker waits: replaced
+                unanswered = True
+                break
+            try:
+                frame = standin.encode_answer(ids[index], answer)
+            except (TypeError, ValueError):
+                unanswered = True
+                break
+            # the grader's own time answering is not the call's: its stop moves on by as much
+            deadline = min(deadline + (time.monotonic() - asked_at), total_deadline)
+            kind, got = run.exchange(worker, frame, ids[index], deadline,
+                                     (cpu_start, limits.call_cpu_s))
         worker.reader.limit = 0  # nothing may arrive until the next request
         seconds = time.monotonic() - sent
         cpu = got if kind is Exchange.CPU else _final_cpu(worker, cpu_start, limits.call_cpu_s)
@@ -410,13 +430,15 @@ def _serve(run: Run, worker: Worker, calls: tuple[Call, ...], ids: list[int],
             # a reply that came back over the limit is dropped; its worker is idle and stays
             results.append(_failed(f"timed out: the call {_cpu_text(limits.call_cpu_s)}",
                                    seconds, timed_out=True, cpu_seconds=cpu))
-            if kind is Exchange.CPU:
+            if kind is Exchange.CPU or unanswered:
                 return True
             continue
         if kind is Exchange.REPLY and got.status == STATUS_VALUES:
             run.reply_bytes += got.size
             results.append(CallResult(True, got.values, None, False, seconds, got.warnings,
                                       cpu))
+            if unanswered:
+                return True
             continue
         if kind is Exchange.REPLY and got.status == STATUS_ERROR:
             results.append(CallResult(False, (), got.message, False, seconds, got.warnings,

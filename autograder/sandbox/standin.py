@@ -1,26 +1,31 @@
 """Stand-ins: run a student's function with a correct version of a function it calls, with no
 reference code in the sandbox (the worker's side is in :mod:`autograder.sandbox.worker`).
 
-A :class:`StandInCall` names the functions to stand in (``"diffuse.lambert"``) and carries the
-answers known so far: the grader's outputs of the correct function for arguments the student's
-code passed in an earlier try. In the worker, every binding of a named function in the
-student's own modules (``diffuse.lambert`` and ``specular``'s ``from diffuse import lambert``
-alike) answers from that table for the one call. Arguments it has no answer for end the call
-with a *request* (:func:`request_of`): the grader computes the answer in its own process and
-sends the call again with the answer added. Only outputs for arguments the student's own code
-produced cross into the sandbox; never reference code, bytecode or a check's expected value.
+A :class:`StandInCall` names the functions to stand in (``"diffuse.lambert"``) and carries its
+``answerer``, a function of the grader's process that turns a :class:`Request` into the correct
+function's :class:`Answer` (or None: not answered). In the worker, every binding of a named
+function in the student's own modules (``diffuse.lambert`` and ``specular``'s ``from diffuse
+import lambert`` alike) is replaced for the one call by a stand-in. For arguments it has no
+answer for yet, the stand-in *asks*: it replies to the call with a request
+(:func:`request_of`) and waits; the runner has the answerer compute the answer and sends it
+(:func:`encode_answer`), and the student's code goes on, in the same worker, within the same
+call. A question the answerer leaves unanswered stays the call's result and its worker is
+replaced. Only outputs for arguments the student's own code produced cross into the sandbox;
+never reference code, bytecode or a check's expected value. (``known`` answers, sent with the
+call, are answered without asking.)
 """
 
 from __future__ import annotations
 
 import io
 import json
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from autograder.sandbox.limits import Call
-from autograder.sandbox.protocol import NUMERIC_KINDS, prepare_call
+from autograder.sandbox.protocol import NUMERIC_KINDS, encode_request, prepare_call
 
 #: The first value of a request (the worker's ``STAND_IN_MARK``).
 MARK = b"LLSTANDIN1"
@@ -44,10 +49,12 @@ class StandInCall(Call):
 
     names: tuple = ()
     known: tuple = ()
+    #: the grader's side: Request -> Answer, or None to leave it unanswered (never sent)
+    answerer: Callable | None = field(default=None, compare=False, repr=False)
 
     def with_answer(self, answer: Answer) -> StandInCall:
         return StandInCall(self.function, self.args, self.kwargs, self.max_reply_bytes,
-                           self.names, (*self.known, answer))
+                           self.names, (*self.known, answer), self.answerer)
 
 
 @dataclass(frozen=True)
@@ -60,24 +67,34 @@ class Request:
     kwargs: dict
 
 
+def _entry(answer: Answer, blobs: list[bytes]) -> dict:
+    """An answer as the worker reads it: its arrays appended to ``blobs`` by index."""
+    if answer.error is not None:
+        return {"key": answer.key, "error": answer.error[:500]}
+    index = []
+    for v in answer.values:
+        buf = io.BytesIO()
+        np.save(buf, _numeric(v), allow_pickle=False)
+        blobs.append(buf.getvalue())
+        index.append(len(blobs) - 1)
+    return {"key": answer.key, "values": index, "tuple": answer.tuple}
+
+
+def encode_answer(request_id: int, answer: Answer) -> bytes:
+    """The ``answer`` frame for a stand-in's question asked during call ``request_id``."""
+    blobs: list[bytes] = []
+    entry = _entry(answer, blobs)
+    return encode_request(request_id, "answer", prepared=({"answer": entry}, blobs))
+
+
 def prepare(call: Call) -> tuple[dict, list[bytes]]:
     """:func:`~autograder.sandbox.protocol.prepare_call`, plus the stand-in table of a
     :class:`StandInCall` (its arrays as further blobs)."""
     header, blobs = prepare_call(call.function, call.args, call.kwargs)
     if isinstance(call, StandInCall) and call.names:
-        known = []
-        for answer in call.known:
-            if answer.error is not None:
-                known.append({"key": answer.key, "error": answer.error[:500]})
-                continue
-            index = []
-            for v in answer.values:
-                buf = io.BytesIO()
-                np.save(buf, _numeric(v), allow_pickle=False)
-                blobs.append(buf.getvalue())
-                index.append(len(blobs) - 1)
-            known.append({"key": answer.key, "values": index, "tuple": answer.tuple})
-        header["stand_in"] = {"names": list(call.names), "known": known}
+        known = [_entry(answer, blobs) for answer in call.known]
+        header["stand_in"] = {"names": list(call.names), "known": known,
+                              "ask": call.answerer is not None}
     return header, blobs
 
 

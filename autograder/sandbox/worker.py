@@ -387,14 +387,19 @@ def _to_blobs(result, np, max_bytes=None, reason=""):
 
 # ---- stand-ins (the grader's side is autograder/sandbox/standin.py) -------------------------
 #
-# A call header may carry ``stand_in``: ``{"names": ["diffuse.lambert", ...], "known": [{"key":
-# KEY, "values": [blob index, ...], "tuple": bool} or {"key": KEY, "error": TEXT}, ...]}``. For
-# that call only, every binding of those functions in the student's own modules is replaced by
-# a stand-in that answers from ``known``: the grader's OUTPUTS of its correct version for the
-# arguments the student's code passed (never its code). Arguments it has no answer for end the
-# call; the reply is then a *request*: values ``(STAND_IN_MARK, json, *arguments)``, and the
-# grader sends the call again with the answer added. The key is a checksum of the name and the
-# arguments' dtypes, shapes and bytes, made here alone (the grader only echoes it).
+# A call header may carry ``stand_in``: ``{"names": ["diffuse.lambert", ...], "ask": bool,
+# "known": [{"key": KEY, "values": [blob index, ...], "tuple": bool} or {"key": KEY, "error":
+# TEXT}, ...]}``. For that call only, every binding of those functions in the student's own
+# modules is replaced by a stand-in that answers from ``known``: the grader's OUTPUTS of its
+# correct version for the arguments the student's code passed (never its code). For arguments
+# it has no answer for, the reply is a *request*: values ``(STAND_IN_MARK, json, *arguments)``.
+# Without ``ask`` that request ends the call (it is the call's result). With ``ask`` it is a
+# question: the stand-in then waits for one ``answer`` frame for the same call id (``{"id",
+# "op": "answer", "blobs", "answer": {"key", "values": [blob index...], "tuple"} or {"key",
+# "error"}}``) and the student's code goes on with it; a grader that will not answer (a name
+# it does not stand in, too many questions) keeps the request as the call's result and ends
+# the worker. The key is a checksum of the name and the arguments' dtypes, shapes and bytes,
+# made here alone (the grader only echoes it).
 
 STAND_IN_MARK = b"LLSTANDIN1"
 
@@ -425,17 +430,21 @@ def _stand_in_modules():
     return out
 
 
-def _install_stand_ins(spec, blobs, np, asked, undo):
+def _known_entry(entry, blobs, np):
+    if "error" in entry:
+        return ("error", str(entry["error"]))
+    values = [np.load(io.BytesIO(blobs[i]), allow_pickle=False) for i in entry["values"]]
+    return ("values", values, bool(entry.get("tuple")))
+
+
+def _install_stand_ins(spec, blobs, np, asked, undo, ask=None):
     """Bind the stand-ins of ``spec``, recording each replaced binding in ``undo`` as it goes
-    (so that a failure halfway is undone too). ``asked`` collects the first request for an
-    answer the grader has not sent yet."""
+    (so that a failure halfway is undone too). A stand-in without an answer calls ``ask(name,
+    key, arrays)`` for one (None: no answer will come); without ``ask``, or with no answer,
+    ``asked`` collects the request and the call ends."""
     known = {}
     for entry in spec.get("known", []):
-        if "error" in entry:
-            known[entry["key"]] = ("error", entry["error"])
-        else:
-            values = [np.load(io.BytesIO(blobs[i]), allow_pickle=False) for i in entry["values"]]
-            known[entry["key"]] = ("values", values, bool(entry.get("tuple")))
+        known[entry["key"]] = _known_entry(entry, blobs, np)
 
     def make(name):
         def stand_in(*args, **kwargs):
@@ -453,6 +462,10 @@ def _install_stand_ins(spec, blobs, np, asked, undo):
                 arrays.append((label, np.asarray(item)))
             key = _stand_in_key(name, arrays, np)
             answer = known.get(key)
+            if answer is None and ask is not None:
+                answer = ask(name, key, arrays)
+                if answer is not None:
+                    known[key] = answer
             if answer is None:
                 if not asked:
                     asked.append((name, key, arrays))
@@ -481,6 +494,26 @@ def _install_stand_ins(spec, blobs, np, asked, undo):
                 if value is original:
                     undo.append((s, key, value))
                     s[key] = proxy
+
+
+def _read_answer(req_fd, request_id, np):
+    """The grader's answer to a stand-in's question (see above); a closed pipe or any other
+    frame ends the worker: the grader does not answer, and nothing else may come."""
+    try:
+        head = _read_exact(req_fd, 8)
+        if head[:4] != REQUEST_MAGIC:
+            os._exit(3)
+        (header_len,) = struct.unpack("<I", head[4:])
+        header = json.loads(_read_exact(req_fd, header_len))
+        blobs = []
+        for _ in range(header.get("blobs", 0)):
+            (size,) = struct.unpack("<Q", _read_exact(req_fd, 8))
+            blobs.append(_read_exact(req_fd, size))
+    except EOFError:
+        os._exit(0)
+    if header.get("op") != "answer" or header.get("id") != request_id:
+        os._exit(3)
+    return _known_entry(header["answer"], blobs, np)
 
 
 def _stand_in_request(asked, np):
@@ -540,6 +573,15 @@ def _serve(req_fd, res_fd, np):
             continue
         caught = []
         asked, undo = [], []
+
+        def ask(name, key, arrays, request_id=request_id, header=header):
+            out, problem = _to_blobs(_stand_in_request([(name, key, arrays)], np),
+                                     np, header.get("max_reply_bytes"))
+            if problem is not None:
+                return None
+            _send(res_fd, request_id, STATUS_VALUES, out)
+            return _read_answer(req_fd, request_id, np)
+
         try:
             function = getattr(module, header["function"])
             if not callable(function):
@@ -547,7 +589,8 @@ def _serve(req_fd, res_fd, np):
             args, kwargs = _decode_args(header, blobs, np)
             try:
                 if header.get("stand_in"):
-                    _install_stand_ins(header["stand_in"], blobs, np, asked, undo)
+                    _install_stand_ins(header["stand_in"], blobs, np, asked, undo,
+                                       ask if header["stand_in"].get("ask") else None)
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
                     result = function(*args, **kwargs)

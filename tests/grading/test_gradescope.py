@@ -231,7 +231,7 @@ def test_probe_fails_the_build_on_weak_isolation(monkeypatch, capsys):
     from autograder.sandbox import RLIMITS, isolation, isolation_available
 
     level = isolation_available()
-    assert gradescope.probe_main() == (0 if level in gradescope.STRONG else 1)
+    assert gradescope.probe_main() == (0 if gradescope.is_strong(level) else 1)
     assert level in capsys.readouterr().out
     monkeypatch.setattr(isolation, "isolation_available", lambda: RLIMITS)
     assert gradescope.probe_main() == 1

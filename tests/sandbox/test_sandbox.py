@@ -1028,3 +1028,27 @@ def test_a_student_error_names_the_students_own_lines(tmp_path, mode):
                      "return _scale(1))"), first
     assert "diffuse.py line 7, in normalize" in second and "worker" not in second, second
     assert "numpy" not in second.split("(at ")[1], second
+
+
+def test_uid_drop_without_landlock_is_refused_unless_allowed(monkeypatch):
+    # without Landlock a run under uid-drop reads the host's world-readable files (a stray
+    # copy of a reference among them): not a level to grade with unless allowed
+    from autograder.sandbox import (
+        UIDDROP,
+        WeakIsolationError,
+        is_strong,
+        isolation,
+        require_strong_isolation,
+    )
+
+    monkeypatch.setattr(isolation, "isolation_available", lambda: UIDDROP)
+    monkeypatch.setattr(isolation, "landlock_abi", lambda: 3)
+    assert is_strong(UIDDROP) and require_strong_isolation(False) == UIDDROP
+    monkeypatch.setattr(isolation, "landlock_abi", lambda: 0)
+    assert not is_strong(UIDDROP)
+    with pytest.raises(WeakIsolationError) as info:
+        require_strong_isolation(False)
+    text = str(info.value)
+    assert "\n" not in text and "without Landlock" in text and "world-readable" in text
+    assert "--allow-weak-isolation" in text and "apt-get install bubblewrap" in text
+    assert require_strong_isolation(True) == UIDDROP
