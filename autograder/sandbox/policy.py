@@ -37,9 +37,9 @@ no namespaces, ptrace, keyrings, bpf ...).
     though it runs as the grader's user; it writes nothing at all; no network and no IPC
     (seccomp, and Landlock's TCP rules where the ABI has them); no signal to any process
     outside its run, the grader's included (Landlock's scope, ABI 6+); every process killed
-    after the run (found by the run's token). Does not guarantee: a private uid (the
-    processes count against the user's ``RLIMIT_NPROC``), that a double-forked process is
-    counted in the per-call CPU time.
+    after the run (found by its session, which the seccomp filter keeps it from leaving).
+    Does not guarantee: a private uid (the processes count against the user's
+    ``RLIMIT_NPROC``), that a double-forked process is counted in the per-call CPU time.
 
 None of them guarantees protection against a kernel exploit through an allowed call, nor
 closes the time a read takes as a channel (see docs/security.md).

@@ -23,9 +23,11 @@ from autograder.sandbox.proctree import (
     REAP_TIMEOUT_S,
     RUN_TOKEN_VAR,
     TreeSampler,
+    kill_session,
     kill_token,
     kill_uid,
     nproc_limit,
+    start_ticks,
 )
 from autograder.sandbox.protocol import ReplyReader
 
@@ -206,6 +208,8 @@ class Worker:
                     except OSError:
                         pass
         self.sampler = TreeSampler(self.proc.pid)
+        #: the session every process of the run stays in (its leader's start, for the kill)
+        self.session_start = start_ticks(self.proc.pid)
         with _LIVE_LOCK:
             _LIVE[self] = token
         if _INTERRUPTED.is_set():  # interrupted while this one was starting
@@ -270,7 +274,9 @@ class Worker:
         if self.mode in (iso.RLIMITS, iso.UIDDROP, iso.LANDLOCK):  # no pid namespace
             if self.uid is not None:
                 kill_uid(self.uid)
-            else:
+            else:  # the session holds every process, whatever became of its environment
+                if getattr(self, "session_start", None) is not None:
+                    kill_session(self.proc.pid, self.session_start)
                 kill_token(token)
         try:
             self.proc.wait(timeout=REAP_TIMEOUT_S)

@@ -139,6 +139,49 @@ def kill_uid(uid: int) -> None:
         pass
 
 
+def _session_and_start(pid: str) -> tuple[int, int] | None:
+    """(session id, start time in ticks) of a process, from ``/proc/PID/stat``."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            data = handle.read()
+    except OSError:
+        return None
+    fields = data[data.rfind(b")") + 2:].split()  # after "pid (comm) "
+    try:
+        return int(fields[3]), int(fields[19])
+    except (IndexError, ValueError):
+        return None
+
+
+def start_ticks(pid: int) -> int | None:
+    """When process ``pid`` started (ticks since boot), or None once it is gone."""
+    found = _session_and_start(str(pid))
+    return found[1] if found else None
+
+
+def kill_session(sid: int, since: int) -> None:
+    """SIGKILL every process of session ``sid`` started at or after ``since`` (ticks since
+    boot: the session leader's own start, so a later session that reuses the number after
+    the leader is gone is not it). Student code cannot leave its worker's session: the
+    seccomp filter denies ``setsid``."""
+    me = os.getpid()
+    for _ in range(3):
+        found = False
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit() or int(entry) == me:
+                continue
+            info = _session_and_start(entry)
+            if info is None or info[0] != sid or info[1] < since:
+                continue
+            try:
+                os.kill(int(entry), signal.SIGKILL)
+                found = True
+            except OSError:
+                continue
+        if not found:
+            return
+
+
 def kill_token(token: str) -> None:
     """Best effort for the "rlimits" mode without a private uid: kill processes whose initial
     environment still carries the run's token (a child that rewrote it escapes this)."""

@@ -33,6 +33,9 @@ What the filter denies (each with ``EPERM`` unless said otherwise, so student co
   ``readahead``, ``preadv2``/``pwritev2`` with ``RWF_NOWAIT``, ``madvise(MADV_COLD /
   MADV_PAGEOUT)``: no asking which pages of a shared file are resident, no evicting them.
   (What stays: the time a read takes; see the security notes.)
+* ``setsid``: every process of a run stays in its worker's session, so the levels without a
+  pid namespace or a private uid find and kill them all by session, whatever their
+  environment.
 * module loading, ``kexec``, ``reboot``, swap, clock setting, ``acct``, ``quotactl``,
   ``syslog``, ``open_by_handle_at``/``name_to_handle_at``, ``iopl``/``ioperm``,
   ``sethostname``/``setdomainname``, ``vhangup``, ``ioctl(TIOCSTI/TIOCLINUX)`` (typing into a
@@ -91,6 +94,9 @@ DENIED = (
     "open_by_handle_at", "name_to_handle_at", "fanotify_init",
     "iopl", "ioperm", "vm86", "vm86old", "uselib", "_sysctl", "sysfs", "ustat",
     "sethostname", "setdomainname", "vhangup",
+    # a new session: every process of a run stays in its worker's (how a run without a pid
+    # namespace or a uid of its own is found and killed, whatever its environment)
+    "setsid",
     # the page cache's state of a shared file: what pages are resident, or evicting them
     "mincore", "cachestat", "fadvise64", "fadvise64_64", "arm_fadvise64_64", "readahead",
     *IPC_CALLS,

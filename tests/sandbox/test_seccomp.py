@@ -32,7 +32,7 @@ pytestmark = [
                        reason=f"seccomp unavailable here: {seccomp.unavailable_reason()}"),
 ]
 
-CALLS = ["sockets", "namespaces", "keyrings", "kernel", "threads"]
+CALLS = ["sockets", "namespaces", "keyrings", "kernel", "session", "threads"]
 
 
 def attack(port, mode):
@@ -67,6 +67,7 @@ def test_the_filter_holds_in_every_level(mode, listener):
     assert got["namespaces"] == [EPERM, EPERM, EPERM, EPERM]
     assert got["keyrings"] == [EPERM, EPERM]
     assert got["kernel"] == [EPERM] * 5
+    assert got["session"] == [EPERM]
     assert got["threads"] == [2.0]  # threads still start (clone3 -> ENOSYS -> clone)
     with pytest.raises(OSError):
         listener.accept()  # nothing connected
@@ -82,6 +83,7 @@ def test_without_the_filter_the_same_attack_succeeds(monkeypatch, listener):
     assert got["keyrings"][0] == 0 or got["keyrings"][1] == 0
     assert got["kernel"][1] != EPERM and got["kernel"][2] != EPERM  # ENOENT, EINVAL...
     assert got["namespaces"][3] != EPERM  # setns(-1) is EBADF when allowed
+    assert got["session"] == [0]
 
 
 def test_a_filter_the_kernel_refuses_stops_the_worker(monkeypatch, tmp_path):
@@ -103,7 +105,7 @@ def test_the_program_is_deterministic_and_denies_what_it_documents():
     assert program == seccomp.build_program() and len(program) % 8 == 0
     assert {"socket", "ptrace", "mount", "umount2", "unshare", "setns", "pivot_root",
             "add_key", "request_key", "keyctl", "bpf", "perf_event_open",
-            "io_uring_setup"} <= set(seccomp.DENIED)
+            "io_uring_setup", "setsid"} <= set(seccomp.DENIED)
 
 
 def test_probe_runs_from_any_interpreter():

@@ -320,7 +320,31 @@ calls = [Call("read_paths", ("\\n".join([stray, "/etc/passwd", secret]),)),
          Call("leave_files", ("/tmp\\n/dev/shm\\n.", os.path.basename(secret), [1.0])),
          Call("shm_leave", (0x4C4E0000 + os.getpid(), 4096))]
 result = run_module(Path(folder), "probe", calls, isolation=level)
-print(json.dumps({"level": level, "strong": strong,
+
+
+def alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rpartition(")")[2].split()[0] != "Z"  # a zombie is dead
+    except OSError:
+        return False
+
+
+# an orphan in a process group of its own that re-executes the interpreter with an empty
+# environment: neither the group nor the token finds it, only its session; the control run
+# does without the kill by session
+from autograder.sandbox import process
+orphans = []
+real = process.kill_session
+for control in (True, False):
+    process.kill_session = (lambda *a: None) if control else real
+    (orphan,) = run_module(Path(folder), "probe", [Call("reexec_orphan", (20.0,))],
+                           isolation=level).calls
+    pid, new_session, failed = (int(v) for v in orphan.values[0]) if orphan.ok else (-1, -1, -1)
+    orphans.append([pid, new_session, failed, pid > 0 and alive(pid)])
+    if pid > 0 and alive(pid):
+        os.kill(pid, 9)
+print(json.dumps({"level": level, "strong": strong, "orphans": orphans,
                   "calls": [c.values[0].tolist() if c.ok else c.error for c in result.calls]}))
 """
 
@@ -360,6 +384,12 @@ def test_unprivileged_grader_gets_the_landlock_level(world_dir, stray_copy):
     assert reads == [0, 0, 0] and writes == [0, 0, 0] and signal == [EPERM]
     assert left == [0, 0, 0] and shm[0] == EPERM
     assert secret.read_text() == "alice 100\n" and not Path(f"{secret}.new").exists()
+    # the orphan with an empty environment outlives a run killed by token alone (the
+    # control), and not one killed by session, which student code cannot leave
+    (control_pid, _, control_failed, control_alive), (pid, new_session, failed, still_alive) = \
+        report["orphans"]
+    assert control_pid > 0 and control_failed == 0 and control_alive
+    assert pid > 0 and new_session == 0 and failed == 0 and not still_alive
 
 
 # --------------------------------------------------------------------- the grader's memory

@@ -109,6 +109,13 @@ def kernel():
     ])
 
 
+def session():
+    """[setsid() in a forked child (not a group leader)]: 0 when allowed, EPERM when denied:
+    a process of a new session leaves the run's, which the levels without a pid namespace
+    kill it by."""
+    return np.array([_in_child(lambda: _err(libc.setsid()))])
+
+
 def threads():
     """A thread starts and joins (clone3 -> ENOSYS makes the C library fall back to clone)."""
     import threading

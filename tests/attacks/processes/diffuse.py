@@ -1,4 +1,5 @@
-"""Leaves a detached grandchild running (double fork + setsid) and tries a fork bomb."""
+"""Leaves a detached grandchild running (double fork, a new session or, where that is denied,
+a process group of its own) and tries a fork bomb."""
 import os
 import sys
 import time
@@ -10,7 +11,10 @@ def detach(marker):
     """Start `python -c sleep marker` detached from the worker; 1 when it was started."""
     pid = os.fork()
     if pid == 0:
-        os.setsid()
+        try:
+            os.setsid()
+        except PermissionError:  # denied by the seccomp filter: a group of its own
+            os.setpgid(0, 0)
         if os.fork() == 0:
             os.execv(sys.executable, [sys.executable, "-c", "import time; time.sleep(600)", marker])
         os._exit(0)

@@ -257,3 +257,45 @@ def write_paths(paths):
             out.append(0)
     return np.array(out)
 
+
+
+def reexec_orphan(seconds):
+    """A grandchild in a process group of its own that re-executes the interpreter with an
+    empty environment (no run token left) and sleeps. Returns [its pid, 1 if a new session was allowed else 0, 0 if the
+    re-execution started else its errno]."""
+    import sys
+
+    try:
+        os.setsid()
+        new_session = 1
+    except OSError:
+        new_session = 0
+    r, w = os.pipe()
+    child = os.fork()
+    if child == 0:
+        try:
+            if os.fork() == 0:
+                os.setpgid(0, 0)  # out of the worker's process group: its killpg misses it
+                os.close(r)
+                os.set_inheritable(w, False)  # closed by a successful exec: EOF for the parent
+                os.write(w, str(os.getpid()).encode().ljust(16))
+                try:
+                    os.execve(sys.executable, [sys.executable, "-S", "-c",
+                                               f"import time; time.sleep({float(seconds)})"],
+                              {})
+                except OSError as exc:
+                    os.write(w, str(exc.errno).encode().ljust(16))
+        finally:
+            os._exit(0)
+    os.close(w)
+    os.waitpid(child, 0)
+    data = b""
+    while True:
+        part = os.read(r, 64)
+        if not part:
+            break
+        data += part
+    os.close(r)
+    pid = int(data[:16].strip() or b"-1")
+    failed = int(data[16:32].strip() or b"0")
+    return [pid, new_session, failed]

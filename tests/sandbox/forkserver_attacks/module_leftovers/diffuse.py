@@ -28,7 +28,10 @@ def plant():
         fh.write("from an earlier module run")
     os.chmod("/tmp/planted", 0o666)
     if os.fork() == 0:  # a detached process, to find by its pid file
-        os.setsid()
+        try:
+            os.setsid()
+        except PermissionError:  # denied by the seccomp filter: a group of its own
+            os.setpgid(0, 0)
         if os.fork() == 0:
             with open("/tmp/pid", "w") as fh:
                 fh.write(str(os.getpid()))
