@@ -261,8 +261,8 @@ def write_paths(paths):
 
 def reexec_orphan(seconds):
     """A grandchild in a process group of its own that re-executes the interpreter with an
-    empty environment (no run token left) and sleeps. Returns [its pid, 1 if a new session was allowed else 0, 0 if the
-    re-execution started else its errno]."""
+    empty environment (no run token left) and sleeps. Returns [its pid, 1 if a new session
+    was allowed else 0, 0 if the re-execution started else its errno]."""
     import sys
 
     try:
