@@ -25,7 +25,7 @@ demo: $(STAMP)
 
 ## The whole suite, slow end-to-end tests included (what CI runs).
 test: $(STAMP)
-	$(PY) -m pytest -W error -q
+	$(PY) -m pytest -W error -q --durations=15
 
 ## Everything but the slow end-to-end tests.
 test-fast: $(STAMP)
