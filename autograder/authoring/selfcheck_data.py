@@ -128,9 +128,10 @@ def same_inputs(one, other) -> bool:
             and all(_same_value(one.kwargs[k], other.kwargs[k]) for k in one.kwargs))
 
 
-def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
+def build_pack(checks=None, objects: dict | None = None) -> tuple[dict, dict[str, np.ndarray]]:
     """(cases JSON, arrays) of ``checks`` (default: every public check, plus the pack's own
-    cases for every exercise function; what it cannot compare is listed with the reason)."""
+    cases for every exercise function; what it cannot compare is listed with the reason).
+    ``objects``, where given, receives case id -> (check id, the grader's Case)."""
     own = checks is None
     if checks is None:
         from autograder.checks import public_checks
@@ -158,6 +159,8 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                 left_out += 1
             else:
                 cases.append(entry)
+                if objects is not None:
+                    objects[entry["id"]] = (check.id, case)
         if left_out:
             skipped.append({"section": check.section, "check": check.name,
                             "title": check.title,
@@ -165,7 +168,7 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                                       f"properties only the grader tests, or are main "
                                       f"cases on inputs the grader sends"})
     if own:
-        cases += _own_entries(arrays)
+        cases += _own_entries(arrays, objects)
         covered = {c["function"] for c in cases}
         for function, section in exercise_functions().items():
             if function not in covered:
@@ -174,10 +177,88 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                     raise PackError(f"{function}: no self-check case and no reason why")
                 skipped.append({"section": section, "check": function, "title": function,
                                 "reason": reason})
+    _add_wrong_outputs(cases, arrays)
     return {"format": FORMAT, "cases": cases, "skipped": skipped,
             "depends": dependencies() if own else {},
             **(cause_order() if own else {"order": [], "numbers": {}}),
-            "allowed_imports": list(rubric.ALLOWED_PACKAGES)}, arrays
+            "allowed_imports": list(rubric.ALLOWED_PACKAGES),
+            **naming({c["function"] for c in cases})}, arrays
+
+
+# --------------------------------------------------------------------------- naming mistakes
+
+
+def naming(functions) -> dict:
+    """What the student script needs to name a catalogued mistake under the grader's rules
+    (:mod:`autograder.grading.diagnose`): per function its misconceptions' words, as the
+    grader's results.json gives them (``misconceptions``), and the rule's numbers
+    (``naming``), for the pack's ``functions``. Words and numbers only; the wrong versions'
+    code stays in the grader."""
+    from autograder.checks.misconceptions import CATALOGUE
+    from autograder.grading.diagnose import SEVERAL
+
+    return {"misconceptions": {f: [{"flag": m.flag, **m.record()} for m in ms]
+                               for f, ms in CATALOGUE.items() if f in functions},
+            "naming": {"tol": rubric.DIAGNOSIS_TOL,
+                       "fraction": rubric.DIAGNOSIS_MATCH_FRACTION, "several": SEVERAL}}
+
+
+def wrong_outputs(function: str, args, kwargs, index: int) -> dict[str, np.ndarray | None]:
+    """flag -> the returned value ``index`` of ``function``'s catalogued wrong version on these
+    inputs (None where it fails on them or returns no number): the outputs the grader's
+    diagnosis compares a student's with, computed here, at pack-build time."""
+    import copy
+
+    from autograder.checks.misconceptions import CATALOGUE
+    from autograder.grading.diagnose import wrong_version_outputs
+
+    out = {}
+    for m in CATALOGUE.get(function, ()):
+        try:
+            values = wrong_version_outputs(function, {m.flag}, copy.deepcopy(args),
+                                           copy.deepcopy(kwargs))
+            value = np.asarray(values[index])
+        except Exception:  # noqa: BLE001 - a wrong version that fails here cannot match
+            value = None
+        out[m.flag] = value if value is not None and value.dtype.kind in "biuf" else None
+    return out
+
+
+def _argument_value(spec: dict, arrays: dict):
+    if "array" in spec:
+        return arrays[spec["array"]]
+    if "float" in spec:
+        return float.fromhex(spec["float"])
+    return spec["value"]
+
+
+def _add_wrong_outputs(cases: list[dict], arrays: dict) -> None:
+    """Give every case the outputs of its function's catalogued wrong versions on its inputs
+    (``wrong``: flag -> array key, or None) and the id of the first case of the same check
+    with the very same call (``call``: cases that compare several returned values of one
+    call are one call to the diagnosis, as in the grader)."""
+    first: dict[tuple, list] = {}
+    for entry in cases:
+        args = [_argument_value(a, arrays) for a in entry["args"]]
+        kwargs = {k: _argument_value(a, arrays) for k, a in entry["kwargs"].items()}
+        call = Call(entry["function"], tuple(args), kwargs)
+        same = next((e for e, c in first.get((entry["check"], entry["function"]), ())
+                     if same_inputs(c, call)), None)
+        entry["call"] = entry["id"] if same is None else same["call"]
+        first.setdefault((entry["check"], entry["function"]), []).append((entry, call))
+        entry["wrong"] = {}
+        stored = [entry["expected"]]  # an output stored once: a wrong version's equal to
+        for flag, value in wrong_outputs(entry["function"], args, kwargs,  # another's is
+                                         entry["index"]).items():          # that key
+            if value is None:
+                entry["wrong"][flag] = None
+                continue
+            key = next((k for k in stored if _same_value(arrays[k], value)), None)
+            if key is None:
+                key = f"{entry['id']}.wrong.{flag}"
+                arrays[key] = value
+                stored.append(key)
+            entry["wrong"][flag] = key
 
 
 def cause_order() -> dict:
@@ -251,8 +332,9 @@ def own_cases() -> list[tuple]:
         ("color", "srgb_to_linear", "srgb_to_linear on (6, 3), both sides of the knee",
          (np.concatenate([rng.uniform(0, 0.04, (2, 3)), rng.uniform(0.05, 1, (4, 3))]),),
          {}, 0, "f", 2.4),
-        ("color", "linear_to_srgb", "linear_to_srgb on (6, 3), both sides of the knee",
-         (np.concatenate([rng.uniform(0, 0.003, (2, 3)), rng.uniform(0.01, 1, (4, 3))]),),
+        ("color", "linear_to_srgb", "linear_to_srgb on (6, 3), both sides of both knees",
+         (np.concatenate([rng.uniform(0, 0.003, (2, 3)), rng.uniform(0.004, 0.04, (2, 3)),
+                          rng.uniform(0.05, 1, (2, 3))]),),
          {}, 0, "f", 2.4),
         ("color", "encode_srgb8", "encode_srgb8 on (5, 3), some values outside [0, 1]",
          (rng.uniform(-0.2, 1.3, (5, 3)),), {}, 0, "iu", 1.0),
@@ -372,7 +454,7 @@ def dependencies(solutions_dir: Path = SOLUTIONS_DIR,
     return closed
 
 
-def _own_entries(arrays: dict) -> list[dict]:
+def _own_entries(arrays: dict, objects: dict | None = None) -> list[dict]:
     import importlib
 
     entries = []
@@ -386,6 +468,8 @@ def _own_entries(arrays: dict) -> list[dict]:
         case = Case(label, Call(function, args, kwargs), expected=np.asarray(expected),
                     index=index, kind=kind, condition=condition, principal=True)
         entries.append(_case_entry(check, number, case, arrays))
+        if objects is not None:
+            objects[entries[-1]["id"]] = (f"{section}.{check.name}", case)
     return entries
 
 

@@ -151,8 +151,10 @@ def argument(spec, data):
     return spec["value"]
 
 
-def run_case(module, case, data) -> None:
-    """Call the case's function of ``module``; raise Stub or Wrong, or return when it passes."""
+def run_case(module, case, data) -> list:
+    """Call the case's function of ``module``; raise Stub or Wrong, or return what it returned
+    when it passes. A Wrong raised after the call returned numbers carries them (``values``):
+    the diagnosis compares them with the catalogued mistakes' outputs."""
     function = getattr(module, case["function"], None)
     if not callable(function):
         raise Wrong(f"{case['label']}: {module.__name__}.py has no function "
@@ -171,14 +173,168 @@ def run_case(module, case, data) -> None:
                         f"({Path(frame.filename).name}, line {frame.lineno})") from None
     values = returned_values(result, case['label'])
     index = case["index"]
-    if len(values) <= index:
-        raise Wrong(f"{case['label']}: expected at least {index + 1} returned value(s), got "
-                    f"{len(values)}")
-    compare(values[index], data[case["expected"]], case)
+    try:
+        if len(values) <= index:
+            raise Wrong(f"{case['label']}: expected at least {index + 1} returned value(s), "
+                        f"got {len(values)}")
+        compare(values[index], data[case["expected"]], case)
+    except Wrong as exc:
+        exc.values = values
+        raise
     if case["no_warning"] and caught:
         raise Wrong(f"{case['label']}: the values are right but the call raised "
                     f"{len(caught)} warning(s) ({caught[0].category.__name__}: "
                     f"{caught[0].message}); degenerate input must give no warning")
+    return values
+
+
+# ---- naming the mistake: the grader's rules (autograder/grading/diagnose.py and
+# autograder/judging/relations.py), applied to the outputs of its catalogued wrong versions
+# stored for these very inputs; a copy kept identical (tests/authoring/test_selfcheck_data.py
+# runs both on the same values)
+
+
+def _numeric(x):
+    try:
+        a = np.asarray(x)
+    except Exception:  # noqa: BLE001 - a value that is no array is not numeric
+        return None
+    return a if a.dtype.kind in NUMERIC else None
+
+
+def is_constant(x, tol=(0.0, 0.0)) -> bool:
+    """Every element of ``x`` the same (to ``tol``), or every vector along the last axis."""
+    a = _numeric(x)
+    if a is None:
+        return False
+    if a.size <= 1:
+        return True
+    f = a.astype(np.float64)
+    if np.all(np.isnan(f)):
+        return True
+    rows = f.reshape(-1, f.shape[-1]) if f.ndim >= 2 else f.reshape(-1, 1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return bool(np.all(np.isclose(rows, rows[:1], rtol=tol[0], atol=tol[1])))
+
+
+def is_input(value, *inputs) -> bool:
+    """Is ``value`` one of ``inputs`` unchanged, or broadcast to ``value``'s shape?"""
+    v = _numeric(value)
+    if v is None:
+        return False
+    for group in inputs:
+        for x in group:
+            a = None if isinstance(x, (str, bool)) or x is None else _numeric(x)
+            if a is None:
+                continue
+            try:
+                b = np.broadcast_to(a, v.shape)
+            except ValueError:
+                continue
+            if np.array_equal(b.astype(np.float64), v.astype(np.float64), equal_nan=True):
+                return True
+    return False
+
+
+def agree(a, b, tol, fraction) -> bool:
+    """The grader's "these values are the same" (to ``tol``, on ``fraction`` of them)."""
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape:
+        return False
+    if a.size == 0:
+        return True
+    if a.dtype.kind not in NUMERIC or b.dtype.kind not in NUMERIC:
+        return False
+    if a.dtype.kind == "f" or b.dtype.kind == "f":
+        with np.errstate(invalid="ignore", over="ignore"):
+            same = np.isclose(a.astype(np.float64), b.astype(np.float64), rtol=tol[0],
+                              atol=tol[1], equal_nan=True)
+    else:
+        same = a.astype(np.int64) == b.astype(np.int64)
+    return float(np.mean(same)) >= fraction
+
+
+def name_mistakes(spec, data, returned, inputs):
+    """function -> the catalogued misconception (its record: id, title, explanation, hint) that
+    the student's results show, under the grader's rules: the wrong version reproduces the
+    student's results on every case of every check where the function differs from the
+    expected values, and some case shows it (the student's output varies there, the wrong
+    version's varies and differs from the expected one, and fewer than ``several`` other
+    wrong versions give the same); an answer that hands an input back is never named.
+
+    ``returned``: case id -> the values the call returned (None where it raised);
+    ``inputs``: case id -> the call's arguments."""
+    rules = spec.get("naming")
+    catalogue = spec.get("misconceptions", {})
+    if not rules:
+        return {}
+    fraction, several = rules["fraction"], rules["several"]
+    checks = {}  # (check, function) -> call id -> its cases
+    for case in spec["cases"]:
+        if case["function"] in catalogue and case["id"] in returned:
+            checks.setdefault((case["check"], case["function"]), {}).setdefault(
+                case.get("call", case["id"]), []).append(case)
+    per_function = {}  # function -> [(matching flags, flags shown)] per check where it differs
+    for (_check, function), calls in checks.items():
+        flags = [m["flag"] for m in catalogue[function]]
+        rows, broken, back = [], False, True
+        for cases in calls.values():
+            cases = sorted(cases, key=lambda c: c["index"])
+            got = returned[cases[0]["id"]]
+            if got is None:
+                broken = True
+                break
+            back = back and all(is_input(v, inputs[cases[0]["id"]]) for v in got)
+            student = tuple(got[c["index"]] for c in cases if c["index"] < len(got))
+            ref = tuple(data[c["expected"]] for c in cases)
+            wrong = {}
+            for flag in flags:
+                keys = [c.get("wrong", {}).get(flag) for c in cases]
+                wrong[flag] = None if None in keys else tuple(data[k] for k in keys)
+            for c in cases:
+                tol = (max(c["rtol32"], rules["tol"]), max(c["atol32"], rules["tol"]))
+                rows.append((student, ref, wrong, tol))
+        if broken:
+            continue
+
+        def same(xs, ys, tol):
+            n = min(len(xs), len(ys))
+            return n > 0 and all(agree(xs[i], ys[i], tol, fraction) for i in range(n))
+
+        if all(same(st, ref, tol) for st, ref, _, tol in rows):
+            continue  # right in this check: never diagnosed
+        if back:
+            per_function.setdefault(function, []).append((set(), set()))
+            continue
+        outs = {f: None if any(w[f] is None for _, _, w, _ in rows) else
+                [w[f] for _, _, w, _ in rows] for f in flags}
+        matching = {f for f in flags if outs[f] is not None
+                    and all(same(st, o, tol) for (st, _, _, tol), o in zip(rows, outs[f]))
+                    and any(not same(o, ref, tol) for (_, ref, _, tol), o in zip(rows, outs[f]))}
+
+        def varies(values, tol):
+            return any(not is_constant(v, tol) for v in values)
+
+        shown = set()
+        for f in matching:
+            for k, (st, ref, _, tol) in enumerate(rows):
+                out = outs[f][k]
+                if not (varies(st, tol) and varies(out, tol)) or same(out, ref, tol):
+                    continue
+                alike = sum(1 for g in flags if g != f and outs[g] is not None
+                            and same(out, outs[g][k], tol))
+                if alike < several:
+                    shown.add(f)
+                    break
+        per_function.setdefault(function, []).append((matching, shown))
+    named = {}
+    for function, found in per_function.items():
+        consistent = set.intersection(*(m for m, _ in found))
+        shown = set().union(*(s for _, s in found))
+        if len(consistent) == 1 and consistent <= shown:
+            flag = next(iter(consistent))
+            named[function] = next(m for m in catalogue[function] if m["flag"] == flag)
+    return named
 
 
 # --------------------------------------------------------------------------- the report
@@ -304,7 +460,8 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
     ``module_errors``: section -> one-line reason its module cannot be used;
     ``verdict``: function -> its worst status; ``causes``: function -> the grader's cause
     sentence ("brighten is wrong because srgb_to_linear is (see 7.1.3): ..."); ``cause_of``:
-    function -> the function that sentence names; ``roots``: the
+    function -> the function that sentence names; ``misconceptions``: function -> the id of
+    the catalogued mistake its results show (named as the grader names it); ``roots``: the
     functions to fix first, in the grader's order; ``totals``: cases per status; ``spec``."""
     if spec is None or data is None:
         spec, data = load()
@@ -322,6 +479,7 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
 
     results, module_errors = [], {}
     first_wrong = {}  # function -> its first wrong line
+    returned, inputs = {}, {}  # case id -> what the call returned (None: it raised), its args
 
     def out(case, status, text):
         results.append({"section": case["section"], "function": case["function"],
@@ -343,8 +501,11 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
             continue
         stubs_seen = set()
         for case in cases:
+            inputs[case["id"]] = [argument(a, data) for a in case["args"]] + [
+                argument(a, data) for a in case["kwargs"].values()]
+            returned[case["id"]] = None
             try:
-                run_case(module, case, data)
+                returned[case["id"]] = run_case(module, case, data)
             except Stub as exc:
                 totals["stub"] += 1
                 note(case["function"], "stub")
@@ -356,6 +517,7 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
                 out(case, "stub", text)
                 continue
             except Wrong as exc:
+                returned[case["id"]] = getattr(exc, "values", None)
                 totals["wrong"] += 1
                 note(case["function"], "wrong")
                 first_wrong.setdefault(case["function"], str(exc))
@@ -373,6 +535,13 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
     def ordered(names):
         return sorted(names, key=lambda n: (order.get(n, len(order)), n))
 
+    # the catalogued mistake each wrong function's results show, named as the grader names it
+    named = {f: m for f, m in name_mistakes(spec, data, returned, inputs).items()
+             if verdict.get(f) == "wrong"}
+
+    def sentence(text):
+        return text if text.endswith((".", "!", "?")) else text + "."
+
     causes, cause_of, roots_all = {}, {}, []
     for function in ordered(verdict):
         if verdict[function] != "wrong":
@@ -383,17 +552,21 @@ def evaluate(sections=SECTIONS, spec=None, data=None):
                                           for x in depends.get(d, ()))] or broken
         if not roots:
             roots_all.append(function)
+            if function in named:  # its own mistake, in the grader's words
+                causes[function] = sentence(f"{function} is wrong: "
+                                            f"{named[function]['explanation']}")
             continue
         root = ordered(roots)[0]
         roots_all.append(root)
         cause_of[function] = root
         see = f" (see {numbers[root]})" if root in numbers else ""
-        what = first_wrong.get(root, "")
+        what = named[root]["explanation"] if root in named else first_wrong.get(root, "")
         # the grader's sentence, word for word
-        causes[function] = (f"{function} is wrong because {root} is{see}"
-                            + (f": {what}" if what else ""))
+        causes[function] = sentence(f"{function} is wrong because {root} is{see}"
+                                    + (f": {what}" if what else ""))
     return {"cases": results, "module_errors": module_errors, "verdict": verdict,
             "causes": causes, "cause_of": cause_of,
+            "misconceptions": {f: m["id"] for f, m in named.items()},
             "roots": list(dict.fromkeys(ordered(roots_all))), "totals": totals, "spec": spec}
 
 

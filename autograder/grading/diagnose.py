@@ -128,10 +128,14 @@ def _run(fn, call):
         return _as_tuple(fn(*call.args, **dict(call.kwargs)))
 
 
-def _variant(function, flags, call):
-    impl = VARIANTS[function]
+def wrong_version_outputs(function: str, flags, args, kwargs) -> tuple:
+    """What ``function`` with the catalogued mistakes ``flags`` returns on these inputs."""
     with np.errstate(all="ignore"):
-        return _as_tuple(impl(R, frozenset(flags), *call.args, **dict(call.kwargs)))
+        return _as_tuple(VARIANTS[function](R, frozenset(flags), *args, **dict(kwargs)))
+
+
+def _variant(function, flags, call):
+    return wrong_version_outputs(function, flags, call.args, call.kwargs)
 
 
 def _group(pairs) -> tuple[list[_Calls], dict[str, str]]:
@@ -334,6 +338,37 @@ def _text(g: _Calls, name, cand: _Candidates, rel: Relation) -> str:
     return rel.words
 
 
+def _names(by_function: Mapping[str, list[_Candidates]]) -> dict[str, frozenset | None]:
+    """function -> the flags named for it: the one candidate that fits every check where the
+    function differs, where some check shows it; None where there is no such one."""
+    names: dict[str, frozenset | None] = {}
+    for f, cands in by_function.items():
+        consistent = set(cands[0].matching)
+        for c in cands[1:]:
+            consistent &= set(c.matching)
+        shown = set().union(*(c.evidenced for c in cands))
+        names[f] = next(iter(consistent)) if len(consistent) == 1 and consistent <= shown \
+            else None
+    return names
+
+
+def named_mistakes(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, str | None]:
+    """function -> the id of the misconception :func:`diagnose_all` names for it in these
+    checks (``a+b`` for two at once), None where it names none; only functions whose results
+    differ somewhere."""
+    by_function: dict[str, list[_Candidates]] = {}
+    for pairs in by_check.values():
+        for g in _group(pairs)[0]:
+            if not all(_same(st, r, match_tolerance(c))
+                       for st, r, c in zip(g.students, g.refs, g.cases, strict=True)):
+                by_function.setdefault(g.function, []).append(_candidates(g))
+    out = {}
+    for f, flags in _names(by_function).items():
+        ms = [m for m in CATALOGUE.get(f, ()) if flags and m.flag in flags]
+        out[f] = "+".join(m.id for m in ms) if flags else None
+    return out
+
+
 def diagnose_all(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, Diagnosis | None]:
     """The diagnoses of a run's failing checks, from each check's ``(call, result, case or
     None)`` triples (every round of a chained check). A misconception is named in a check only
@@ -352,14 +387,7 @@ def diagnose_all(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, Diagnosis
             by_function.setdefault(g.function, []).append(cand)
             differing.append((g, cand))
         per_check[cid] = (differing, broken)
-    names: dict[str, frozenset | None] = {}
-    for f, cands in by_function.items():
-        consistent = set(cands[0].matching)
-        for c in cands[1:]:
-            consistent &= set(c.matching)
-        shown = set().union(*(c.evidenced for c in cands))
-        names[f] = next(iter(consistent)) if len(consistent) == 1 and consistent <= shown \
-            else None
+    names = _names(by_function)
     out: dict[str, Diagnosis | None] = {}
     for cid, (differing, _broken) in per_check.items():
         if not differing:

@@ -58,12 +58,18 @@ def test_data_is_plain_arrays_and_json(bundle, cases):
     keys = {c["expected"] for c in cases["cases"]}
     keys |= {a["array"] for c in cases["cases"]
              for a in [*c["args"], *c["kwargs"].values()] if "array" in a}
+    keys |= {k for c in cases["cases"] for k in c["wrong"].values() if k is not None}
     assert keys == names  # every array is used, none is missing
     assert {c["section"] for c in cases["cases"]} == set(MODULES)
     allowed = {"id", "section", "check", "title", "label", "function", "args", "kwargs",
                "expected", "index", "kind", "dtype64", "rtol64", "atol64", "rtol32", "atol32",
-               "no_warning"}
+               "no_warning", "call", "wrong"}
     assert all(set(c) == allowed for c in cases["cases"])
+    # the catalogue travels as words only (what results.json says), no code
+    for function, ms in cases["misconceptions"].items():
+        assert all(set(m) == {"flag", "id", "title", "explanation", "hint"} for m in ms)
+        assert all(set(c["wrong"]) == {m["flag"] for m in ms} for c in cases["cases"]
+                   if c["function"] == function)
 
 
 def test_stored_values_match_independent_numbers(bundle, cases):
@@ -368,3 +374,116 @@ def test_the_function_actually_wrong_is_named(bundle, tmp_path, name):
     first_wrong = next(x for x in out.splitlines() if x.strip().startswith("wrong"))
     helpers = [line.split(" because ")[1].split(" ")[0]]
     assert any(h in first_wrong for h in helpers), out
+
+
+# --------------------------------------------------------------------------- naming mistakes
+
+
+@pytest.fixture(scope="module")
+def pack_objects():
+    objects: dict = {}
+    spec, arrays = selfcheck_pack.build_pack(objects=objects)
+    return spec, arrays, objects
+
+
+def _answers(function):
+    """(what, answer) pairs handed in as ``function``: each catalogued wrong version, two at
+    once, and the answers that must never be named (zeros, ones, an input handed back), and
+    the reference."""
+    import importlib
+
+    from autograder.checks.misconceptions import CATALOGUE
+    from autograder.grading.diagnose import wrong_version_outputs
+
+    ms = CATALOGUE[function]
+    section = ms[0].section
+    ref = getattr(importlib.import_module(f"solutions.{section}"), function)
+
+    def wrong(*flags):
+        return lambda *a, **k: wrong_version_outputs(function, set(flags), a, k)
+
+    def each(make):
+        def answer(*a, **k):
+            out = ref(*a, **k)
+            return tuple(make(np.asarray(v)) for v in out) if isinstance(out, tuple) \
+                else make(np.asarray(out))
+        return answer
+
+    out = [(m.id, wrong(m.flag)) for m in ms]
+    if len(ms) > 1:
+        out.append((f"{ms[0].id}+{ms[1].flag}", wrong(ms[0].flag, ms[1].flag)))
+    out += [("zeros", each(np.zeros_like)), ("ones", each(np.ones_like)),
+            ("its first input", lambda *a, **k: np.asarray(a[0] if a else 0.0)),
+            ("the reference", ref)]
+    return out
+
+
+def _names_both_ways(spec, arrays, objects, function, answer):
+    """(what the grader's diagnosis names, what selfcheck.py names) for ``answer`` on the
+    pack's cases of ``function``."""
+    from types import SimpleNamespace
+
+    from autograder.grading.diagnose import named_mistakes
+
+    returned, inputs, by_check = {}, {}, {}
+    for c in spec["cases"]:
+        if c["function"] != function:
+            continue
+        check_id, case = objects[c["id"]]
+        args = [student.argument(a, arrays) for a in c["args"]]
+        kwargs = {k: student.argument(a, arrays) for k, a in c["kwargs"].items()}
+        inputs[c["id"]] = args + list(kwargs.values())
+        try:
+            with np.errstate(all="ignore"):
+                values = student.returned_values(answer(*args, **kwargs), c["label"])
+            result = SimpleNamespace(ok=True, values=tuple(values))
+        except Exception:  # noqa: BLE001 - an answer that fails on this input
+            values, result = None, SimpleNamespace(ok=False, values=(), error="failed")
+        returned[c["id"]] = values
+        by_check.setdefault(check_id, []).append((case.call, result, case))
+    grader = named_mistakes(by_check).get(function)
+    mine = student.name_mistakes(spec, arrays, returned, inputs).get(function)
+    return grader, (mine["id"] if mine else None)
+
+
+def test_selfcheck_names_a_mistake_exactly_where_the_grader_would_on_its_draws(pack_objects):
+    """The student script's copy of the naming rule against the grader's own diagnosis, on
+    the pack's inputs: every catalogued wrong version, two at once (which only the grader
+    names), and answers never to be named."""
+    spec, arrays, objects = pack_objects
+    named = 0
+    for function in spec["misconceptions"]:
+        for what, answer in _answers(function):
+            grader, mine = _names_both_ways(spec, arrays, objects, function, answer)
+            if grader is not None and "+" in grader:
+                assert mine is None, (function, what, mine)
+                continue
+            assert mine == grader, (function, what, grader, mine)
+            if what in ("zeros", "ones", "its first input", "the reference"):
+                assert mine is None, (function, what, mine)
+            named += mine is not None
+    assert named > 40  # most catalogued mistakes show on the pack's own draws
+
+
+def test_the_copied_rules_are_the_graders():
+    """is_constant / is_input / agree of the student script against judging's and the
+    diagnosis' on values where they are nearly true."""
+    from autograder.grading import diagnose
+    from autograder.judging import relations
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        shape = tuple(rng.integers(1, 4, size=rng.integers(0, 3)))
+        a = rng.normal(size=shape)
+        if rng.random() < 0.5:
+            a = np.full(shape, a.reshape(-1)[0])
+        b = a + rng.choice([0.0, 1e-9, 1e-3]) * rng.normal(size=shape)
+        if rng.random() < 0.2:
+            b = b.astype(np.float32)
+        if rng.random() < 0.1 and b.size:
+            b.reshape(-1)[0] = np.nan
+        tol = (float(rng.choice([0.0, 1e-6, 1e-2])),) * 2
+        assert student.is_constant(b, tol) == relations.is_constant(b, tol)
+        assert student.is_input(b, [a, 1.0]) == relations.is_input(b, [a, 1.0])
+        assert student.agree(a, b, tol, rubric.DIAGNOSIS_MATCH_FRACTION) == \
+            diagnose._agree(a, b, tol)

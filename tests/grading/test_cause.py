@@ -289,18 +289,36 @@ def pack():
     return pack_files()
 
 
-def _selfcheck_roots(folder: Path, pack, sections) -> tuple[list[str], str]:
-    """The functions selfcheck.py (run as a student runs it) says to fix first."""
+#: Run in a student's folder: selfcheck.py's report over every module, and what the
+#: notebooks' SelfCheck prints for each section, as JSON.
+_REPORT = """
+import contextlib, io, json, sys
+import nbhelpers, selfcheck
+r = selfcheck.evaluate(selfcheck.SECTIONS)
+notebook = {}
+for section in selfcheck.SECTIONS:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        nbhelpers.SelfCheck(section).run(section)
+    notebook[section] = out.getvalue()
+lines = {s: selfcheck.case_lines(r, s) for s in selfcheck.SECTIONS}
+keep = ("verdict", "causes", "cause_of", "misconceptions", "roots")
+print(json.dumps({**{k: r[k] for k in keep}, "lines": lines, "notebook": notebook}))
+"""
+
+
+def _selfcheck_report(folder: Path, pack) -> dict:
+    """selfcheck.py's report on the student's folder (run as a student runs it, in a Python
+    of its own) and the notebooks' SelfCheck output per section."""
+    from autograder import CHAPTERS_DIR
+
     for name, data in pack:
         (folder / name).write_bytes(data)
-    args = [a for s in sorted(sections) for a in ("--section", s)]
-    proc = subprocess.run([sys.executable, "selfcheck.py", *args], cwd=folder,
-                          capture_output=True, text=True, timeout=120)
-    lead = proc.stdout.splitlines()[0] if proc.stdout else ""
-    if not lead.startswith("fix first, in this order: "):
-        return [], proc.stdout
-    names = lead.partition(": ")[2].split(", ")
-    return [n.split(" ")[0] for n in names], proc.stdout
+    shutil.copy(CHAPTERS_DIR / "nbhelpers.py", folder / "nbhelpers.py")
+    proc = subprocess.run([sys.executable, "-c", _REPORT], cwd=folder, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -309,18 +327,71 @@ def perfect_roots(pack, tmp_path_factory):
     not write, such as viewport, which the grader does not grade)."""
     folder = tmp_path_factory.mktemp("perfect") / "s"
     shutil.copytree(PERFECT, folder)
-    return set(_selfcheck_roots(folder, pack, ("color", "normals", "diffuse", "specular",
-                                               "cel", "pipeline"))[0])
+    return set(_selfcheck_report(folder, pack)["roots"])
+
+
+@pytest.fixture(scope="module")
+def pack_names():
+    """misconception id -> what the grader's diagnosis names on the self-check's own draws
+    when that wrong version is handed in, and, where it names nothing, why not."""
+    from autograder.authoring.selfcheck_data import build_pack
+    from autograder.checks.misconceptions import all_misconceptions
+
+    objects: dict = {}
+    spec, arrays = build_pack(objects=objects)
+    return {m.id: _on_pack_draws(spec, arrays, objects, m) for m in all_misconceptions()}
+
+
+def _on_pack_draws(spec, arrays, objects, m) -> tuple[str | None, str]:
+    """(the id the grader's diagnosis names for wrong version ``m`` on the pack's cases of
+    its function, the reason where that is not ``m``)."""
+    from types import SimpleNamespace
+
+    from autograder.grading.diagnose import (SEVERAL, match_tolerance, named_mistakes,
+                                             wrong_version_outputs)
+    from autograder.judging import relations
+
+    mine = [c for c in spec["cases"] if c["function"] == m.function]
+    if not mine:
+        return None, "the self-check cannot compare this function (selfcheck_data.NOT_HERE)"
+    by_check: dict[str, list] = {}
+    differs = shown = False
+    others = [o for o in spec["misconceptions"][m.function] if o["flag"] != m.flag]
+    for c in mine:
+        check_id, case = objects[c["id"]]
+        call = case.call
+        got = wrong_version_outputs(m.function, {m.flag}, call.args, call.kwargs)
+        by_check.setdefault(check_id, []).append(
+            (call, SimpleNamespace(ok=True, values=got), case))
+        tol = match_tolerance(case)
+        ref, out = arrays[c["expected"]], got[c["index"]]
+        if not np.allclose(np.asarray(out, float), np.asarray(ref, float), rtol=tol[0],
+                           atol=tol[1], equal_nan=True) or np.shape(out) != np.shape(ref):
+            differs = True
+            alike = sum(1 for o in others if c["wrong"][o["flag"]] is not None and np.array_equal(
+                arrays[c["wrong"][o["flag"]]], np.asarray(out), equal_nan=True))
+            shown = shown or (not relations.is_constant(out, tol) and alike < SEVERAL)
+    name = named_mistakes(by_check).get(m.function)
+    if name == m.id:
+        return name, ""
+    if not differs:
+        return name, "on the self-check's inputs this wrong version gives the right values"
+    if not shown:
+        return name, ("wherever it differs on the self-check's inputs, its output is constant "
+                      "or equal to that of several other wrong versions")
+    return name, f"on the self-check's inputs another wrong version fits as well ({name})"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("batch", range(len(_catalogue_students())))
 def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, tmp_path,
                                                                       checks, pack,
-                                                                      perfect_roots):
-    """... and the grader, ``lightlab check`` (the public checks alone) and ``selfcheck.py``
-    tell one story: the same verdict and cause on every public check, and every function any
-    of them says to fix first is one the student got wrong."""
+                                                                      perfect_roots,
+                                                                      pack_names):
+    """... and the grader, ``lightlab check`` (the public checks alone), ``selfcheck.py`` and
+    the notebooks' SelfCheck tell one story: the same verdict, cause and misconception on
+    every public check, and every function any of them says to fix first is one the student
+    got wrong."""
     ms = _catalogue_students()[batch]
     folder = tmp_path / "s"
     shutil.copytree(PERFECT, folder)
@@ -343,7 +414,17 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
         if r.cause:
             assert r.cause["function"] == full.cause["function"], (what, r.id, r.cause,
                                                                    full.cause)
-    roots, text = _selfcheck_roots(folder, pack, sections)
+            assert (r.misconception or {}).get("id") == (full.misconception or {}).get("id"), \
+                (what, r.id, r.misconception, full.misconception)
+    report = _selfcheck_report(folder, pack)
+    # the notebooks show selfcheck.py's verdicts, causes and names, in its words
+    for section in sections:
+        shown = report["notebook"][section]
+        assert all(line in shown.splitlines() for line in report["lines"][section]), section
+        for f, sentence in report["causes"].items():
+            if any(line.endswith(f" {f}") or f"{f}(" in line or f" {f} " in line
+                   for line in report["lines"][section]) and f in shown:
+                assert sentence in shown, (what, section, sentence, shown[:1500])
     # selfcheck.py has no stand-ins: where a function fails its cases and every function it
     # relies on passes theirs, it names that function; one that uses a mistaken function
     script = importlib.util.spec_from_file_location("_selfcheck", folder / "selfcheck.py")
@@ -351,8 +432,45 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
     script.loader.exec_module(module)
     bad = {w.partition(".")[2] for w in wrong}
     uses = module.student_calls(sorted(sections), set(cause.ORDER_NAMES))
-    for f in set(roots) - perfect_roots:
-        assert f in bad or bad & set(uses.get(f, ())), (what, f, text[:2000])
+    for f in set(report["roots"]) - perfect_roots:
+        assert f in bad or bad & set(uses.get(f, ())), (what, f, report["roots"])
+    # the public unit checks' verdict and cause are selfcheck.py's for the same function
+    for r in public.results:
+        c = {x.id: x for x in checks}[r.id]
+        fn = (r.failing or "").partition(".")[2]
+        if not c.plan().cases or not r.cause or fn not in report["verdict"]:
+            continue
+        assert report["verdict"][fn] == "wrong", (what, r.id, fn, report["verdict"][fn])
+        root = r.cause["function"].partition(".")[2]
+        if report["verdict"].get(root) == "passed":
+            # the grader's cause passes the self-check's cases: its mistake does not show on
+            # the self-check's own draws, so it names the function whose cases fail
+            assert report["cause_of"].get(fn, fn) == fn, (what, r.id, report["cause_of"])
+            UNNAMED_HERE[f"{r.id} cause"] = f"{root}'s mistake does not show on its cases here"
+            continue
+        assert report["cause_of"].get(fn, fn) == root, (
+            what, r.id, report["cause_of"].get(fn, fn), r.cause)
+    # the misconception: named by selfcheck.py exactly where the grader names it on the
+    # self-check's own draws, and where that is not where the grader names it on its own
+    # draws, for a reason said per case
+    for m in ms:
+        graded = {(r.misconception or {}).get("id") for r in run.results
+                  if r.failing == f"{m.section}.{m.function}" and not r.rescued}
+        on_pack, why = pack_names[m.id]
+        said = report["misconceptions"].get(m.function)
+        assert said == (on_pack if on_pack and "+" not in on_pack else None), (
+            what, m.id, said, on_pack)
+        if m.id in graded and said != m.id:
+            assert why, (what, m.id, said)
+            UNNAMED_HERE[m.id] = why
+        if said is not None:
+            assert said in graded, (what, m.id, said, graded)
+
+
+#: misconception id (or check id and "cause") -> why selfcheck.py does not name it where the
+#: grader does (filled as the catalogue's students run; the test above requires a reason for
+#: each)
+UNNAMED_HERE: dict[str, str] = {}
 
 
 def _mutant_batches():
