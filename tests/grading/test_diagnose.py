@@ -35,14 +35,23 @@ def _shim(reference: Path) -> str:
     sources = {m: (reference / f"{m}.py").read_text() for m in MODULES}
     return f'''
 
-# ---- test: the reference, executed privately, for the wrong versions to build on
+# ---- test: the reference, executed privately (a package of its own, for its relative
+# imports), for the wrong versions to build on
+import sys as _sys
 import types as _types
 
 _R = _types.SimpleNamespace()
+if "_reference" not in _sys.modules:
+    _sys.modules["_reference"] = _types.ModuleType("_reference")
+    _sys.modules["_reference"].__path__ = []
 for _name, _src in {sources!r}.items():
-    _ns = {{"__name__": "_reference_" + _name}}
-    exec(compile(_src, "<reference " + _name + ">", "exec"), _ns)
-    for _k, _v in _ns.items():
+    _full = "_reference." + _name
+    if _full not in _sys.modules:
+        _mod = _types.ModuleType(_full)
+        _mod.__package__ = "_reference"
+        _sys.modules[_full] = _mod
+        exec(compile(_src, "<reference " + _name + ">", "exec"), _mod.__dict__)
+    for _k, _v in vars(_sys.modules[_full]).items():
         if not _k.startswith("_") and callable(_v):
             setattr(_R, _k, _v)
 
