@@ -146,6 +146,30 @@ def test_judging_is_a_room_below_the_checks_and_the_grading():
     assert not any(above.values()), above
 
 
+def test_the_checks_import_nothing_from_the_grading():
+    """The checks take their points, seed, tolerances, limits and comparisons from judging;
+    the grading runs them, never the other way round."""
+    graph = import_graph()
+    checks = [m for m in graph if m == "autograder.checks" or
+              m.startswith("autograder.checks.")]
+    assert len(checks) >= 8, checks
+    grading = {m: sorted(d for d in graph[m] if d == "autograder.grading" or
+                         d.startswith("autograder.grading."))
+               for m in checks}
+    assert not any(grading.values()), grading
+
+
+def test_the_cause_finders_pure_part_is_in_judging():
+    """The reference's call graph and the root-cause order are read in one place, below the
+    grading: the cause finder and the self-check pack both take them from there."""
+    graph = import_graph()
+    assert "autograder.judging.callgraph" in graph["autograder.grading.cause"]
+    assert "autograder.judging.callgraph" in graph["autograder.authoring.selfcheck_data"]
+    assert not {d for d in graph["autograder.judging.callgraph"]
+                if d.startswith("autograder.") and not d.startswith("autograder.judging")
+                and d != "autograder"}
+
+
 def test_the_import_graph_is_acyclic():
     graph = import_graph()
     assert len(graph) > 40, sorted(graph)  # it really walked the project

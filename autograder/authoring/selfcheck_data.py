@@ -36,7 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder import CHAPTERS_DIR, MODULES
 from autograder.checks.base import GRADE, SELFCHECK, Case, tolerance
 from autograder.fileio import deterministic_zip
 from autograder.grading import rubric
@@ -262,11 +262,11 @@ def _add_wrong_outputs(cases: list[dict], arrays: dict) -> None:
 
 
 def cause_order() -> dict:
-    """The grader's root-cause order of the graded functions (:data:`autograder.grading.
-    cause.ORDER`) and, per function, the number of the grader's first check that calls it
+    """The grader's root-cause order of the graded functions (:data:`autograder.judging.
+    callgraph.ORDER`) and, per function, the number of the grader's first check that calls it
     (``7.1.3``): the self-check names the same cause, in the same words, as the grader."""
     from autograder.checks import all_checks
-    from autograder.grading.cause import ORDER
+    from autograder.judging.callgraph import ORDER
     from autograder.grading.results import check_numbers
 
     checks = all_checks()
@@ -425,33 +425,20 @@ def exercise_functions(chapters_dir: Path = CHAPTERS_DIR) -> dict[str, str]:
     return out
 
 
-def dependencies(solutions_dir: Path = SOLUTIONS_DIR,
-                 chapters_dir: Path = CHAPTERS_DIR) -> dict[str, list[str]]:
-    """``function -> the exercise functions it relies on`` (directly or through others), read
-    from the reference's source: ``brighten`` relies on the sRGB curves it calls, so a wrong
-    curve is named as the reason ``brighten`` is wrong."""
+def dependencies(chapters_dir: Path = CHAPTERS_DIR) -> dict[str, list[str]]:
+    """``function -> the exercise functions it relies on`` (directly or through others): the
+    grader's reading of the reference (:data:`autograder.judging.callgraph.REFERENCE_CALLS`),
+    so ``brighten`` relies on the sRGB curves it calls and a wrong curve is named as the
+    reason ``brighten`` is wrong, by the self-check as by the grader."""
+    from autograder.judging.callgraph import REFERENCE_CALLS
+
     exercises = exercise_functions(chapters_dir)
-    direct: dict[str, set[str]] = {}
-    for section in MODULES:
-        tree = ast.parse((Path(solutions_dir) / f"{section}.py").read_text())
-        for node in tree.body:
-            if isinstance(node, ast.FunctionDef) and node.name in exercises:
-                called = {c.func.id if isinstance(c.func, ast.Name) else c.func.attr
-                          for c in ast.walk(node) if isinstance(c, ast.Call)
-                          and isinstance(c.func, (ast.Name, ast.Attribute))}
-                direct[node.name] = {f for f in called if f in exercises and f != node.name}
-    closed: dict[str, list[str]] = {}
-
-    def reach(name, seen):
-        for dep in direct.get(name, ()):
-            if dep not in seen:
-                seen.add(dep)
-                reach(dep, seen)
-        return seen
-
-    for name in exercises:
-        closed[name] = sorted(reach(name, set()) - {name})
-    return closed
+    out = {}
+    for qualified, reached in REFERENCE_CALLS.items():
+        name = qualified.rpartition(".")[2]
+        if name in exercises:
+            out[name] = sorted({r.rpartition(".")[2] for r in reached} & set(exercises) - {name})
+    return out
 
 
 def _own_entries(arrays: dict, objects: dict | None = None) -> list[dict]:

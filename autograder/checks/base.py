@@ -1,9 +1,9 @@
 """The check model: small declarative objects, and the helpers that judge returned arrays.
 
 A :class:`Check` names its section (= the student's module), its points (from
-:mod:`autograder.grading.rubric`), whether it is public (``lightlab check`` runs it) and a *build*
+:mod:`autograder.judging.scoring`), whether it is public (``lightlab check`` runs it) and a *build*
 function. Building (once, lazily, in the grader process) generates the inputs from the rubric's
-seed, computes the expected values with the reference in ``solutions/`` and returns a
+seed (:data:`autograder.judging.scoring.SEED`), computes the expected values with the reference in ``solutions/`` and returns a
 :class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
 the ``evaluate`` function that turns the returned :class:`~autograder.sandbox.CallResult` objects
 into an :class:`Outcome` ``(fraction, message)``. Expected values never leave this process.
@@ -23,8 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autograder.grading import rubric
-from autograder.judging import signatures
+from autograder.judging import scoring, signatures, tolerances
 from autograder.judging.values import (  # noqa: F401 - the value judges, re-exported
     Fail,
     difference_message,
@@ -92,7 +91,7 @@ class Check:
         self.worker = worker
         #: the per-call wall-clock budget (seconds) of this check's calls; None: the run's limit
         self.call_timeout_s = call_timeout_s
-        self.points = rubric.points(section, name)
+        self.points = scoring.points(section, name)
         self._build = build
         self._plans: dict[str, Plan] = {}
         self._lock = threading.Lock()
@@ -102,7 +101,7 @@ class Check:
         return f"{self.section}.{self.name}"
 
     def plan(self, draw: str = GRADE) -> Plan:
-        """Build once per draw (thread-safe); the plan is deterministic (rubric.SEED).
+        """Build once per draw (thread-safe); the plan is deterministic (scoring.SEED).
 
         ``draw``: :data:`GRADE` (what the grader sends) or :data:`SELFCHECK` (the inputs the
         release's self-check pack ships): the random inputs of the two are independent
@@ -162,7 +161,7 @@ def rng_for(check_id: str) -> np.random.Generator:
     """A generator seeded by the rubric's seed, the check's id (stable across runs) and the
     draw being built (:meth:`Check.plan`): the self-check pack's inputs are a separate stream
     from the grader's."""
-    key = [rubric.SEED, zlib.crc32(check_id.encode())]
+    key = [scoring.SEED, zlib.crc32(check_id.encode())]
     if _DRAW.get() == SELFCHECK:
         key.append(SELFCHECK_STREAM)
     return np.random.default_rng(key)
@@ -189,7 +188,7 @@ class Case:
     atol: float | None = None
     dtype64: bool = True
     #: condition number of the checked quantity: the default tolerances are
-    #: ``rubric.budget(condition)`` (float32 arithmetic allowed)
+    #: ``tolerances.budget(condition)`` (float32 arithmetic allowed)
     condition: float = 1.0
     #: the contract says this (degenerate) input gives no warning; the case enforces it
     no_warning: bool = False

@@ -14,7 +14,7 @@ from autograder.checks.base import (
     rng_for,
     value,
 )
-from autograder.grading import rubric
+from autograder.judging import tolerances
 from autograder.sandbox import Call
 from solutions import color as ref
 
@@ -55,7 +55,7 @@ def _scale_rgb_rounding():
 
 def _float_cases(fn, name, special, rng, *, shape=(3, 4, 3)):
     nd = rng.uniform(0.0, 1.0, size=shape)
-    k = rubric.COND_SRGB
+    k = tolerances.COND_SRGB
     return [
         close_case(f"{name}({special.tolist()})", Call(name, (special,)), fn(special),
                    condition=k),
@@ -118,9 +118,9 @@ def _decode_srgb8():
     nd = rng.integers(0, 256, size=(2, 5, 3)).astype(np.uint8)
     return cases_plan([
         close_case("decode_srgb8(0..255)", Call("decode_srgb8", (codes,)), ref.decode_srgb8(codes),
-                   principal=True, condition=rubric.COND_SRGB),
+                   principal=True, condition=tolerances.COND_SRGB),
         close_case("decode_srgb8 of a uint8 array (2, 5, 3)", Call("decode_srgb8", (nd,)),
-                   ref.decode_srgb8(nd), condition=rubric.COND_SRGB),
+                   ref.decode_srgb8(nd), condition=tolerances.COND_SRGB),
     ])
 
 

@@ -7,7 +7,7 @@ import numpy as np
 from autograder.checks import scenes
 from autograder.checks.base import cases_plan, check, close_case, rng_for
 from autograder.checks.render_plan import render_plan
-from autograder.grading import rubric
+from autograder.judging import tolerances
 from autograder.sandbox import Call
 from solutions import diffuse as ref
 
@@ -100,14 +100,14 @@ def _spot_light_factor():
         close_case("spot_light_factor from 0 to 45 degrees off the axis (inner 20, outer 30)",
                    Call("spot_light_factor", (l, axis, 20.0, 30.0)),
                    ref.spot_light_factor(l, axis, 20.0, 30.0), principal=True,
-                   condition=rubric.cond_spot(20.0, 30.0)),
+                   condition=tolerances.cond_spot(20.0, 30.0)),
         close_case("spot_light_factor is 1 on the axis", Call("spot_light_factor",
                                                               (l[0], axis, 20.0, 30.0)),
-                   np.array(1.0), condition=rubric.cond_spot(20.0, 30.0)),
+                   np.array(1.0), condition=tolerances.cond_spot(20.0, 30.0)),
         close_case("spot_light_factor on (4, 6, 3) with an unnormalised spot direction",
                    Call("spot_light_factor", (lr, (1.0, -3.0, 0.5), 25.0, 60.0)),
                    ref.spot_light_factor(lr, (1.0, -3.0, 0.5), 25.0, 60.0),
-                   condition=rubric.cond_spot(25.0, 60.0)),
+                   condition=tolerances.cond_spot(25.0, 60.0)),
     ])
 
 

@@ -20,8 +20,7 @@ from autograder.checks.base import (
     tolerance,
     value,
 )
-from autograder.grading import rubric
-from autograder.judging import vectors
+from autograder.judging import tolerances, vectors
 from autograder.sandbox import Call
 from solutions import normals as ref
 
@@ -30,7 +29,7 @@ S = "normals"
 
 def _unit_angle_case(label, call, expected, principal=False):
     """Pass when the returned normals have unit length to the float32 budget and point within
-    rubric.NORMAL_ANGLE_TOL_RAD of expected (the angle from atan2, not arccos: a cosine of a
+    tolerances.NORMAL_ANGLE_TOL_RAD of expected (the angle from atan2, not arccos: a cosine of a
     float32-rounded unit vector would report 0.01 degrees where the true angle is 1e-6)."""
     _, length_tol = tolerance(None, None, single=True)
 
@@ -45,7 +44,7 @@ def _unit_angle_case(label, call, expected, principal=False):
                        f"{np.round(np.linalg.norm(g, axis=-1), 9).tolist()} (normal {i} is "
                        f"{off.flat[i]:.2g} from 1; tolerance {length_tol:.2g})")
         ang = vectors.angle(g, expected)
-        if np.any(ang > rubric.NORMAL_ANGLE_TOL_RAD):
+        if np.any(ang > tolerances.NORMAL_ANGLE_TOL_RAD):
             i = int(np.argmax(ang))
             raise Fail(f"{label}: normal {i} is {np.degrees(ang.flat[i]):.3g} degrees off "
                        f"(expected {np.round(expected.reshape(-1, 3)[i], 9).tolist()}, got "

@@ -21,8 +21,7 @@ from autograder.checks.base import (
     rng_for,
     value,
 )
-from autograder.grading import rubric
-from autograder.judging import compare
+from autograder.judging import budgets, compare, tolerances
 from autograder.sandbox import Call
 from solutions import color as cref
 from solutions import diffuse as dref
@@ -48,7 +47,7 @@ def _look_at():
     return cases_plan([
         close_case(f"look_at(eye={np.round(e, 3).tolist()}, target={np.round(t, 3).tolist()}, "
                    f"up={list(u)})", Call("look_at", (e, t, u)), ref.look_at(e, t, u),
-                   rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == len(cams) - 1)
+                   rtol=0.0, atol=tolerances.MATRIX_ATOL, principal=k == len(cams) - 1)
         for k, (e, t, u) in enumerate(cams)])
 
 
@@ -57,7 +56,7 @@ def _perspective():
     params = [(60.0, 1.0, 0.1, 100.0), (45.0, 16 / 9, 0.5, 20.0), (90.0, 0.75, 1.0, 10.0)]
     return cases_plan([
         close_case(f"perspective{tuple(round(x, 4) for x in p)}", Call("perspective", p),
-                   ref.perspective(*p), rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == 0)
+                   ref.perspective(*p), rtol=0.0, atol=tolerances.MATRIX_ATOL, principal=k == 0)
         for k, p in enumerate(params)])
 
 
@@ -65,7 +64,7 @@ def _project_judge(label, expected_xy, width, height):
     def judge(res):
         got = value(res, 0, label)
         try:
-            expect_array(got, expected_xy, rtol=0.0, atol=rubric.PIXEL_ATOL, what=label)
+            expect_array(got, expected_xy, rtol=0.0, atol=tolerances.PIXEL_ATOL, what=label)
         except Fail as exc:
             if got.shape == expected_xy.shape and np.all(np.isfinite(got)):
                 g = got.astype(np.float64)
@@ -100,9 +99,9 @@ def _project():
         Case(xy_case.label, call, xy_case.expected, judge=xy_case.judge, principal=True),
         close_case("project: the target lands on the image centre (48, 32)",
                    Call("project", (target[None], mvp, width, height)), np.array([[48.0, 32.0]]),
-                   rtol=0.0, atol=rubric.PIXEL_ATOL),
-        close_case("project: depth", call, depth, index=1, rtol=0.0, atol=rubric.PIXEL_ATOL),
-        close_case("project: clip-space w", call, w, index=2, rtol=0.0, atol=rubric.PIXEL_ATOL),
+                   rtol=0.0, atol=tolerances.PIXEL_ATOL),
+        close_case("project: depth", call, depth, index=1, rtol=0.0, atol=tolerances.PIXEL_ATOL),
+        close_case("project: clip-space w", call, w, index=2, rtol=0.0, atol=tolerances.PIXEL_ATOL),
     ]
     return cases_plan(cases)
 
@@ -117,10 +116,10 @@ def _edge_function():
         close_case("edge_function((0,0), (0,1), (1,0))",
                    Call("edge_function", ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0))), np.array(-1.0)),
         close_case("edge_function on (4, 5, 2)", Call("edge_function", (a, b, p)),
-                   ref.edge_function(a, b, p), principal=True, atol=rubric.EDGE_ATOL),
+                   ref.edge_function(a, b, p), principal=True, atol=tolerances.EDGE_ATOL),
         close_case("edge_function with one edge and many points",
                    Call("edge_function", (a[0, 0], b[0, 0], p)),
-                   ref.edge_function(a[0, 0], b[0, 0], p), atol=rubric.EDGE_ATOL),
+                   ref.edge_function(a[0, 0], b[0, 0], p), atol=tolerances.EDGE_ATOL),
     ])
 
 
@@ -205,7 +204,7 @@ def _clip_judge(label, src_tris, rng):
             raise Fail(f"{label}: source indices should be in 0..{n_src - 1}, got "
                        f"{source.min()}..{source.max()}")
         d = tris[..., 2] + tris[..., 3]
-        if m and (d.min() < -rubric.CLIP_PLANE_ATOL or tris[..., 3].min() <= 0):
+        if m and (d.min() < -tolerances.CLIP_PLANE_ATOL or tris[..., 3].min() <= 0):
             k = np.unravel_index(np.argmin(np.minimum(d, tris[..., 3])), d.shape)
             hint = ("at or behind the camera (w <= 0)" if tris[k][3] <= 0 else
                     "between the camera and the near plane")
@@ -214,8 +213,8 @@ def _clip_judge(label, src_tris, rng):
                        f"everything kept must satisfy z + w >= 0")
         weights = weights.astype(np.float64)
         rebuilt = np.einsum("mkj,mjc->mkc", weights, src_tris[source]) if m else tris
-        if m and (not np.allclose(weights.sum(-1), 1.0, atol=rubric.CLIP_VERTEX_ATOL)
-                  or not np.allclose(rebuilt, tris, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+        if m and (not np.allclose(weights.sum(-1), 1.0, atol=tolerances.CLIP_VERTEX_ATOL)
+                  or not np.allclose(rebuilt, tris, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
                                      * max(1.0, float(np.abs(tris).max())))):
             raise Fail(f"{label}: weights @ clip_vertices[source] should rebuild every "
                        f"clipped vertex (rows summing to 1)")
@@ -227,7 +226,7 @@ def _clip_judge(label, src_tris, rng):
             a = np.vstack([src_tris[f].T, np.ones(3)])  # (5, 3)
             rhs = np.vstack([tris[k].T, np.ones(3)])     # (5, 3): one column per vertex
             b, *_ = np.linalg.lstsq(a, rhs, rcond=None)
-            if not np.allclose(a @ b, rhs, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+            if not np.allclose(a @ b, rhs, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
                                * max(1.0, float(np.abs(src_tris[f]).max()))):
                 raise Fail(f"{label}: triangle {k} does not lie in the plane of its source "
                            f"triangle {f}")
@@ -293,8 +292,8 @@ def _lattice_mesh(rng):
 
 
 #: the rasterizer checks run in their own worker with the larger per-call budget of
-#: rubric.RASTER_CALL_TIMEOUT_S (a correct loop rasterizer without a bounding box is slow)
-RASTER = dict(worker="raster", call_timeout_s=rubric.RASTER_CALL_TIMEOUT_S)
+#: budgets.RASTER_CALL_TIMEOUT_S (a correct loop rasterizer without a bounding box is slow)
+RASTER = dict(worker="raster", call_timeout_s=budgets.RASTER_CALL_TIMEOUT_S)
 
 
 @check(S, "rasterize_coverage",
@@ -378,7 +377,7 @@ def _raster_cases(label, xy, depth, faces, size, principal=False):
             raise Fail(f"{label}: zbuf should have shape {z.shape}, got {g_z.shape}")
         if not np.all(np.isinf(g_z[~m])):
             raise Fail(f"{label}: zbuf should be inf on the background")
-        expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
+        expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
     return Case(label, call, fid, judge=judge, principal=principal)
 
@@ -444,17 +443,17 @@ def _rasterize_mesh():
                        f"{g_fid.dtype} {g_fid.shape}")
         same = g_fid == fid
         frac = float(same.mean())
-        if frac < rubric.FACE_ID_MATCH_FRACTION:
+        if frac < tolerances.FACE_ID_MATCH_FRACTION:
             raise Fail(f"{label}: face_id matches the reference on {100 * frac:.2f} % of the "
-                       f"pixels ({100 * rubric.FACE_ID_MATCH_FRACTION:.1f} % needed)")
+                       f"pixels ({100 * tolerances.FACE_ID_MATCH_FRACTION:.1f} % needed)")
         m = same & (fid >= 0)
         g_bary, g_z = value(res, 1, label), value(res, 2, label)
         if g_bary.shape != bary.shape or g_z.shape != z.shape:
             raise Fail(f"{label}: bary / zbuf should have shapes {bary.shape} / {z.shape}, got "
                        f"{g_bary.shape} / {g_z.shape}")
-        expect_array(g_bary[m], bary[m], rtol=0.0, atol=rubric.BARY_ATOL,
+        expect_array(g_bary[m], bary[m], rtol=0.0, atol=tolerances.BARY_ATOL,
                      what=f"{label}: barycentric weights")
-        expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
+        expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
     return cases_plan([Case(label, call, fid, judge=judge, principal=True)])
 

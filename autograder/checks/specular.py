@@ -9,7 +9,7 @@ from autograder.checks import scenes
 from autograder.checks.base import cases_plan, check, close_case, rng_for
 from autograder.checks.diffuse import unit_vectors
 from autograder.checks.render_plan import render_plan
-from autograder.grading import rubric
+from autograder.judging import tolerances
 from autograder.sandbox import Call
 from solutions import diffuse as dref
 from solutions import specular as ref
@@ -63,7 +63,7 @@ def _specular_cases(name, fn, rng):
     graze = dref.normalize(np.array([[1.0, 0.0, 1e-12], [1.0, 0.0, -1e-12]]))
     mirror = np.array([-1.0, 0.0, 1e-12])  # v near the mirror direction of the grazing light
     mirror /= np.linalg.norm(mirror)
-    k = rubric.cond_power
+    k = tolerances.cond_power
     cases = [
         close_case(f"{name} on (5, 6, 3) buffers, shininess 32",
                    Call(name, (n, l, v, 32.0)), fn(n, l, v, 32.0), principal=True,
@@ -101,7 +101,7 @@ def _phong():
     return cases_plan([
         close_case("phong with v on the mirror direction is 1",
                    Call("phong", ((0.0, 1.0, 0.0), (R2, R2, 0.0), (-R2, R2, 0.0), 50.0)),
-                   np.array(1.0), condition=rubric.cond_power(50)),
+                   np.array(1.0), condition=tolerances.cond_power(50)),
     ] + _specular_cases("phong", ref.phong, rng))
 
 
@@ -111,7 +111,7 @@ def _blinn():
     return cases_plan([
         close_case("blinn_phong with n halfway between l and v is 1",
                    Call("blinn_phong", ((0.0, 1.0, 0.0), (R2, R2, 0.0), (-R2, R2, 0.0), 50.0)),
-                   np.array(1.0), condition=rubric.cond_power(50)),
+                   np.array(1.0), condition=tolerances.cond_power(50)),
     ] + _specular_cases("blinn_phong", ref.blinn_phong, rng))
 
 
@@ -122,7 +122,7 @@ def _highlight_angle():
     # color.scale_rgb_chapter: the self-check pack must not hold the grader's main case)
     rng = rng_for("specular.highlight_angle")
     s = np.concatenate([[1.0, 2.0], np.round(rng.uniform(5.0, 200.0, 3), 2), [1000.0, 1e6]])
-    tol = rubric.CHAPTER_ANGLE_ATOL_DEG
+    tol = tolerances.CHAPTER_ANGLE_ATOL_DEG
     return cases_plan([
         close_case("highlight_angle(1) (the chapter: about 36.87)",
                    Call("highlight_angle", (1.0,)), np.array(36.87), rtol=0.0, atol=tol),
@@ -148,10 +148,10 @@ def _shade():
         cases.append(close_case(f"shade(..., model={model!r}) on (4, 5, 3) buffers",
                                 Call("shade", (n, l, v), dict(kw, model=model)),
                                 ref.shade(n, l, v, **kw, model=model), principal=True,
-                                condition=rubric.cond_power(20)))
+                                condition=tolerances.cond_power(20)))
     cases.append(close_case("shade with the defaults (white light, no ambient, blinn)",
                             Call("shade", (n, l, v), {"albedo": albedo}),
-                            ref.shade(n, l, v, albedo=albedo), condition=rubric.cond_power(32)))
+                            ref.shade(n, l, v, albedo=albedo), condition=tolerances.cond_power(32)))
     return cases_plan(cases)
 
 

@@ -4,7 +4,7 @@ A check of function F judges F. Where F calls another graded function G (of its 
 or of another section's module the student imports), a mistake in G can make F's results
 wrong although F itself is right. So a failing check is run a second time with *stand-ins*
 (:mod:`autograder.sandbox.standin`): every graded function F's reference is built from
-(:data:`REFERENCE_CALLS`, read from ``solutions/``), other than F (for a unit check) or the
+(:data:`autograder.judging.callgraph.REFERENCE_CALLS`, read from ``solutions/``), other than F (for a unit check) or the
 section's own functions (for a render or chained check, which judges its section's functions
 together), answers with the reference's outputs for the arguments the student's code passes.
 Never a function that could compute F itself. The better of the two scores
@@ -22,9 +22,6 @@ run again), and only outputs for arguments the student's code produced enter a s
 
 from __future__ import annotations
 
-import ast
-import importlib
-import inspect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -32,14 +29,18 @@ import numpy as np
 
 from autograder import MODULES
 from autograder.checks.base import Fail, fmt
-from autograder.grading import rubric
+from autograder.judging import tolerances, values
+from autograder.judging.callgraph import (
+    CONTRACT,
+    ORDER,
+    PROPERTY_JUDGED,
+    REFERENCE_CALLS,
+    first,
+    reference,
+)
 from autograder.sandbox.limits import Call, CallResult
-from autograder.sandbox.standin import Answer, Request, StandInCall, request_of
+from autograder.sandbox.standin import Answer, Request, StandInCall, numeric, request_of
 
-#: Graded functions whose right answers are many (any orientation, split or fragment order
-#: that has the properties): their results are never compared with the reference's to find
-#: a cause (``selfcheck_data.NOT_HERE`` lists the same, a test holds them equal).
-PROPERTY_JUDGED = frozenset({"orient_outward", "clip_near", "rasterize"})
 #: Most stand-in answers one call may ask for (each costs one more try of the call).
 MAX_ANSWERS = 8
 #: Largest arguments (bytes, all together) the grader answers a stand-in request for.
@@ -48,133 +49,6 @@ MAX_REQUEST_BYTES = 8 << 20
 #: the grader's own process, so a request's cost is bounded before it runs (a (N, 1, 3) and a
 #: (1, M, 3) argument are small but broadcast to N * M vectors).
 MAX_REQUEST_ELEMENTS = 1 << 22
-
-
-def _contract() -> dict[str, tuple[str, ...]]:
-    """module -> its graded functions (the reference's public functions), in source order."""
-    out = {}
-    for m in MODULES:
-        mod = importlib.import_module(f"solutions.{m}")
-        out[m] = tuple(n for n, obj in vars(mod).items()
-                       if not n.startswith("_") and inspect.isfunction(obj)
-                       and obj.__module__ == mod.__name__)
-    return out
-
-
-#: module -> graded function names, in the chapter's order (the root-cause order)
-CONTRACT = _contract()
-#: "module.function" -> its position in the root-cause order
-ORDER = {f"{m}.{f}": i for i, (m, f) in
-         enumerate((m, f) for m in MODULES for f in CONTRACT[m])}
-#: the graded functions' bare names
-ORDER_NAMES = tuple(name.rpartition(".")[2] for name in ORDER)
-
-
-def _reference_calls() -> dict[str, frozenset[str]]:
-    """"module.function" -> the graded functions the reference of that function reaches
-    (through its own module's helpers and tables and the modules it imports), read from the
-    reference's sources. Only these are ever stood in for it: a stand-in answers what the
-    function is built from, never a function that could compute the graded one itself (a
-    ``shade`` with ``albedo = 0`` is a ``blinn_phong``; a ``point_light_vector`` from the
-    origin is a ``normalize``)."""
-    bodies: dict[tuple[str, str], set] = {}
-    imports: dict[str, set] = {}
-    for m in MODULES:
-        tree = ast.parse(inspect.getsource(importlib.import_module(f"solutions.{m}")))
-        found = set()
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom):
-                module = node.module or ""
-                if node.level == 0 and module.startswith("solutions."):
-                    module = module.partition(".")[2]
-                elif node.level == 0:
-                    continue
-                if module in MODULES:
-                    found.add(module)
-                found.update(a.name for a in node.names if a.name in MODULES)
-        imports[m] = found
-        for node in tree.body:
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                named, scope = node.name, node
-            elif isinstance(node, ast.Assign) and len(node.targets) == 1 \
-                    and isinstance(node.targets[0], ast.Name):
-                named, scope = node.targets[0].id, node.value
-            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) \
-                    and node.value is not None:
-                named, scope = node.target.id, node.value
-            else:
-                continue
-            bodies[(m, named)] = {n.id if isinstance(n, ast.Name) else n.attr
-                                  for n in ast.walk(scope)
-                                  if isinstance(n, (ast.Name, ast.Attribute))}
-
-    def direct(m: str, name: str):
-        for used in bodies.get((m, name), ()):
-            if used != name and (m, used) in bodies:
-                yield m, used
-            for other in imports[m]:
-                if used in CONTRACT[other]:
-                    yield other, used
-
-    out = {}
-    for m in MODULES:
-        for f in CONTRACT[m]:
-            seen, todo = set(), [(m, f)]
-            while todo:
-                for nxt in direct(*todo.pop()):
-                    if nxt not in seen:
-                        seen.add(nxt)
-                        todo.append(nxt)
-            out[f"{m}.{f}"] = frozenset(f"{a}.{b}" for a, b in seen
-                                        if b in CONTRACT[a] and (a, b) != (m, f))
-    return out
-
-
-#: "module.function" -> the graded functions its reference reaches (what may be stood in)
-REFERENCE_CALLS = _reference_calls()
-
-
-def _reference(name: str):
-    module, _, function = name.rpartition(".")
-    if module not in CONTRACT or function not in CONTRACT[module]:
-        return None
-    return getattr(importlib.import_module(f"solutions.{module}"), function)
-
-
-def _names(source: str) -> tuple[set, set]:
-    """(identifiers a module's source uses, student modules it imports)."""
-    try:
-        tree = ast.parse(source)
-    except (SyntaxError, ValueError):
-        return set(), set()
-    used, imports = set(), set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Name):
-            used.add(node.id)
-        elif isinstance(node, ast.Attribute):
-            used.add(node.attr)
-        elif isinstance(node, ast.ImportFrom) and node.module in MODULES and not node.level:
-            imports.add(node.module)
-            used.update(a.name for a in node.names)
-        elif isinstance(node, ast.Import):
-            imports.update(a.name for a in node.names if a.name in MODULES)
-    return used, imports
-
-
-def mentioned_names(sources: dict[str, str]) -> dict[str, tuple[frozenset, frozenset]]:
-    """module -> (names used by it and the student modules it imports, those modules)."""
-    parsed = {m: _names(s) for m, s in sources.items()}
-    out = {}
-    for m in parsed:
-        seen, todo = {m}, [m]
-        while todo:
-            for other in parsed.get(todo.pop(), (set(), set()))[1]:
-                if other not in seen:
-                    seen.add(other)
-                    todo.append(other)
-        used = set().union(*(parsed[x][0] for x in seen if x in parsed))
-        out[m] = (frozenset(used), frozenset(seen))
-    return out
 
 
 def _unit(check) -> bool:
@@ -223,7 +97,7 @@ class StoodIn(CallResult):
 
 def answer(request) -> Answer:
     """The reference's outputs for a stand-in request (or the error it raises)."""
-    fn = _reference(request.name)
+    fn = reference(request.name)
     if fn is None:
         return Answer(request.key, error=f"{request.name} is not a graded function")
     size = sum(np.asarray(a).nbytes for a in (*request.args, *request.kwargs.values()))
@@ -242,14 +116,11 @@ def answer(request) -> Answer:
     try:
         with np.errstate(all="ignore"):
             out = fn(*request.args, **request.kwargs)
-        values = tuple(np.asarray(v) for v in out) if isinstance(out, tuple) else (
-            np.asarray(out),)
-        if any(v.dtype.kind not in "biuf" for v in values):
-            raise TypeError("a result that is not numeric")
+        got = tuple(numeric(v) for v in (out if isinstance(out, tuple) else (out,)))
     except Exception as exc:  # noqa: BLE001 - what the correct function says to this input
         text = " ".join(str(exc).split())[:300]
         return Answer(request.key, error=f"{type(exc).__name__}: {text}")
-    return Answer(request.key, values, isinstance(out, tuple))
+    return Answer(request.key, got, isinstance(out, tuple))
 
 
 def resolve(send: Callable, calls: Sequence, over_budget: Callable[[], bool]):
@@ -308,21 +179,16 @@ def resolve(send: Callable, calls: Sequence, over_budget: Callable[[], bool]):
 PROBE_CALLS, PROBE_DEPTH = 3, 4
 
 
+#: "the same value" for finding a cause: the diagnosis' tolerance, on every element
+_TOL = (tolerances.DIAGNOSIS_TOL, tolerances.DIAGNOSIS_TOL)
+
+
 def _agrees(result, a: Answer) -> bool:
+    """Did a call give what the stand-in's answer says (both failed, or the same values)?"""
     if result is None or not getattr(result, "ok", False) or a.error is not None:
         return result is not None and not getattr(result, "ok", False) and a.error is not None
-    if len(result.values) < len(a.values):
-        return False
-    tol = rubric.DIAGNOSIS_TOL
-    for got, want in zip(result.values, a.values, strict=False):
-        g, w = np.asarray(got), np.asarray(want)
-        if g.shape != w.shape or g.dtype.kind not in "biuf":
-            return False
-        with np.errstate(invalid="ignore", over="ignore"):
-            if not np.allclose(g.astype(np.float64), w.astype(np.float64), rtol=tol, atol=tol,
-                               equal_nan=True):
-                return False
-    return True
+    return len(result.values) >= len(a.values) and values.same_values(
+        result.values, a.values, _TOL)
 
 
 def probe_own(send: Callable, name: str, triples, mentioned, over_budget, words=None):
@@ -406,7 +272,7 @@ def _differs(section: str, call, result) -> bool:
         return True
     if call.function in PROPERTY_JUDGED:
         return False
-    fn = _reference(f"{section}.{call.function}")
+    fn = reference(f"{section}.{call.function}")
     if fn is None:
         return False
     try:
@@ -415,18 +281,7 @@ def _differs(section: str, call, result) -> bool:
     except Exception:  # noqa: BLE001 - inputs the reference refuses: not this function's fault
         return False
     refs = ref if isinstance(ref, tuple) else (ref,)
-    for got, want in zip(result.values, refs, strict=False):
-        g, w = np.asarray(got), np.asarray(want)
-        if g.shape != w.shape:
-            return True
-        if g.dtype.kind not in "biuf" or w.dtype.kind not in "biuf":
-            continue
-        with np.errstate(invalid="ignore", over="ignore"):
-            if not np.allclose(g.astype(np.float64), w.astype(np.float64),
-                               rtol=rubric.DIAGNOSIS_TOL, atol=rubric.DIAGNOSIS_TOL,
-                               equal_nan=True):
-                return True
-    return False
+    return not values.same_values(result.values, refs, _TOL, skip_other=True)
 
 
 def failing_function(check, triples, known_wrong=frozenset()) -> str:
@@ -453,7 +308,7 @@ def failing_function(check, triples, known_wrong=frozenset()) -> str:
     # section that fails its own unit check, in the root-cause order
     section = [n for n in known_wrong if n.partition(".")[0] == check.section]
     if section:
-        return _first(section)
+        return first(section)
     # else the first function it called that could not be compared (the others agree)
     unjudged = [f"{check.section}.{call.function}" for call, _, case in triples
                 if case is None and call.function in PROPERTY_JUDGED]
@@ -468,10 +323,6 @@ def primary_function(check) -> str:
         calls = ()
     function = calls[0].function if calls else check.name
     return f"{check.section}.{function}"
-
-
-def _first(names) -> str:
-    return min(names, key=lambda n: ORDER.get(n, len(ORDER)))
 
 
 def with_causes(results: tuple, unit_checks=frozenset()) -> tuple:
@@ -519,7 +370,7 @@ def with_causes(results: tuple, unit_checks=frozenset()) -> tuple:
         found = set()
         for n in direct[r.id]:
             found |= roots(n, exclude, frozenset())
-        fn = _first(found)
+        fn = first(found)
         charged = [o for o in holders.get(fn, []) if not o.rescued]
         # the relation of the check where the cause is charged (this one, for its own fault)
         source = r if fn == r.failing else (charged[0] if charged else None)

@@ -36,7 +36,7 @@ from autograder.checks.base import tolerance
 from autograder.checks.misconceptions import CATALOGUE, Misconception
 from autograder.checks.wrong import VARIANTS
 from autograder.grading import rubric
-from autograder.judging import relations, signatures
+from autograder.judging import relations, signatures, values
 from autograder.judging.relations import Comparison, Relation
 from solutions import cel, color, diffuse, normals, pipeline, specular
 
@@ -93,25 +93,11 @@ def _as_tuple(out) -> tuple:
 
 
 def _agree(a: np.ndarray, b: np.ndarray, tol) -> bool:
-    a, b = np.asarray(a), np.asarray(b)
-    if a.shape != b.shape:
-        return False
-    if a.size == 0:
-        return True
-    if a.dtype.kind not in "biuf" or b.dtype.kind not in "biuf":
-        return False
-    if a.dtype.kind == "f" or b.dtype.kind == "f":
-        with np.errstate(invalid="ignore", over="ignore"):
-            same = np.isclose(a.astype(np.float64), b.astype(np.float64), rtol=tol[0],
-                              atol=tol[1], equal_nan=True)
-    else:
-        same = a.astype(np.int64) == b.astype(np.int64)
-    return float(np.mean(same)) >= rubric.DIAGNOSIS_MATCH_FRACTION
+    return values.agree(a, b, tol, rubric.DIAGNOSIS_MATCH_FRACTION)
 
 
 def _same(student: tuple, other: tuple, tol) -> bool:
-    n = min(len(student), len(other))
-    return n > 0 and all(_agree(student[i], other[i], tol) for i in range(n))
+    return values.same_values(student, other, tol, rubric.DIAGNOSIS_MATCH_FRACTION)
 
 
 @dataclass
@@ -196,10 +182,10 @@ def _matches(g: _Calls, flags) -> bool | None:
     return None if outs is None else _reproduces(g, outs)
 
 
-def _varies(values: tuple, tol) -> bool:
+def _varies(outs: tuple, tol) -> bool:
     """Does some returned array change with the input (not one value, or one vector,
     everywhere)?"""
-    return any(not relations.is_constant(v, tol) for v in values)
+    return any(not relations.is_constant(v, tol) for v in outs)
 
 
 def _hands_back(g: _Calls) -> bool:

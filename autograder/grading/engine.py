@@ -26,6 +26,7 @@ from autograder.checks.base import Check, More, Outcome
 from autograder.checks.imports import foreign_imports, import_message
 from autograder.grading import cause, rubric
 from autograder.grading.diagnose import diagnose_all
+from autograder.judging import callgraph
 from autograder.sandbox import Limits, SandboxError, forkserver, process
 from autograder.sandbox import run_module as plain_run_module
 
@@ -276,7 +277,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
         return over_budget() or time.monotonic() > second_until
 
     standin: dict[str, tuple[Outcome, list, frozenset]] = {}
-    mentioned = cause.mentioned_names(sources)
+    mentioned = callgraph.mentioned_names(sources)
     for module, mchecks, glimits in work:
         if module in errors:
             continue

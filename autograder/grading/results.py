@@ -141,9 +141,9 @@ FIX_FIRST = "fix first, in this order: "
 def fix_first_line(functions) -> str:
     """``fix first, in this order: srgb_to_linear (color.py), lambert (diffuse.py)`` for
     ``module.function`` names, each once, in the root-cause order; '' for none."""
-    from autograder.grading.cause import ORDER
+    from autograder.judging import callgraph
 
-    names = sorted(set(functions), key=lambda f: (ORDER.get(f, len(ORDER)), f))
+    names = callgraph.ordered(set(functions))
     if not names:
         return ""
     return FIX_FIRST + ", ".join(f"{f.partition('.')[2]} ({f.partition('.')[0]}.py)"
@@ -153,10 +153,10 @@ def fix_first_line(functions) -> str:
 def fix_first(results) -> list[str]:
     """The causes of a run's failing checks, each once, in the root-cause order (the
     chapter's order of the graded functions: a function before those that call it)."""
-    from autograder.grading.cause import ORDER
+    from autograder.judging import callgraph
 
-    found = {str(r.cause["function"]) for r in results if getattr(r, "cause", None)}
-    return sorted(found, key=lambda f: (ORDER.get(f, len(ORDER)), f))
+    return callgraph.ordered({str(r.cause["function"]) for r in results
+                              if getattr(r, "cause", None)})
 
 
 def build_results(student: str, run, *, images: dict | None = None,

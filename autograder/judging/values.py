@@ -213,3 +213,42 @@ def expect_no_warning(result, what: str) -> None:
         raise Fail(f"{what}: the values are right but the call raised {n} warning(s) (e.g. a "
                    f"NumPy RuntimeWarning); degenerate input must give no warning (guard the "
                    f"division with np.divide(..., where=...) or np.errstate)")
+
+
+def agree(a, b, tol: tuple[float, float], fraction: float = 1.0) -> bool:
+    """Are ``a`` and ``b`` the same value: the same shape, numbers, and at least ``fraction``
+    of the elements equal (integers exactly, floats to ``tol`` = (rtol, atol), NaN equal to
+    NaN)? The diagnosis (``fraction`` below 1: a match may miss a few pixels) and the cause
+    finder (every element) both ask this."""
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape:
+        return False
+    if a.size == 0:
+        return True
+    if a.dtype.kind not in "biuf" or b.dtype.kind not in "biuf":
+        return False
+    if a.dtype.kind == "f" or b.dtype.kind == "f":
+        with np.errstate(invalid="ignore", over="ignore"):
+            same = np.isclose(a.astype(np.float64), b.astype(np.float64), rtol=tol[0],
+                              atol=tol[1], equal_nan=True)
+    else:
+        same = a.astype(np.int64) == b.astype(np.int64)
+    return float(np.mean(same)) >= fraction
+
+
+def same_values(got: Sequence, want: Sequence, tol: tuple[float, float], fraction: float = 1.0,
+                *, skip_other: bool = False) -> bool:
+    """Do the returned values ``got`` agree (:func:`agree`) with ``want``, position by
+    position, over the shorter of the two (which must not be empty)? ``skip_other``: a pair of
+    the same shape where one is not numeric counts as agreeing (nothing to compare)."""
+    n = min(len(got), len(want))
+    if n == 0:
+        return False
+    for g, w in zip(got[:n], want[:n], strict=True):
+        g, w = np.asarray(g), np.asarray(w)
+        if skip_other and g.shape == w.shape and (
+                g.dtype.kind not in "biuf" or w.dtype.kind not in "biuf"):
+            continue
+        if not agree(g, w, tol, fraction):
+            return False
+    return True

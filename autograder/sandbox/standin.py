@@ -73,7 +73,7 @@ def prepare(call: Call) -> tuple[dict, list[bytes]]:
             index = []
             for v in answer.values:
                 buf = io.BytesIO()
-                np.save(buf, _numeric(v), allow_pickle=False)
+                np.save(buf, numeric(v), allow_pickle=False)
                 blobs.append(buf.getvalue())
                 index.append(len(blobs) - 1)
             known.append({"key": answer.key, "values": index, "tuple": answer.tuple})
@@ -81,7 +81,9 @@ def prepare(call: Call) -> tuple[dict, list[bytes]]:
     return header, blobs
 
 
-def _numeric(value) -> np.ndarray:
+def numeric(value) -> np.ndarray:
+    """``value`` as a numeric array; TypeError for anything else (a stand-in answers numbers
+    only, and the grader computes none other)."""
     a = np.asarray(value)
     if a.dtype.kind not in NUMERIC_KINDS or a.dtype.fields is not None:
         raise TypeError(f"a stand-in answer must be numeric, got dtype {a.dtype}")

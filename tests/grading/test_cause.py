@@ -24,6 +24,7 @@ import pytest
 from autograder import EXAMPLES_DIR
 from autograder.checks import all_checks
 from autograder.grading import cause, rubric
+from autograder.judging import callgraph
 from autograder.grading.engine import run_checks
 from autograder.grading.results import build_results, fix_first
 from autograder.sandbox import run_module
@@ -115,7 +116,7 @@ def test_the_worker_and_the_grader_mark_a_request_alike():
 def test_the_property_judged_functions_are_the_ones_the_selfcheck_cannot_compare():
     from autograder.authoring.selfcheck_data import NOT_HERE
 
-    assert set(NOT_HERE) == cause.PROPERTY_JUDGED
+    assert set(NOT_HERE) == callgraph.PROPERTY_JUDGED
 
 
 def test_a_forged_request_gets_no_answer(tmp_path):
@@ -146,7 +147,7 @@ def normalize(v):
     v = _float(v)
     return point_light_vector(v, 0 * v)
 """)
-    assert "diffuse.point_light_vector" not in cause.REFERENCE_CALLS["diffuse.normalize"]
+    assert "diffuse.point_light_vector" not in callgraph.REFERENCE_CALLS["diffuse.normalize"]
     run, by_id = _graded(folder, checks, ("diffuse",))
     assert by_id["diffuse.normalize"].score == 0
     lights = by_id["diffuse.light_vectors"]  # point_light_vector is right with a correct normalize
@@ -154,7 +155,7 @@ def normalize(v):
 
 
 def test_the_reference_call_graph_is_read_from_the_reference():
-    calls = cause.REFERENCE_CALLS
+    calls = callgraph.REFERENCE_CALLS
     assert calls["color.brighten"] >= {"color.decode_srgb8", "color.srgb_to_linear"}
     assert calls["specular.shade"] >= {"diffuse.lambert", "specular.blinn_phong",
                                        "specular.phong"}  # through a module-level table
@@ -431,7 +432,7 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
     module = importlib.util.module_from_spec(script)
     script.loader.exec_module(module)
     bad = {w.partition(".")[2] for w in wrong}
-    uses = module.student_calls(sorted(sections), set(cause.ORDER_NAMES))
+    uses = module.student_calls(sorted(sections), {n.rpartition(".")[2] for n in callgraph.ORDER})
     for f in set(report["roots"]) - perfect_roots:
         assert f in bad or bad & set(uses.get(f, ())), (what, f, report["roots"])
     # the public unit checks' verdict and cause are selfcheck.py's for the same function
