@@ -309,8 +309,10 @@ def name_mistakes(spec, data, returned, inputs):
         outs = {f: None if any(w[f] is None for _, _, w, _ in rows) else
                 [w[f] for _, _, w, _ in rows] for f in flags}
         matching = {f for f in flags if outs[f] is not None
-                    and all(same(st, o, tol) for (st, _, _, tol), o in zip(rows, outs[f]))
-                    and any(not same(o, ref, tol) for (_, ref, _, tol), o in zip(rows, outs[f]))}
+                    and all(same(st, o, tol)
+                            for (st, _, _, tol), o in zip(rows, outs[f], strict=True))
+                    and any(not same(o, ref, tol)
+                            for (_, ref, _, tol), o in zip(rows, outs[f], strict=True))}
 
         def varies(values, tol):
             return any(not is_constant(v, tol) for v in values)

@@ -6,8 +6,8 @@ the chapter's order; ``public_checks()`` is the subset ``lightlab check`` runs o
 own machine. :func:`autograder.grading.engine.run_checks` grades one submission folder with
 any list of checks.
 
-Each check is a :class:`Check` (section, name, points from :mod:`autograder.judging.scoring`, public,
-the Calls to send, an evaluate function); see :mod:`autograder.checks.base`.
+Each check is a :class:`Check` (section, name, points from :mod:`autograder.judging.scoring`,
+public, the Calls to send, an evaluate function); see :mod:`autograder.checks.base`.
 """
 
 from __future__ import annotations

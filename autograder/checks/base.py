@@ -1,10 +1,10 @@
 """The check model: small declarative objects, and the helpers that judge returned arrays.
 
 A :class:`Check` names its section (= the student's module), its points (from
-:mod:`autograder.judging.scoring`), whether it is public (``lightlab check`` runs it) and a *build*
-function. Building (once, lazily, in the grader process) generates the inputs from the rubric's
-seed (:data:`autograder.judging.scoring.SEED`), computes the expected values with the reference in ``solutions/`` and returns a
-:class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
+:mod:`autograder.judging.scoring`), whether it is public (``lightlab check`` runs it) and a
+*build* function. Building (once, lazily, in the grader process) generates the inputs from the
+rubric's seed (:data:`autograder.judging.scoring.SEED`), computes the expected values with the
+reference in ``solutions/`` and returns a :class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
 the ``evaluate`` function that turns the returned :class:`~autograder.sandbox.CallResult` objects
 into an :class:`Outcome` ``(fraction, message)``. Expected values never leave this process.
 

@@ -1,5 +1,6 @@
 """What student code may import: the standard library, the course's allowed packages
-(``autograder.grading.rubric.ALLOWED_PACKAGES``, NumPy by default) and the chapter's own six modules.
+(``autograder.grading.rubric.ALLOWED_PACKAGES``, NumPy by default) and the chapter's own six
+modules.
 
 The grader (``lightlab grade`` and ``lightlab check``, through the engine) scans each module
 before running it and says up front what it imports that is not there; the students'

@@ -4,9 +4,10 @@ A check of function F judges F. Where F calls another graded function G (of its 
 or of another section's module the student imports), a mistake in G can make F's results
 wrong although F itself is right. So a failing check is run a second time with *stand-ins*
 (:mod:`autograder.sandbox.standin`): every graded function F's reference is built from
-(:data:`autograder.judging.callgraph.REFERENCE_CALLS`, read from ``solutions/``), other than F (for a unit check) or the
-section's own functions (for a render or chained check, which judges its section's functions
-together), answers with the reference's outputs for the arguments the student's code passes.
+(:data:`autograder.judging.callgraph.REFERENCE_CALLS`, read from ``solutions/``), other than
+F (for a unit check) or the section's own functions (for a render or chained check, which
+judges its section's functions together), answers with the reference's outputs for the
+arguments the student's code passes.
 Never a function that could compute F itself. The better of the two scores
 counts: a mistake costs its points in the checks of the function that makes it, once.
 

@@ -297,27 +297,29 @@ import contextlib, io, json, sys
 import nbhelpers, selfcheck
 r = selfcheck.evaluate(selfcheck.SECTIONS)
 notebook = {}
-for section in selfcheck.SECTIONS:
+for section in sys.argv[1:]:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         nbhelpers.SelfCheck(section).run(section)
     notebook[section] = out.getvalue()
 lines = {s: selfcheck.case_lines(r, s) for s in selfcheck.SECTIONS}
 keep = ("verdict", "causes", "cause_of", "misconceptions", "roots")
-print(json.dumps({**{k: r[k] for k in keep}, "lines": lines, "notebook": notebook}))
+uses = selfcheck.student_calls(selfcheck.SECTIONS, set(r["spec"]["order"]))
+print(json.dumps({**{k: r[k] for k in keep}, "lines": lines, "notebook": notebook,
+                  "uses": uses}))
 """
 
 
-def _selfcheck_report(folder: Path, pack) -> dict:
+def _selfcheck_report(folder: Path, pack, sections=()) -> dict:
     """selfcheck.py's report on the student's folder (run as a student runs it, in a Python
-    of its own) and the notebooks' SelfCheck output per section."""
+    of its own) and the notebooks' SelfCheck output for each of ``sections``."""
     from autograder import CHAPTERS_DIR
 
     for name, data in pack:
         (folder / name).write_bytes(data)
     shutil.copy(CHAPTERS_DIR / "nbhelpers.py", folder / "nbhelpers.py")
-    proc = subprocess.run([sys.executable, "-c", _REPORT], cwd=folder, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", _REPORT, *sorted(sections)], cwd=folder,
+                          capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout)
 
@@ -383,10 +385,61 @@ def _on_pack_draws(spec, arrays, objects, m) -> tuple[str | None, str]:
     return name, f"on the self-check's inputs another wrong version fits as well ({name})"
 
 
+#: Students graded at once while the batches are prepared: their sandboxes wait on each other
+#: (worker start-up, pipes) more than they compute.
+AT_ONCE = 3
+
+
+def _selected(request, test: str) -> list[int]:
+    """The batches of ``test`` this session runs (a ``-k`` run prepares only those)."""
+    return sorted({item.callspec.params["batch"] for item in request.session.items
+                   if getattr(item, "originalname", "") == test
+                   and hasattr(item, "callspec")})
+
+
+def _prepare(request, tmp_path_factory, test: str, write, job) -> dict:
+    """batch -> ``job(folder, batch)`` for the selected batches of ``test``, each student
+    written by ``write(folder, batch)`` into a copy of PERFECT; graded AT_ONCE at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    folders = {}
+    for batch in _selected(request, test):
+        folders[batch] = tmp_path_factory.mktemp(f"batch{batch}") / "s"
+        shutil.copytree(PERFECT, folders[batch])
+        write(folders[batch], batch)
+    with ThreadPoolExecutor(max_workers=AT_ONCE) as pool:
+        futures = {b: pool.submit(job, f, b) for b, f in folders.items()}
+        return {b: f.result() for b, f in futures.items()}
+
+
+def _write_catalogue(folder: Path, batch: int) -> None:
+    ms = _catalogue_students()[batch]
+    for module in {m.section for m in ms}:
+        with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
+            f.write(_catalogue_code(ms, module))
+
+
+@pytest.fixture(scope="module")
+def catalogue_runs(request, tmp_path_factory, checks, pack):
+    """batch -> (the grader's run, ``lightlab check``'s run, selfcheck.py's report) of the
+    catalogue's students, graded together."""
+
+    def job(folder, batch):
+        ms = _catalogue_students()[batch]
+        sections = {s for m in ms for s in IMPORTED.get(m.section, (m.section,))}
+        run = run_checks(folder, [c for c in checks if c.section in sections])
+        public = run_checks(folder, [c for c in checks if c.section in sections and c.public])
+        return sections, run, public, _selfcheck_report(folder, pack, sections)
+
+    return _prepare(request, tmp_path_factory,
+                    "test_catalogued_mistakes_cost_points_only_in_their_functions_checks",
+                    _write_catalogue, job)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("batch", range(len(_catalogue_students())))
-def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, tmp_path,
-                                                                      checks, pack,
+def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, checks,
+                                                                      catalogue_runs,
                                                                       perfect_roots,
                                                                       pack_names):
     """... and the grader, ``lightlab check`` (the public checks alone), ``selfcheck.py`` and
@@ -394,13 +447,8 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
     every public check, and every function any of them says to fix first is one the student
     got wrong."""
     ms = _catalogue_students()[batch]
-    folder = tmp_path / "s"
-    shutil.copytree(PERFECT, folder)
-    for module in {m.section for m in ms}:
-        with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
-            f.write(_catalogue_code(ms, module))
-    sections = {s for m in ms for s in IMPORTED.get(m.section, (m.section,))}
-    run, by_id = _graded(folder, checks, sections)
+    sections, run, public, report = catalogue_runs[batch]
+    by_id = {r.id: r for r in run.results}
     mistaken: dict[str, set[str]] = {}
     for m in ms:
         mistaken.setdefault(m.section, set()).add(m.function)
@@ -408,7 +456,6 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
     _assert_charged_once(run, checks, mistaken, what)
     wrong = {f"{s}.{f}" for s, fs in mistaken.items() for f in fs}
     assert set(fix_first(run.results)) <= wrong, (what, fix_first(run.results))
-    public = run_checks(folder, [c for c in checks if c.section in sections and c.public])
     for r in public.results:
         full = by_id[r.id]
         assert (r.score, bool(r.cause)) == (full.score, bool(full.cause)), (what, r.id)
@@ -417,7 +464,6 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
                                                                    full.cause)
             assert (r.misconception or {}).get("id") == (full.misconception or {}).get("id"), \
                 (what, r.id, r.misconception, full.misconception)
-    report = _selfcheck_report(folder, pack)
     # the notebooks show selfcheck.py's verdicts, causes and names, in its words
     for section in sections:
         shown = report["notebook"][section]
@@ -428,11 +474,8 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
                 assert sentence in shown, (what, section, sentence, shown[:1500])
     # selfcheck.py has no stand-ins: where a function fails its cases and every function it
     # relies on passes theirs, it names that function; one that uses a mistaken function
-    script = importlib.util.spec_from_file_location("_selfcheck", folder / "selfcheck.py")
-    module = importlib.util.module_from_spec(script)
-    script.loader.exec_module(module)
     bad = {w.partition(".")[2] for w in wrong}
-    uses = module.student_calls(sorted(sections), {n.rpartition(".")[2] for n in callgraph.ORDER})
+    uses = report["uses"]
     for f in set(report["roots"]) - perfect_roots:
         assert f in bad or bad & set(uses.get(f, ())), (what, f, report["roots"])
     # the public unit checks' verdict and cause are selfcheck.py's for the same function
@@ -486,18 +529,38 @@ def _mutant_batches():
     return batches
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("batch", range(len(_mutant_batches())))
-def test_mutants_cost_points_only_in_their_functions_checks(batch, tmp_path, checks):
-    names = _mutant_batches()[batch]
-    folder = tmp_path / "s"
-    shutil.copytree(PERFECT, folder)
-    mistaken: dict[str, set[str]] = {}
-    for name in names:
+def _write_mutants(folder: Path, batch: int) -> None:
+    for name in _mutant_batches()[batch]:
         module, code = MUTANTS[name]
         with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
             f.write("\n\n" + code + "\n")
+
+
+def _mistaken_by_mutants(names) -> dict[str, set[str]]:
+    mistaken: dict[str, set[str]] = {}
+    for name in names:
+        module, code = MUTANTS[name]
         mistaken.setdefault(module, set()).update(_mistaken_by_mutant(code))
-    sections = {s for m in mistaken for s in IMPORTED.get(m, (m,))}
-    run, _ = _graded(folder, checks, sections)
-    _assert_charged_once(run, checks, mistaken, "; ".join(names))
+    return mistaken
+
+
+@pytest.fixture(scope="module")
+def mutant_runs(request, tmp_path_factory, checks):
+    """batch -> the grader's run of the mutant students, graded together."""
+
+    def job(folder, batch):
+        mistaken = _mistaken_by_mutants(_mutant_batches()[batch])
+        sections = {s for m in mistaken for s in IMPORTED.get(m, (m,))}
+        return run_checks(folder, [c for c in checks if c.section in sections])
+
+    return _prepare(request, tmp_path_factory,
+                    "test_mutants_cost_points_only_in_their_functions_checks",
+                    _write_mutants, job)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("batch", range(len(_mutant_batches())))
+def test_mutants_cost_points_only_in_their_functions_checks(batch, checks, mutant_runs):
+    names = _mutant_batches()[batch]
+    _assert_charged_once(mutant_runs[batch], checks, _mistaken_by_mutants(names),
+                         "; ".join(names))
