@@ -4,9 +4,10 @@ A :class:`Check` names its section (= the student's module), its points (from
 :mod:`autograder.judging.scoring`), whether it is public (``lightlab check`` runs it) and a
 *build* function. Building (once, lazily, in the grader process) generates the inputs from the
 rubric's seed (:data:`autograder.judging.scoring.SEED`), computes the expected values with the
-reference in ``solutions/`` and returns a :class:`Plan`: the :class:`~autograder.sandbox.Call` objects to send to the student's worker and
-the ``evaluate`` function that turns the returned :class:`~autograder.sandbox.CallResult` objects
-into an :class:`Outcome` ``(fraction, message)``. Expected values never leave this process.
+reference in ``solutions/`` and returns a :class:`Plan`: the :class:`~autograder.sandbox.Call`
+objects to send to the student's worker and the ``evaluate`` function that turns the returned
+:class:`~autograder.sandbox.CallResult` objects into an :class:`Outcome` ``(fraction,
+message)``. Expected values never leave this process.
 
 A chained check (the 7.6 end-to-end image feeds the student's matrices into the student's
 ``project``, its pixels into ``rasterize`` ...) returns :class:`More` from ``evaluate``: more
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autograder.judging import scoring, signatures, tolerances
+from autograder.judging import scoring, signatures
 from autograder.judging.values import (  # noqa: F401 - the value judges, re-exported
     Fail,
     difference_message,
