@@ -198,6 +198,15 @@ class Case:
     #: The other cases of the same function (zeros, l = -v, grazing light, the extremes) earn
     #: their share only when every principal case of that function passes (rubric, "Scoring")
     principal: bool = False
+    #: named conditions on this case's inputs, each a bool mask over the elements of the
+    #: returned value ``index`` (or, with ``elements``, over what that judges), its name the
+    #: words a student reads (``"at equal depths"``, ``"where w < 0"``): where the result is
+    #: wrong exactly under one of them, the diagnosis names it (relation ``region``)
+    conditions: Mapping[str, np.ndarray] | None = None
+    #: for a property case: ``elements(result)`` marks which elements the judge finds wrong
+    #: (a bool mask over the conditions' elements, e.g. one per source triangle), or None
+    #: where the result cannot be read so
+    elements: Callable[[object], np.ndarray | None] | None = None
 
     @property
     def compares(self) -> bool:

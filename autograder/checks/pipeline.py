@@ -257,6 +257,79 @@ def _clip_judge(label, src_tris, rng):
     return judge
 
 
+def clip_conditions(src_tris) -> dict[str, np.ndarray]:
+    """Named conditions on clip_near's input, one value per source triangle (the elements
+    :func:`_clip_wrong` judges), in the words a student reads."""
+    t = np.asarray(src_tris, np.float64)
+    w, d = t[..., 3], t[..., 2] + t[..., 3]
+    return {"where w < 0": (w < 0).any(axis=1),
+            "where a vertex lies between the eye and the near plane":
+                ((w > 0) & (d < 0)).any(axis=1),
+            "where a triangle crosses the near plane": (d < 0).any(axis=1) & (d >= 0).any(axis=1),
+            "where a triangle lies wholly behind the near plane": (d < 0).all(axis=1)}
+
+
+def _clip_wrong(src_tris, rng_state):
+    """``elements(result)``: which source triangles clip_near's pieces get wrong (a piece
+    behind the near plane, off its source's plane or wound the other way, or a part in front
+    not covered exactly once, or a part behind covered), judged on the same sample points as
+    :func:`_clip_judge` (``rng_state``: its generator's state); None where the result cannot
+    be read as pieces."""
+    src_tris = np.asarray(src_tris, np.float64)
+    n_src = len(src_tris)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = rng_state
+    samples = rng.dirichlet(np.ones(3), size=(n_src, 96))
+    d_src = src_tris[..., 2] + src_tris[..., 3]
+    d_samples = np.einsum("fsk,fk->fs", samples, d_src)
+    scale = np.abs(d_src).max(axis=1, keepdims=True)
+    front, back = d_samples > 1e-6 * scale, d_samples < -1e-6 * scale
+
+    def elements(res):
+        try:
+            tris = value(res, 0).astype(np.float64)
+            source = value(res, 1)
+        except Fail:
+            return None
+        m = len(tris)
+        if tris.ndim != 3 or tris.shape[1:] != (3, 4) or m > MAX_CLIP_PIECES * n_src or \
+                source.shape != (m,) or source.dtype.kind not in "iu" or \
+                not np.all(np.isfinite(tris)):
+            return None
+        source = source.astype(np.int64)
+        if m and (source.min() < 0 or source.max() >= n_src):
+            return None
+        wrong = np.zeros(n_src, bool)
+        count = np.zeros((n_src, samples.shape[1]), int)
+        for k in range(m):
+            f = source[k]
+            if (tris[k, :, 2] + tris[k, :, 3]).min() < -tolerances.CLIP_PLANE_ATOL or \
+                    tris[k, :, 3].min() <= 0:
+                wrong[f] = True
+            a = np.vstack([src_tris[f].T, np.ones(3)])
+            rhs = np.vstack([tris[k].T, np.ones(3)])
+            b, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+            uv = b.T[:, 1:]
+            area = ((uv[1, 0] - uv[0, 0]) * (uv[2, 1] - uv[0, 1])
+                    - (uv[2, 0] - uv[0, 0]) * (uv[1, 1] - uv[0, 1]))
+            if not np.allclose(a @ b, rhs, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
+                               * max(1.0, float(np.abs(src_tris[f]).max()))) or \
+                    not area > 1e-12:
+                wrong[f] = True
+                continue
+            q = samples[f][:, 1:]
+            inside = np.ones(len(q), bool)
+            for i in range(3):
+                p0, p1 = uv[i], uv[(i + 1) % 3]
+                inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1])
+                           - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
+            count[f] += inside
+        wrong |= ((count > 0) & back).any(axis=1) | ((count != 1) & front).any(axis=1)
+        return wrong
+
+    return elements
+
+
 @check(S, "clip_near", "clip_near: keep, drop, cut to one or split in two against z = -w")
 def _clip_near():
     rng = rng_for("pipeline.clip_near")
@@ -264,8 +337,10 @@ def _clip_near():
     for what, tris in _clip_inputs(rng).items():
         label = f"clip_near of triangles {what}"
         call = Call("clip_near", (tris,), max_reply_bytes=clip_reply_bytes(len(tris)))
+        state = rng.bit_generator.state  # the judge's sample points, for elements() too
         cases.append(Case(label, call, judge=_clip_judge(label, tris, rng),
-                          principal=what.startswith("a mix")))
+                          principal=what.startswith("a mix"),
+                          conditions=clip_conditions(tris), elements=_clip_wrong(tris, state)))
     return cases_plan(cases)
 
 
@@ -364,6 +439,38 @@ def _rasterize_coverage():
     return Plan(tuple(calls), evaluate)
 
 
+def raster_conditions(xy, depth, faces, width, height) -> dict[str, np.ndarray]:
+    """Named conditions on a rasterize call's inputs, one value per pixel (its centre), in the
+    words a student reads: where two triangles' depths are equal (to the depth tolerance),
+    where two or more triangles cover it, where it lies on a triangle's edge."""
+    xy, depth = np.asarray(xy, np.float64), np.asarray(depth, np.float64)
+    jj, ii = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    p = np.stack([jj, ii], axis=-1)
+    covers = np.zeros((height, width), int)
+    on_edge = np.zeros((height, width), bool)
+    depths = [np.full((height, width), np.inf)]
+    for tri in np.asarray(faces):
+        v = xy[tri]
+        area = float(ref.edge_function(v[0], v[1], v[2]))
+        if area == 0 or not np.isfinite(area):
+            continue
+        s = 1.0 if area > 0 else -1.0
+        e = np.stack([s * ref.edge_function(v[(k + 1) % 3], v[(k + 2) % 3], p)
+                      for k in range(3)])
+        closed = np.all(e >= 0, axis=0)
+        covers += closed
+        on_edge |= closed & np.any(e == 0, axis=0)
+        z = np.einsum("khw,k->hw", e / (s * area), depth[tri])
+        depths.append(np.where(closed, z, np.inf))
+    zs = np.stack(depths)
+    nearest = zs.min(axis=0)
+    with np.errstate(invalid="ignore"):  # inf - inf off every triangle
+        near = np.isfinite(zs) & (np.abs(zs - nearest) <= tolerances.DEPTH_ATOL)
+    tied = near.sum(axis=0) >= 2
+    return {"at equal depths": tied, "where triangles overlap": covers >= 2,
+            "on a triangle's edge": on_edge}
+
+
 def _raster_cases(label, xy, depth, faces, size, principal=False):
     fid, bary, z = ref.rasterize(xy, depth, faces, size[0], size[1])
     call = Call("rasterize", (xy, depth, faces, size[0], size[1]))
@@ -379,7 +486,8 @@ def _raster_cases(label, xy, depth, faces, size, principal=False):
             raise Fail(f"{label}: zbuf should be inf on the background")
         expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return Case(label, call, fid, judge=judge, principal=principal)
+    return Case(label, call, fid, judge=judge, principal=principal,
+                conditions=raster_conditions(xy, depth, faces, size[0], size[1]))
 
 
 @check(S, "rasterize_depth", "rasterize: the nearest fragment wins, ties to the lower index, "
@@ -455,7 +563,9 @@ def _rasterize_mesh():
                      what=f"{label}: barycentric weights")
         expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return cases_plan([Case(label, call, fid, judge=judge, principal=True)])
+    return cases_plan([Case(label, call, fid, judge=judge, principal=True,
+                            conditions=raster_conditions(xy, depth, faces, c["width"],
+                                                         c["height"]))])
 
 
 @check(S, "perspective_correct", "perspective_correct: (b / w) renormalised, zero background")

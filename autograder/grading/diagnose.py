@@ -277,7 +277,8 @@ def _comparisons(g: _Calls, index: int, outs: list[tuple] | None = None) -> list
             continue
         cs.append(Comparison(got[index], ref[index], parameters(g.function, call),
                              match_tolerance(case),
-                             lambda fn=fn, **kw: fn(**kw)))
+                             lambda fn=fn, **kw: fn(**kw),
+                             getattr(case, "conditions", None)))
     return cs
 
 
@@ -291,8 +292,29 @@ def _which(g: _Calls) -> int:
     return 0
 
 
+def _region(g: _Calls) -> Relation | None:
+    """``region`` for a function judged by properties (its cases mark the wrong elements,
+    :attr:`~autograder.checks.base.Case.elements`), over the check's named conditions."""
+    if not g.cases or not all(getattr(c, "elements", None) and getattr(c, "conditions", None)
+                              for c in g.cases):
+        return None
+    wrong = []
+    for case, student in zip(g.cases, g.students, strict=True):
+        try:
+            mask = case.elements(SimpleNamespace(ok=True, values=student))
+        except Exception:  # noqa: BLE001 - a result the judge cannot read: no region
+            return None
+        if mask is None:
+            return None
+        wrong.append(np.asarray(mask, dtype=bool))
+    return relations.region_of(wrong, [c.conditions for c in g.cases], what=g.function)
+
+
 def relation_of(g: _Calls) -> Relation:
     """How the student's results of ``g`` differ from the reference's (see relations)."""
+    region = _region(g)
+    if region is not None:
+        return region
     k = _which(g)
     n = len(g.refs[0]) if g.refs else 1
     what = g.function if n == 1 else f"value {k + 1} of the {n} that {g.function} returns"

@@ -118,6 +118,11 @@ class Comparison:
     inputs: Mapping[str, object] = field(default_factory=dict)
     tolerance: tuple[float, float] = (1e-6, 1e-6)
     reference: Callable | None = None
+    #: named conditions on the inputs that the check computed with them, each a bool mask
+    #: over the output's elements (or over all but its last axis), its name the words
+    #: (``"at equal depths"``): conditions no field of the inputs expresses elementwise (a
+    #: pixel where two triangles meet at one depth), tried beside the fields' thresholds
+    conditions: Mapping[str, object] | None = None
 
 
 def crash(error: str, *, what: str = "the call") -> Relation:
@@ -412,6 +417,61 @@ def _where(cs: Sequence[Comparison], masks: Sequence[np.ndarray] | None = None, 
     return _where_masks(cs, rows, fields, inputs_only)
 
 
+def _mask_for(condition, shape: tuple) -> np.ndarray | None:
+    """A named condition's mask over an output of ``shape`` (one given over all but the last
+    axis holds for the whole vector); None where its shape fits neither."""
+    m = np.asarray(condition, dtype=bool)
+    if m.shape == tuple(shape):
+        return m
+    if len(shape) >= 1 and m.shape == tuple(shape[:-1]):
+        return np.broadcast_to(m[..., None], shape)
+    return None
+
+
+def named_condition(wrong: Sequence[np.ndarray], conditions: Sequence[Mapping[str, object]]
+                    ) -> tuple | None:
+    """The named condition (of those every comparison has) that holds wherever ``wrong``
+    does, as (rank, words) like :func:`_condition`'s: it covers every wrong element, some
+    element is wrong, and it leaves out two elements at least and MIN_RIGHT of them (where
+    the result is right); of several, the one that covers fewest, then the first named."""
+    wrong = [np.asarray(w, dtype=bool) for w in wrong]
+    total = sum(w.size for w in wrong)
+    if not wrong or not any(w.any() for w in wrong):
+        return None
+    names = [n for n in (conditions[0] or {}) if all(n in (c or {}) for c in conditions)]
+    best = None
+    for order, name in enumerate(names):
+        masks = [_mask_for(c[name], w.shape) for c, w in zip(conditions, wrong, strict=True)]
+        if any(m is None for m in masks):
+            continue
+        if any(np.any(w & ~m) for w, m in zip(wrong, masks, strict=True)):
+            continue
+        covered = sum(int(m.sum()) for m in masks)
+        if total - covered < max(2, MIN_RIGHT * total):
+            continue
+        n_wrong = sum(int(w.sum()) for w in wrong)
+        key = (covered != n_wrong, 0, covered, order)
+        if best is None or key < best[0]:
+            best = (key, name)
+    return None if best is None else (best[0][:3], best[1])
+
+
+def region_of(wrong: Sequence[np.ndarray], conditions: Sequence[Mapping[str, object]], *,
+              what: str = "your result") -> Relation | None:
+    """``region`` for results judged by their properties, not compared element by element
+    (the pieces of a clipped triangle): ``wrong`` marks, per compared call, the elements the
+    check found wrong (one source triangle each), ``conditions`` the check's named conditions
+    over the same elements. None where no named condition holds exactly there (see
+    :func:`named_condition`)."""
+    found = named_condition(wrong, conditions)
+    if found is None:
+        return None
+    n = sum(int(np.sum(w)) for w in wrong)
+    size = sum(int(np.size(w)) for w in wrong)
+    return Relation("region", found[1], f"{what} is right except {found[1]} ({n} of the "
+                                         f"{size} judged are wrong, all of them there).")
+
+
 def _where_masks(cs, masks, fields, inputs_only) -> str | None:
     per = list(zip(masks, fields, strict=True))
     # a field must exist where something is masked; a comparison without that field and
@@ -441,6 +501,10 @@ def _where_masks(cs, masks, fields, inputs_only) -> str | None:
             found = _condition(mask, {f"{k} − {p}": rel}, (), zero_only=True)
             if found is not None and (best is None or found[0] < best[0]):
                 best = found
+    if all(c.conditions for c in cs):  # the check's own named conditions on its inputs
+        found = named_condition(masks, [c.conditions for c in cs])
+        if found is not None and (best is None or found[0] < best[0]):
+            best = found
     return best[1] if best else None
 
 
@@ -869,6 +933,13 @@ def describe_all(comparisons: Sequence[Comparison], *, what: str = "your result"
     back = _handed_back(ctx)
     if back is not None and expected_varies:
         return Relation("constant", None, f"{what} hands its input {back} back unchanged")
+    if all(c.conditions for c in cs):
+        # the check's own conditions come first: its values are labels or buffers (face ids,
+        # depths) where arithmetic on them says nothing ("off by one" between face 0 and 1)
+        named = named_condition([_bad(c) for c in cs], [c.conditions for c in cs])
+        if named is not None:
+            return Relation("region", named[1], f"{what} is right except {named[1]}: "
+                                                f"{_first_bad(ctx)}.")
     found = _detect(ctx)
     if found:
         name, words, detail = found[0]

@@ -208,3 +208,45 @@ def test_the_documented_vocabulary_is_the_code_s():
     doc = (Path(__file__).resolve().parents[2] / "docs" / "feedback-relations.md").read_text()
     rows = {line.split("`")[1] for line in doc.splitlines() if line.startswith("| `")}
     assert rows == set(VOCABULARY)
+
+
+# ---- named conditions of the check (region for property-judged and label outputs) ----
+
+
+def test_a_named_condition_is_the_smallest_that_covers_every_wrong_element():
+    from autograder.judging.relations import named_condition, region_of
+
+    wrong = np.zeros(20, bool)
+    wrong[[2, 3]] = True
+    small, large, partial = (np.zeros(20, bool) for _ in range(3))
+    small[[2, 3, 4]] = True
+    large[:10] = True
+    partial[[2]] = True
+    conditions = {"where a": large, "where b": small, "where c": partial}
+    assert named_condition([wrong], [conditions])[1] == "where b"
+    rel = region_of([wrong], [conditions], what="clip_near")
+    assert (rel.name, rel.where) == ("region", "where b")
+    # a condition that leaves nothing right out says nothing; one that misses a wrong element
+    # is no condition of it; nothing wrong is no region
+    assert named_condition([wrong], [{"where all": np.ones(20, bool)}]) is None
+    assert named_condition([wrong], [{"where c": partial}]) is None
+    assert region_of([np.zeros(20, bool)], [conditions]) is None
+
+
+def test_named_conditions_hold_over_every_comparison_at_once():
+    from autograder.judging.relations import Comparison, describe_all
+
+    e = np.arange(12).reshape(3, 4)
+    g = e.copy()
+    g[0, 0] = 99
+    tie = np.zeros((3, 4), bool)
+    tie[0, :2] = True
+    cs = [Comparison(g, e, {}, (0.0, 0.0), None, {"at equal depths": tie}),
+          Comparison(e, e, {}, (0.0, 0.0), None, {"at equal depths": np.zeros((3, 4), bool)})]
+    rel = describe_all(cs, what="rasterize")
+    assert (rel.name, rel.where) == ("region", "at equal depths")
+    # wrong outside the condition in the second call: the condition does not hold
+    g2 = e.copy()
+    g2[2, 3] = -5
+    cs[1] = Comparison(g2, e, {}, (0.0, 0.0), None, {"at equal depths": np.zeros((3, 4), bool)})
+    assert describe_all(cs, what="rasterize").where != "at equal depths"
