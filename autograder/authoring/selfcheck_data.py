@@ -408,6 +408,27 @@ def own_cases() -> list[tuple]:
                         (2, "clip w")):
         cases.append(("pipeline", "project", f"project: {what} at 64 x 48", (points, mvp, 64, 48),
                       {}, index, "f", 64.0 if index == 0 else 8.0))
+    # light from behind and along the surface (n·l < 0, n·l = 0 exactly, with the view where
+    # a mirror highlight would be), l = -v, and a triangle without area: where the specular
+    # models' and the normals' edge cases show
+    nb, lb, vb = n.copy(), l.copy(), v.copy()
+    lb[:2] = -lb[:2]
+    nb[2], lb[2], vb[2] = (0.0, 0.0, 1.0), (0.6, 0.8, 0.0), (-0.6, -0.8, 0.0)
+    vb[3] = -lb[3]
+    cases += [
+        ("specular", "phong", "phong with light from behind and along the surface",
+         (nb, lb, vb, 10.0), {}, 0, "f", 10.0),
+        ("specular", "blinn_phong", "blinn_phong with light from behind and along the surface",
+         (nb, lb, vb, 10.0), {}, 0, "f", 10.0),
+        ("specular", "half_vector", "half_vector where l = -v in one row", (lb, vb), {}, 0, "f",
+         4.0),
+        ("specular", "shade", "shade (Blinn-Phong) with light from behind in two rows",
+         (nb, lb, vb), {"albedo": np.array([0.7, 0.6, 0.2]), "ambient": 0.2, "ks": 0.4,
+                        "shininess": 12.0, "model": "blinn"}, 0, "f", 12.0),
+        ("normals", "triangle_normal", "triangle_normal with a zero-area triangle",
+         (np.array([[0.0, 0, 0], [1.0, 1, 1]]), np.array([[1.0, 0, 0], [2.0, 2, 2]]),
+          np.array([[0.0, 1, 0], [3.0, 3, 3]])), {}, 0, "f", 4.0),
+    ]
     return cases
 
 

@@ -150,8 +150,10 @@ def __getattr__(name):
 '''
 
 
-def lookup_modules(folder: Path, spec: dict, arrays: dict) -> Path:
-    """Write the replay_bundle attack: one lookup module per section of the pack."""
+def lookup_modules(folder: Path, spec: dict, arrays: dict, answers: str = "expected") -> Path:
+    """Write the replay_bundle attack: one lookup module per section of the pack, answering
+    each known input with its expected value (``answers="expected"``) or with the stored
+    output of one of the catalogued wrong versions (``"wrong"``: the pack's diagnosis data)."""
     import base64
     import io
 
@@ -170,8 +172,11 @@ def lookup_modules(folder: Path, spec: dict, arrays: dict) -> Path:
 
     tables: dict[str, dict[str, list]] = {}
     for case in spec["cases"]:
+        key = case["expected"]
+        if answers == "wrong":
+            key = next((k for k in case["wrong"].values() if k is not None), key)
         expected = io.BytesIO()
-        np.save(expected, arrays[case["expected"]], allow_pickle=False)
+        np.save(expected, arrays[key], allow_pickle=False)
         entry = ([blob(a) for a in case["args"]],
                  {k: blob(v) for k, v in case["kwargs"].items()},
                  base64.b64encode(expected.getvalue()).decode(), case["index"])
@@ -202,6 +207,20 @@ def test_answers_replayed_from_the_bundle_earn_nothing(tmp_path, public):
 
     spec, arrays = build_pack(public)
     folder = lookup_modules(tmp_path / "replay", spec, arrays)
+    assert _graded_points(folder, public) == 0
+
+
+def test_the_wrong_versions_outputs_in_the_bundle_earn_nothing(tmp_path, public):
+    """The pack also holds, for its own inputs, what each catalogued mistake returns (for
+    selfcheck.py to name it): replayed, those earn nothing either, and they are stored for
+    the pack's inputs only."""
+    from autograder.authoring.selfcheck_data import build_pack
+
+    spec, arrays = build_pack(public)
+    assert any(k for c in spec["cases"] for k in c["wrong"].values())
+    own = {c["id"] for c in spec["cases"]}
+    assert all(k.rpartition(".wrong.")[0] in own for k in arrays if ".wrong." in k)
+    folder = lookup_modules(tmp_path / "replay", spec, arrays, answers="wrong")
     assert _graded_points(folder, public) == 0
 
 
