@@ -36,7 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from autograder import CHAPTERS_DIR, MODULES, SOLUTIONS_DIR
+from autograder import CHAPTERS_DIR, MODULES
 from autograder.checks.base import GRADE, SELFCHECK, Case, tolerance
 from autograder.fileio import deterministic_zip
 from autograder.grading import rubric
@@ -128,9 +128,10 @@ def same_inputs(one, other) -> bool:
             and all(_same_value(one.kwargs[k], other.kwargs[k]) for k in one.kwargs))
 
 
-def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
+def build_pack(checks=None, objects: dict | None = None) -> tuple[dict, dict[str, np.ndarray]]:
     """(cases JSON, arrays) of ``checks`` (default: every public check, plus the pack's own
-    cases for every exercise function; what it cannot compare is listed with the reason)."""
+    cases for every exercise function; what it cannot compare is listed with the reason).
+    ``objects``, where given, receives case id -> (check id, the grader's Case)."""
     own = checks is None
     if checks is None:
         from autograder.checks import public_checks
@@ -158,6 +159,8 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                 left_out += 1
             else:
                 cases.append(entry)
+                if objects is not None:
+                    objects[entry["id"]] = (check.id, case)
         if left_out:
             skipped.append({"section": check.section, "check": check.name,
                             "title": check.title,
@@ -165,7 +168,7 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                                       f"properties only the grader tests, or are main "
                                       f"cases on inputs the grader sends"})
     if own:
-        cases += _own_entries(arrays)
+        cases += _own_entries(arrays, objects)
         covered = {c["function"] for c in cases}
         for function, section in exercise_functions().items():
             if function not in covered:
@@ -174,18 +177,96 @@ def build_pack(checks=None) -> tuple[dict, dict[str, np.ndarray]]:
                     raise PackError(f"{function}: no self-check case and no reason why")
                 skipped.append({"section": section, "check": function, "title": function,
                                 "reason": reason})
+    _add_wrong_outputs(cases, arrays)
     return {"format": FORMAT, "cases": cases, "skipped": skipped,
             "depends": dependencies() if own else {},
             **(cause_order() if own else {"order": [], "numbers": {}}),
-            "allowed_imports": list(rubric.ALLOWED_PACKAGES)}, arrays
+            "allowed_imports": list(rubric.ALLOWED_PACKAGES),
+            **naming({c["function"] for c in cases})}, arrays
+
+
+# --------------------------------------------------------------------------- naming mistakes
+
+
+def naming(functions) -> dict:
+    """What the student script needs to name a catalogued mistake under the grader's rules
+    (:mod:`autograder.grading.diagnose`): per function its misconceptions' words, as the
+    grader's results.json gives them (``misconceptions``), and the rule's numbers
+    (``naming``), for the pack's ``functions``. Words and numbers only; the wrong versions'
+    code stays in the grader."""
+    from autograder.checks.misconceptions import CATALOGUE
+    from autograder.grading.diagnose import SEVERAL
+
+    return {"misconceptions": {f: [{"flag": m.flag, **m.record()} for m in ms]
+                               for f, ms in CATALOGUE.items() if f in functions},
+            "naming": {"tol": rubric.DIAGNOSIS_TOL,
+                       "fraction": rubric.DIAGNOSIS_MATCH_FRACTION, "several": SEVERAL}}
+
+
+def wrong_outputs(function: str, args, kwargs, index: int) -> dict[str, np.ndarray | None]:
+    """flag -> the returned value ``index`` of ``function``'s catalogued wrong version on these
+    inputs (None where it fails on them or returns no number): the outputs the grader's
+    diagnosis compares a student's with, computed here, at pack-build time."""
+    import copy
+
+    from autograder.checks.misconceptions import CATALOGUE
+    from autograder.grading.diagnose import wrong_version_outputs
+
+    out = {}
+    for m in CATALOGUE.get(function, ()):
+        try:
+            values = wrong_version_outputs(function, {m.flag}, copy.deepcopy(args),
+                                           copy.deepcopy(kwargs))
+            value = np.asarray(values[index])
+        except Exception:  # noqa: BLE001 - a wrong version that fails here cannot match
+            value = None
+        out[m.flag] = value if value is not None and value.dtype.kind in "biuf" else None
+    return out
+
+
+def _argument_value(spec: dict, arrays: dict):
+    if "array" in spec:
+        return arrays[spec["array"]]
+    if "float" in spec:
+        return float.fromhex(spec["float"])
+    return spec["value"]
+
+
+def _add_wrong_outputs(cases: list[dict], arrays: dict) -> None:
+    """Give every case the outputs of its function's catalogued wrong versions on its inputs
+    (``wrong``: flag -> array key, or None) and the id of the first case of the same check
+    with the very same call (``call``: cases that compare several returned values of one
+    call are one call to the diagnosis, as in the grader)."""
+    first: dict[tuple, list] = {}
+    for entry in cases:
+        args = [_argument_value(a, arrays) for a in entry["args"]]
+        kwargs = {k: _argument_value(a, arrays) for k, a in entry["kwargs"].items()}
+        call = Call(entry["function"], tuple(args), kwargs)
+        same = next((e for e, c in first.get((entry["check"], entry["function"]), ())
+                     if same_inputs(c, call)), None)
+        entry["call"] = entry["id"] if same is None else same["call"]
+        first.setdefault((entry["check"], entry["function"]), []).append((entry, call))
+        entry["wrong"] = {}
+        stored = [entry["expected"]]  # an output stored once: a wrong version's equal to
+        for flag, value in wrong_outputs(entry["function"], args, kwargs,  # another's is
+                                         entry["index"]).items():          # that key
+            if value is None:
+                entry["wrong"][flag] = None
+                continue
+            key = next((k for k in stored if _same_value(arrays[k], value)), None)
+            if key is None:
+                key = f"{entry['id']}.wrong.{flag}"
+                arrays[key] = value
+                stored.append(key)
+            entry["wrong"][flag] = key
 
 
 def cause_order() -> dict:
-    """The grader's root-cause order of the graded functions (:data:`autograder.grading.
-    cause.ORDER`) and, per function, the number of the grader's first check that calls it
+    """The grader's root-cause order of the graded functions (:data:`autograder.judging.
+    callgraph.ORDER`) and, per function, the number of the grader's first check that calls it
     (``7.1.3``): the self-check names the same cause, in the same words, as the grader."""
     from autograder.checks import all_checks
-    from autograder.grading.cause import ORDER
+    from autograder.judging.callgraph import ORDER
     from autograder.grading.results import check_numbers
 
     checks = all_checks()
@@ -251,8 +332,9 @@ def own_cases() -> list[tuple]:
         ("color", "srgb_to_linear", "srgb_to_linear on (6, 3), both sides of the knee",
          (np.concatenate([rng.uniform(0, 0.04, (2, 3)), rng.uniform(0.05, 1, (4, 3))]),),
          {}, 0, "f", 2.4),
-        ("color", "linear_to_srgb", "linear_to_srgb on (6, 3), both sides of the knee",
-         (np.concatenate([rng.uniform(0, 0.003, (2, 3)), rng.uniform(0.01, 1, (4, 3))]),),
+        ("color", "linear_to_srgb", "linear_to_srgb on (6, 3), both sides of both knees",
+         (np.concatenate([rng.uniform(0, 0.003, (2, 3)), rng.uniform(0.004, 0.04, (2, 3)),
+                          rng.uniform(0.05, 1, (2, 3))]),),
          {}, 0, "f", 2.4),
         ("color", "encode_srgb8", "encode_srgb8 on (5, 3), some values outside [0, 1]",
          (rng.uniform(-0.2, 1.3, (5, 3)),), {}, 0, "iu", 1.0),
@@ -326,6 +408,27 @@ def own_cases() -> list[tuple]:
                         (2, "clip w")):
         cases.append(("pipeline", "project", f"project: {what} at 64 x 48", (points, mvp, 64, 48),
                       {}, index, "f", 64.0 if index == 0 else 8.0))
+    # light from behind and along the surface (n·l < 0, n·l = 0 exactly, with the view where
+    # a mirror highlight would be), l = -v, and a triangle without area: where the specular
+    # models' and the normals' edge cases show
+    nb, lb, vb = n.copy(), l.copy(), v.copy()
+    lb[:2] = -lb[:2]
+    nb[2], lb[2], vb[2] = (0.0, 0.0, 1.0), (0.6, 0.8, 0.0), (-0.6, -0.8, 0.0)
+    vb[3] = -lb[3]
+    cases += [
+        ("specular", "phong", "phong with light from behind and along the surface",
+         (nb, lb, vb, 10.0), {}, 0, "f", 10.0),
+        ("specular", "blinn_phong", "blinn_phong with light from behind and along the surface",
+         (nb, lb, vb, 10.0), {}, 0, "f", 10.0),
+        ("specular", "half_vector", "half_vector where l = -v in one row", (lb, vb), {}, 0, "f",
+         4.0),
+        ("specular", "shade", "shade (Blinn-Phong) with light from behind in two rows",
+         (nb, lb, vb), {"albedo": np.array([0.7, 0.6, 0.2]), "ambient": 0.2, "ks": 0.4,
+                        "shininess": 12.0, "model": "blinn"}, 0, "f", 12.0),
+        ("normals", "triangle_normal", "triangle_normal with a zero-area triangle",
+         (np.array([[0.0, 0, 0], [1.0, 1, 1]]), np.array([[1.0, 0, 0], [2.0, 2, 2]]),
+          np.array([[0.0, 1, 0], [3.0, 3, 3]])), {}, 0, "f", 4.0),
+    ]
     return cases
 
 
@@ -343,36 +446,23 @@ def exercise_functions(chapters_dir: Path = CHAPTERS_DIR) -> dict[str, str]:
     return out
 
 
-def dependencies(solutions_dir: Path = SOLUTIONS_DIR,
-                 chapters_dir: Path = CHAPTERS_DIR) -> dict[str, list[str]]:
-    """``function -> the exercise functions it relies on`` (directly or through others), read
-    from the reference's source: ``brighten`` relies on the sRGB curves it calls, so a wrong
-    curve is named as the reason ``brighten`` is wrong."""
+def dependencies(chapters_dir: Path = CHAPTERS_DIR) -> dict[str, list[str]]:
+    """``function -> the exercise functions it relies on`` (directly or through others): the
+    grader's reading of the reference (:data:`autograder.judging.callgraph.REFERENCE_CALLS`),
+    so ``brighten`` relies on the sRGB curves it calls and a wrong curve is named as the
+    reason ``brighten`` is wrong, by the self-check as by the grader."""
+    from autograder.judging.callgraph import REFERENCE_CALLS
+
     exercises = exercise_functions(chapters_dir)
-    direct: dict[str, set[str]] = {}
-    for section in MODULES:
-        tree = ast.parse((Path(solutions_dir) / f"{section}.py").read_text())
-        for node in tree.body:
-            if isinstance(node, ast.FunctionDef) and node.name in exercises:
-                called = {c.func.id if isinstance(c.func, ast.Name) else c.func.attr
-                          for c in ast.walk(node) if isinstance(c, ast.Call)
-                          and isinstance(c.func, (ast.Name, ast.Attribute))}
-                direct[node.name] = {f for f in called if f in exercises and f != node.name}
-    closed: dict[str, list[str]] = {}
-
-    def reach(name, seen):
-        for dep in direct.get(name, ()):
-            if dep not in seen:
-                seen.add(dep)
-                reach(dep, seen)
-        return seen
-
-    for name in exercises:
-        closed[name] = sorted(reach(name, set()) - {name})
-    return closed
+    out = {}
+    for qualified, reached in REFERENCE_CALLS.items():
+        name = qualified.rpartition(".")[2]
+        if name in exercises:
+            out[name] = sorted({r.rpartition(".")[2] for r in reached} & set(exercises) - {name})
+    return out
 
 
-def _own_entries(arrays: dict) -> list[dict]:
+def _own_entries(arrays: dict, objects: dict | None = None) -> list[dict]:
     import importlib
 
     entries = []
@@ -386,6 +476,8 @@ def _own_entries(arrays: dict) -> list[dict]:
         case = Case(label, Call(function, args, kwargs), expected=np.asarray(expected),
                     index=index, kind=kind, condition=condition, principal=True)
         entries.append(_case_entry(check, number, case, arrays))
+        if objects is not None:
+            objects[entries[-1]["id"]] = (f"{section}.{check.name}", case)
     return entries
 
 

@@ -21,8 +21,7 @@ from autograder.checks.base import (
     rng_for,
     value,
 )
-from autograder.grading import rubric
-from autograder.judging import compare
+from autograder.judging import budgets, compare, tolerances
 from autograder.sandbox import Call
 from solutions import color as cref
 from solutions import diffuse as dref
@@ -48,7 +47,7 @@ def _look_at():
     return cases_plan([
         close_case(f"look_at(eye={np.round(e, 3).tolist()}, target={np.round(t, 3).tolist()}, "
                    f"up={list(u)})", Call("look_at", (e, t, u)), ref.look_at(e, t, u),
-                   rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == len(cams) - 1)
+                   rtol=0.0, atol=tolerances.MATRIX_ATOL, principal=k == len(cams) - 1)
         for k, (e, t, u) in enumerate(cams)])
 
 
@@ -57,7 +56,7 @@ def _perspective():
     params = [(60.0, 1.0, 0.1, 100.0), (45.0, 16 / 9, 0.5, 20.0), (90.0, 0.75, 1.0, 10.0)]
     return cases_plan([
         close_case(f"perspective{tuple(round(x, 4) for x in p)}", Call("perspective", p),
-                   ref.perspective(*p), rtol=0.0, atol=rubric.MATRIX_ATOL, principal=k == 0)
+                   ref.perspective(*p), rtol=0.0, atol=tolerances.MATRIX_ATOL, principal=k == 0)
         for k, p in enumerate(params)])
 
 
@@ -65,7 +64,7 @@ def _project_judge(label, expected_xy, width, height):
     def judge(res):
         got = value(res, 0, label)
         try:
-            expect_array(got, expected_xy, rtol=0.0, atol=rubric.PIXEL_ATOL, what=label)
+            expect_array(got, expected_xy, rtol=0.0, atol=tolerances.PIXEL_ATOL, what=label)
         except Fail as exc:
             if got.shape == expected_xy.shape and np.all(np.isfinite(got)):
                 g = got.astype(np.float64)
@@ -100,9 +99,9 @@ def _project():
         Case(xy_case.label, call, xy_case.expected, judge=xy_case.judge, principal=True),
         close_case("project: the target lands on the image centre (48, 32)",
                    Call("project", (target[None], mvp, width, height)), np.array([[48.0, 32.0]]),
-                   rtol=0.0, atol=rubric.PIXEL_ATOL),
-        close_case("project: depth", call, depth, index=1, rtol=0.0, atol=rubric.PIXEL_ATOL),
-        close_case("project: clip-space w", call, w, index=2, rtol=0.0, atol=rubric.PIXEL_ATOL),
+                   rtol=0.0, atol=tolerances.PIXEL_ATOL),
+        close_case("project: depth", call, depth, index=1, rtol=0.0, atol=tolerances.PIXEL_ATOL),
+        close_case("project: clip-space w", call, w, index=2, rtol=0.0, atol=tolerances.PIXEL_ATOL),
     ]
     return cases_plan(cases)
 
@@ -117,10 +116,10 @@ def _edge_function():
         close_case("edge_function((0,0), (0,1), (1,0))",
                    Call("edge_function", ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0))), np.array(-1.0)),
         close_case("edge_function on (4, 5, 2)", Call("edge_function", (a, b, p)),
-                   ref.edge_function(a, b, p), principal=True, atol=rubric.EDGE_ATOL),
+                   ref.edge_function(a, b, p), principal=True, atol=tolerances.EDGE_ATOL),
         close_case("edge_function with one edge and many points",
                    Call("edge_function", (a[0, 0], b[0, 0], p)),
-                   ref.edge_function(a[0, 0], b[0, 0], p), atol=rubric.EDGE_ATOL),
+                   ref.edge_function(a[0, 0], b[0, 0], p), atol=tolerances.EDGE_ATOL),
     ])
 
 
@@ -205,7 +204,7 @@ def _clip_judge(label, src_tris, rng):
             raise Fail(f"{label}: source indices should be in 0..{n_src - 1}, got "
                        f"{source.min()}..{source.max()}")
         d = tris[..., 2] + tris[..., 3]
-        if m and (d.min() < -rubric.CLIP_PLANE_ATOL or tris[..., 3].min() <= 0):
+        if m and (d.min() < -tolerances.CLIP_PLANE_ATOL or tris[..., 3].min() <= 0):
             k = np.unravel_index(np.argmin(np.minimum(d, tris[..., 3])), d.shape)
             hint = ("at or behind the camera (w <= 0)" if tris[k][3] <= 0 else
                     "between the camera and the near plane")
@@ -214,8 +213,8 @@ def _clip_judge(label, src_tris, rng):
                        f"everything kept must satisfy z + w >= 0")
         weights = weights.astype(np.float64)
         rebuilt = np.einsum("mkj,mjc->mkc", weights, src_tris[source]) if m else tris
-        if m and (not np.allclose(weights.sum(-1), 1.0, atol=rubric.CLIP_VERTEX_ATOL)
-                  or not np.allclose(rebuilt, tris, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+        if m and (not np.allclose(weights.sum(-1), 1.0, atol=tolerances.CLIP_VERTEX_ATOL)
+                  or not np.allclose(rebuilt, tris, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
                                      * max(1.0, float(np.abs(tris).max())))):
             raise Fail(f"{label}: weights @ clip_vertices[source] should rebuild every "
                        f"clipped vertex (rows summing to 1)")
@@ -227,7 +226,7 @@ def _clip_judge(label, src_tris, rng):
             a = np.vstack([src_tris[f].T, np.ones(3)])  # (5, 3)
             rhs = np.vstack([tris[k].T, np.ones(3)])     # (5, 3): one column per vertex
             b, *_ = np.linalg.lstsq(a, rhs, rcond=None)
-            if not np.allclose(a @ b, rhs, rtol=0, atol=rubric.CLIP_VERTEX_ATOL
+            if not np.allclose(a @ b, rhs, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
                                * max(1.0, float(np.abs(src_tris[f]).max()))):
                 raise Fail(f"{label}: triangle {k} does not lie in the plane of its source "
                            f"triangle {f}")
@@ -258,6 +257,79 @@ def _clip_judge(label, src_tris, rng):
     return judge
 
 
+def clip_conditions(src_tris) -> dict[str, np.ndarray]:
+    """Named conditions on clip_near's input, one value per source triangle (the elements
+    :func:`_clip_wrong` judges), in the words a student reads."""
+    t = np.asarray(src_tris, np.float64)
+    w, d = t[..., 3], t[..., 2] + t[..., 3]
+    return {"where w < 0": (w < 0).any(axis=1),
+            "where a vertex lies between the eye and the near plane":
+                ((w > 0) & (d < 0)).any(axis=1),
+            "where a triangle crosses the near plane": (d < 0).any(axis=1) & (d >= 0).any(axis=1),
+            "where a triangle lies wholly behind the near plane": (d < 0).all(axis=1)}
+
+
+def _clip_wrong(src_tris, rng_state):
+    """``elements(result)``: which source triangles clip_near's pieces get wrong (a piece
+    behind the near plane, off its source's plane or wound the other way, or a part in front
+    not covered exactly once, or a part behind covered), judged on the same sample points as
+    :func:`_clip_judge` (``rng_state``: its generator's state); None where the result cannot
+    be read as pieces."""
+    src_tris = np.asarray(src_tris, np.float64)
+    n_src = len(src_tris)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = rng_state
+    samples = rng.dirichlet(np.ones(3), size=(n_src, 96))
+    d_src = src_tris[..., 2] + src_tris[..., 3]
+    d_samples = np.einsum("fsk,fk->fs", samples, d_src)
+    scale = np.abs(d_src).max(axis=1, keepdims=True)
+    front, back = d_samples > 1e-6 * scale, d_samples < -1e-6 * scale
+
+    def elements(res):
+        try:
+            tris = value(res, 0).astype(np.float64)
+            source = value(res, 1)
+        except Fail:
+            return None
+        m = len(tris)
+        if tris.ndim != 3 or tris.shape[1:] != (3, 4) or m > MAX_CLIP_PIECES * n_src or \
+                source.shape != (m,) or source.dtype.kind not in "iu" or \
+                not np.all(np.isfinite(tris)):
+            return None
+        source = source.astype(np.int64)
+        if m and (source.min() < 0 or source.max() >= n_src):
+            return None
+        wrong = np.zeros(n_src, bool)
+        count = np.zeros((n_src, samples.shape[1]), int)
+        for k in range(m):
+            f = source[k]
+            if (tris[k, :, 2] + tris[k, :, 3]).min() < -tolerances.CLIP_PLANE_ATOL or \
+                    tris[k, :, 3].min() <= 0:
+                wrong[f] = True
+            a = np.vstack([src_tris[f].T, np.ones(3)])
+            rhs = np.vstack([tris[k].T, np.ones(3)])
+            b, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+            uv = b.T[:, 1:]
+            area = ((uv[1, 0] - uv[0, 0]) * (uv[2, 1] - uv[0, 1])
+                    - (uv[2, 0] - uv[0, 0]) * (uv[1, 1] - uv[0, 1]))
+            if not np.allclose(a @ b, rhs, rtol=0, atol=tolerances.CLIP_VERTEX_ATOL
+                               * max(1.0, float(np.abs(src_tris[f]).max()))) or \
+                    not area > 1e-12:
+                wrong[f] = True
+                continue
+            q = samples[f][:, 1:]
+            inside = np.ones(len(q), bool)
+            for i in range(3):
+                p0, p1 = uv[i], uv[(i + 1) % 3]
+                inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1])
+                           - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
+            count[f] += inside
+        wrong |= ((count > 0) & back).any(axis=1) | ((count != 1) & front).any(axis=1)
+        return wrong
+
+    return elements
+
+
 @check(S, "clip_near", "clip_near: keep, drop, cut to one or split in two against z = -w")
 def _clip_near():
     rng = rng_for("pipeline.clip_near")
@@ -265,8 +337,10 @@ def _clip_near():
     for what, tris in _clip_inputs(rng).items():
         label = f"clip_near of triangles {what}"
         call = Call("clip_near", (tris,), max_reply_bytes=clip_reply_bytes(len(tris)))
+        state = rng.bit_generator.state  # the judge's sample points, for elements() too
         cases.append(Case(label, call, judge=_clip_judge(label, tris, rng),
-                          principal=what.startswith("a mix")))
+                          principal=what.startswith("a mix"),
+                          conditions=clip_conditions(tris), elements=_clip_wrong(tris, state)))
     return cases_plan(cases)
 
 
@@ -293,8 +367,8 @@ def _lattice_mesh(rng):
 
 
 #: the rasterizer checks run in their own worker with the larger per-call budget of
-#: rubric.RASTER_CALL_TIMEOUT_S (a correct loop rasterizer without a bounding box is slow)
-RASTER = dict(worker="raster", call_timeout_s=rubric.RASTER_CALL_TIMEOUT_S)
+#: budgets.RASTER_CALL_TIMEOUT_S (a correct loop rasterizer without a bounding box is slow)
+RASTER = dict(worker="raster", call_timeout_s=budgets.RASTER_CALL_TIMEOUT_S)
 
 
 @check(S, "rasterize_coverage",
@@ -365,6 +439,38 @@ def _rasterize_coverage():
     return Plan(tuple(calls), evaluate)
 
 
+def raster_conditions(xy, depth, faces, width, height) -> dict[str, np.ndarray]:
+    """Named conditions on a rasterize call's inputs, one value per pixel (its centre), in the
+    words a student reads: where two triangles' depths are equal (to the depth tolerance),
+    where two or more triangles cover it, where it lies on a triangle's edge."""
+    xy, depth = np.asarray(xy, np.float64), np.asarray(depth, np.float64)
+    jj, ii = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    p = np.stack([jj, ii], axis=-1)
+    covers = np.zeros((height, width), int)
+    on_edge = np.zeros((height, width), bool)
+    depths = [np.full((height, width), np.inf)]
+    for tri in np.asarray(faces):
+        v = xy[tri]
+        area = float(ref.edge_function(v[0], v[1], v[2]))
+        if area == 0 or not np.isfinite(area):
+            continue
+        s = 1.0 if area > 0 else -1.0
+        e = np.stack([s * ref.edge_function(v[(k + 1) % 3], v[(k + 2) % 3], p)
+                      for k in range(3)])
+        closed = np.all(e >= 0, axis=0)
+        covers += closed
+        on_edge |= closed & np.any(e == 0, axis=0)
+        z = np.einsum("khw,k->hw", e / (s * area), depth[tri])
+        depths.append(np.where(closed, z, np.inf))
+    zs = np.stack(depths)
+    nearest = zs.min(axis=0)
+    with np.errstate(invalid="ignore"):  # inf - inf off every triangle
+        near = np.isfinite(zs) & (np.abs(zs - nearest) <= tolerances.DEPTH_ATOL)
+    tied = near.sum(axis=0) >= 2
+    return {"at equal depths": tied, "where triangles overlap": covers >= 2,
+            "on a triangle's edge": on_edge}
+
+
 def _raster_cases(label, xy, depth, faces, size, principal=False):
     fid, bary, z = ref.rasterize(xy, depth, faces, size[0], size[1])
     call = Call("rasterize", (xy, depth, faces, size[0], size[1]))
@@ -378,9 +484,10 @@ def _raster_cases(label, xy, depth, faces, size, principal=False):
             raise Fail(f"{label}: zbuf should have shape {z.shape}, got {g_z.shape}")
         if not np.all(np.isinf(g_z[~m])):
             raise Fail(f"{label}: zbuf should be inf on the background")
-        expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
+        expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return Case(label, call, fid, judge=judge, principal=principal)
+    return Case(label, call, fid, judge=judge, principal=principal,
+                conditions=raster_conditions(xy, depth, faces, size[0], size[1]))
 
 
 @check(S, "rasterize_depth", "rasterize: the nearest fragment wins, ties to the lower index, "
@@ -444,19 +551,21 @@ def _rasterize_mesh():
                        f"{g_fid.dtype} {g_fid.shape}")
         same = g_fid == fid
         frac = float(same.mean())
-        if frac < rubric.FACE_ID_MATCH_FRACTION:
+        if frac < tolerances.FACE_ID_MATCH_FRACTION:
             raise Fail(f"{label}: face_id matches the reference on {100 * frac:.2f} % of the "
-                       f"pixels ({100 * rubric.FACE_ID_MATCH_FRACTION:.1f} % needed)")
+                       f"pixels ({100 * tolerances.FACE_ID_MATCH_FRACTION:.1f} % needed)")
         m = same & (fid >= 0)
         g_bary, g_z = value(res, 1, label), value(res, 2, label)
         if g_bary.shape != bary.shape or g_z.shape != z.shape:
             raise Fail(f"{label}: bary / zbuf should have shapes {bary.shape} / {z.shape}, got "
                        f"{g_bary.shape} / {g_z.shape}")
-        expect_array(g_bary[m], bary[m], rtol=0.0, atol=rubric.BARY_ATOL,
+        expect_array(g_bary[m], bary[m], rtol=0.0, atol=tolerances.BARY_ATOL,
                      what=f"{label}: barycentric weights")
-        expect_array(g_z[m], z[m], rtol=0.0, atol=rubric.DEPTH_ATOL, what=f"{label}: zbuf")
+        expect_array(g_z[m], z[m], rtol=0.0, atol=tolerances.DEPTH_ATOL, what=f"{label}: zbuf")
 
-    return cases_plan([Case(label, call, fid, judge=judge, principal=True)])
+    return cases_plan([Case(label, call, fid, judge=judge, principal=True,
+                            conditions=raster_conditions(xy, depth, faces, c["width"],
+                                                         c["height"]))])
 
 
 @check(S, "perspective_correct", "perspective_correct: (b / w) renormalised, zero background")

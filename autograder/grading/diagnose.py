@@ -36,7 +36,7 @@ from autograder.checks.base import tolerance
 from autograder.checks.misconceptions import CATALOGUE, Misconception
 from autograder.checks.wrong import VARIANTS
 from autograder.grading import rubric
-from autograder.judging import relations, signatures
+from autograder.judging import relations, signatures, values
 from autograder.judging.relations import Comparison, Relation
 from solutions import cel, color, diffuse, normals, pipeline, specular
 
@@ -93,25 +93,11 @@ def _as_tuple(out) -> tuple:
 
 
 def _agree(a: np.ndarray, b: np.ndarray, tol) -> bool:
-    a, b = np.asarray(a), np.asarray(b)
-    if a.shape != b.shape:
-        return False
-    if a.size == 0:
-        return True
-    if a.dtype.kind not in "biuf" or b.dtype.kind not in "biuf":
-        return False
-    if a.dtype.kind == "f" or b.dtype.kind == "f":
-        with np.errstate(invalid="ignore", over="ignore"):
-            same = np.isclose(a.astype(np.float64), b.astype(np.float64), rtol=tol[0],
-                              atol=tol[1], equal_nan=True)
-    else:
-        same = a.astype(np.int64) == b.astype(np.int64)
-    return float(np.mean(same)) >= rubric.DIAGNOSIS_MATCH_FRACTION
+    return values.agree(a, b, tol, rubric.DIAGNOSIS_MATCH_FRACTION)
 
 
 def _same(student: tuple, other: tuple, tol) -> bool:
-    n = min(len(student), len(other))
-    return n > 0 and all(_agree(student[i], other[i], tol) for i in range(n))
+    return values.same_values(student, other, tol, rubric.DIAGNOSIS_MATCH_FRACTION)
 
 
 @dataclass
@@ -128,10 +114,14 @@ def _run(fn, call):
         return _as_tuple(fn(*call.args, **dict(call.kwargs)))
 
 
-def _variant(function, flags, call):
-    impl = VARIANTS[function]
+def wrong_version_outputs(function: str, flags, args, kwargs) -> tuple:
+    """What ``function`` with the catalogued mistakes ``flags`` returns on these inputs."""
     with np.errstate(all="ignore"):
-        return _as_tuple(impl(R, frozenset(flags), *call.args, **dict(call.kwargs)))
+        return _as_tuple(VARIANTS[function](R, frozenset(flags), *args, **dict(kwargs)))
+
+
+def _variant(function, flags, call):
+    return wrong_version_outputs(function, flags, call.args, call.kwargs)
 
 
 def _group(pairs) -> tuple[list[_Calls], dict[str, str]]:
@@ -192,10 +182,10 @@ def _matches(g: _Calls, flags) -> bool | None:
     return None if outs is None else _reproduces(g, outs)
 
 
-def _varies(values: tuple, tol) -> bool:
+def _varies(outs: tuple, tol) -> bool:
     """Does some returned array change with the input (not one value, or one vector,
     everywhere)?"""
-    return any(not relations.is_constant(v, tol) for v in values)
+    return any(not relations.is_constant(v, tol) for v in outs)
 
 
 def _hands_back(g: _Calls) -> bool:
@@ -287,7 +277,8 @@ def _comparisons(g: _Calls, index: int, outs: list[tuple] | None = None) -> list
             continue
         cs.append(Comparison(got[index], ref[index], parameters(g.function, call),
                              match_tolerance(case),
-                             lambda fn=fn, **kw: fn(**kw)))
+                             lambda fn=fn, **kw: fn(**kw),
+                             getattr(case, "conditions", None)))
     return cs
 
 
@@ -301,8 +292,29 @@ def _which(g: _Calls) -> int:
     return 0
 
 
+def _region(g: _Calls) -> Relation | None:
+    """``region`` for a function judged by properties (its cases mark the wrong elements,
+    :attr:`~autograder.checks.base.Case.elements`), over the check's named conditions."""
+    if not g.cases or not all(getattr(c, "elements", None) and getattr(c, "conditions", None)
+                              for c in g.cases):
+        return None
+    wrong = []
+    for case, student in zip(g.cases, g.students, strict=True):
+        try:
+            mask = case.elements(SimpleNamespace(ok=True, values=student))
+        except Exception:  # noqa: BLE001 - a result the judge cannot read: no region
+            return None
+        if mask is None:
+            return None
+        wrong.append(np.asarray(mask, dtype=bool))
+    return relations.region_of(wrong, [c.conditions for c in g.cases], what=g.function)
+
+
 def relation_of(g: _Calls) -> Relation:
     """How the student's results of ``g`` differ from the reference's (see relations)."""
+    region = _region(g)
+    if region is not None:
+        return region
     k = _which(g)
     n = len(g.refs[0]) if g.refs else 1
     what = g.function if n == 1 else f"value {k + 1} of the {n} that {g.function} returns"
@@ -334,6 +346,37 @@ def _text(g: _Calls, name, cand: _Candidates, rel: Relation) -> str:
     return rel.words
 
 
+def _names(by_function: Mapping[str, list[_Candidates]]) -> dict[str, frozenset | None]:
+    """function -> the flags named for it: the one candidate that fits every check where the
+    function differs, where some check shows it; None where there is no such one."""
+    names: dict[str, frozenset | None] = {}
+    for f, cands in by_function.items():
+        consistent = set(cands[0].matching)
+        for c in cands[1:]:
+            consistent &= set(c.matching)
+        shown = set().union(*(c.evidenced for c in cands))
+        names[f] = next(iter(consistent)) if len(consistent) == 1 and consistent <= shown \
+            else None
+    return names
+
+
+def named_mistakes(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, str | None]:
+    """function -> the id of the misconception :func:`diagnose_all` names for it in these
+    checks (``a+b`` for two at once), None where it names none; only functions whose results
+    differ somewhere."""
+    by_function: dict[str, list[_Candidates]] = {}
+    for pairs in by_check.values():
+        for g in _group(pairs)[0]:
+            if not all(_same(st, r, match_tolerance(c))
+                       for st, r, c in zip(g.students, g.refs, g.cases, strict=True)):
+                by_function.setdefault(g.function, []).append(_candidates(g))
+    out = {}
+    for f, flags in _names(by_function).items():
+        ms = [m for m in CATALOGUE.get(f, ()) if flags and m.flag in flags]
+        out[f] = "+".join(m.id for m in ms) if flags else None
+    return out
+
+
 def diagnose_all(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, Diagnosis | None]:
     """The diagnoses of a run's failing checks, from each check's ``(call, result, case or
     None)`` triples (every round of a chained check). A misconception is named in a check only
@@ -352,14 +395,7 @@ def diagnose_all(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, Diagnosis
             by_function.setdefault(g.function, []).append(cand)
             differing.append((g, cand))
         per_check[cid] = (differing, broken)
-    names: dict[str, frozenset | None] = {}
-    for f, cands in by_function.items():
-        consistent = set(cands[0].matching)
-        for c in cands[1:]:
-            consistent &= set(c.matching)
-        shown = set().union(*(c.evidenced for c in cands))
-        names[f] = next(iter(consistent)) if len(consistent) == 1 and consistent <= shown \
-            else None
+    names = _names(by_function)
     out: dict[str, Diagnosis | None] = {}
     for cid, (differing, _broken) in per_check.items():
         if not differing:

@@ -24,6 +24,7 @@ import pytest
 from autograder import EXAMPLES_DIR
 from autograder.checks import all_checks
 from autograder.grading import cause, rubric
+from autograder.judging import callgraph
 from autograder.grading.engine import run_checks
 from autograder.grading.results import build_results, fix_first
 from autograder.sandbox import run_module
@@ -115,7 +116,7 @@ def test_the_worker_and_the_grader_mark_a_request_alike():
 def test_the_property_judged_functions_are_the_ones_the_selfcheck_cannot_compare():
     from autograder.authoring.selfcheck_data import NOT_HERE
 
-    assert set(NOT_HERE) == cause.PROPERTY_JUDGED
+    assert set(NOT_HERE) == callgraph.PROPERTY_JUDGED
 
 
 def test_a_forged_request_gets_no_answer(tmp_path):
@@ -146,7 +147,7 @@ def normalize(v):
     v = _float(v)
     return point_light_vector(v, 0 * v)
 """)
-    assert "diffuse.point_light_vector" not in cause.REFERENCE_CALLS["diffuse.normalize"]
+    assert "diffuse.point_light_vector" not in callgraph.REFERENCE_CALLS["diffuse.normalize"]
     run, by_id = _graded(folder, checks, ("diffuse",))
     assert by_id["diffuse.normalize"].score == 0
     lights = by_id["diffuse.light_vectors"]  # point_light_vector is right with a correct normalize
@@ -154,7 +155,7 @@ def normalize(v):
 
 
 def test_the_reference_call_graph_is_read_from_the_reference():
-    calls = cause.REFERENCE_CALLS
+    calls = callgraph.REFERENCE_CALLS
     assert calls["color.brighten"] >= {"color.decode_srgb8", "color.srgb_to_linear"}
     assert calls["specular.shade"] >= {"diffuse.lambert", "specular.blinn_phong",
                                        "specular.phong"}  # through a module-level table
@@ -289,18 +290,38 @@ def pack():
     return pack_files()
 
 
-def _selfcheck_roots(folder: Path, pack, sections) -> tuple[list[str], str]:
-    """The functions selfcheck.py (run as a student runs it) says to fix first."""
+#: Run in a student's folder: selfcheck.py's report over every module, and what the
+#: notebooks' SelfCheck prints for each section, as JSON.
+_REPORT = """
+import contextlib, io, json, sys
+import nbhelpers, selfcheck
+r = selfcheck.evaluate(selfcheck.SECTIONS)
+notebook = {}
+for section in sys.argv[1:]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        nbhelpers.SelfCheck(section).run(section)
+    notebook[section] = out.getvalue()
+lines = {s: selfcheck.case_lines(r, s) for s in selfcheck.SECTIONS}
+keep = ("verdict", "causes", "cause_of", "misconceptions", "roots")
+uses = selfcheck.student_calls(selfcheck.SECTIONS, set(r["spec"]["order"]))
+print(json.dumps({**{k: r[k] for k in keep}, "lines": lines, "notebook": notebook,
+                  "uses": uses}))
+"""
+
+
+def _selfcheck_report(folder: Path, pack, sections=()) -> dict:
+    """selfcheck.py's report on the student's folder (run as a student runs it, in a Python
+    of its own) and the notebooks' SelfCheck output for each of ``sections``."""
+    from autograder import CHAPTERS_DIR
+
     for name, data in pack:
         (folder / name).write_bytes(data)
-    args = [a for s in sorted(sections) for a in ("--section", s)]
-    proc = subprocess.run([sys.executable, "selfcheck.py", *args], cwd=folder,
+    shutil.copy(CHAPTERS_DIR / "nbhelpers.py", folder / "nbhelpers.py")
+    proc = subprocess.run([sys.executable, "-c", _REPORT, *sorted(sections)], cwd=folder,
                           capture_output=True, text=True, timeout=120)
-    lead = proc.stdout.splitlines()[0] if proc.stdout else ""
-    if not lead.startswith("fix first, in this order: "):
-        return [], proc.stdout
-    names = lead.partition(": ")[2].split(", ")
-    return [n.split(" ")[0] for n in names], proc.stdout
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -309,26 +330,125 @@ def perfect_roots(pack, tmp_path_factory):
     not write, such as viewport, which the grader does not grade)."""
     folder = tmp_path_factory.mktemp("perfect") / "s"
     shutil.copytree(PERFECT, folder)
-    return set(_selfcheck_roots(folder, pack, ("color", "normals", "diffuse", "specular",
-                                               "cel", "pipeline"))[0])
+    return set(_selfcheck_report(folder, pack)["roots"])
+
+
+@pytest.fixture(scope="module")
+def pack_names():
+    """misconception id -> what the grader's diagnosis names on the self-check's own draws
+    when that wrong version is handed in, and, where it names nothing, why not."""
+    from autograder.authoring.selfcheck_data import build_pack
+    from autograder.checks.misconceptions import all_misconceptions
+
+    objects: dict = {}
+    spec, arrays = build_pack(objects=objects)
+    return {m.id: _on_pack_draws(spec, arrays, objects, m) for m in all_misconceptions()}
+
+
+def _on_pack_draws(spec, arrays, objects, m) -> tuple[str | None, str]:
+    """(the id the grader's diagnosis names for wrong version ``m`` on the pack's cases of
+    its function, the reason where that is not ``m``)."""
+    from types import SimpleNamespace
+
+    from autograder.grading.diagnose import (SEVERAL, match_tolerance, named_mistakes,
+                                             wrong_version_outputs)
+    from autograder.judging import relations
+
+    mine = [c for c in spec["cases"] if c["function"] == m.function]
+    if not mine:
+        return None, "the self-check cannot compare this function (selfcheck_data.NOT_HERE)"
+    by_check: dict[str, list] = {}
+    differs = shown = False
+    others = [o for o in spec["misconceptions"][m.function] if o["flag"] != m.flag]
+    for c in mine:
+        check_id, case = objects[c["id"]]
+        call = case.call
+        got = wrong_version_outputs(m.function, {m.flag}, call.args, call.kwargs)
+        by_check.setdefault(check_id, []).append(
+            (call, SimpleNamespace(ok=True, values=got), case))
+        tol = match_tolerance(case)
+        ref, out = arrays[c["expected"]], got[c["index"]]
+        if not np.allclose(np.asarray(out, float), np.asarray(ref, float), rtol=tol[0],
+                           atol=tol[1], equal_nan=True) or np.shape(out) != np.shape(ref):
+            differs = True
+            alike = sum(1 for o in others if c["wrong"][o["flag"]] is not None and np.array_equal(
+                arrays[c["wrong"][o["flag"]]], np.asarray(out), equal_nan=True))
+            shown = shown or (not relations.is_constant(out, tol) and alike < SEVERAL)
+    name = named_mistakes(by_check).get(m.function)
+    if name == m.id:
+        return name, ""
+    if not differs:
+        return name, "on the self-check's inputs this wrong version gives the right values"
+    if not shown:
+        return name, ("wherever it differs on the self-check's inputs, its output is constant "
+                      "or equal to that of several other wrong versions")
+    return name, f"on the self-check's inputs another wrong version fits as well ({name})"
+
+
+#: Students graded at once while the batches are prepared: their sandboxes wait on each other
+#: (worker start-up, pipes) more than they compute.
+AT_ONCE = 3
+
+
+def _selected(request, test: str) -> list[int]:
+    """The batches of ``test`` this session runs (a ``-k`` run prepares only those)."""
+    return sorted({item.callspec.params["batch"] for item in request.session.items
+                   if getattr(item, "originalname", "") == test
+                   and hasattr(item, "callspec")})
+
+
+def _prepare(request, tmp_path_factory, test: str, write, job) -> dict:
+    """batch -> ``job(folder, batch)`` for the selected batches of ``test``, each student
+    written by ``write(folder, batch)`` into a copy of PERFECT; graded AT_ONCE at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    folders = {}
+    for batch in _selected(request, test):
+        folders[batch] = tmp_path_factory.mktemp(f"batch{batch}") / "s"
+        shutil.copytree(PERFECT, folders[batch])
+        write(folders[batch], batch)
+    with ThreadPoolExecutor(max_workers=AT_ONCE) as pool:
+        futures = {b: pool.submit(job, f, b) for b, f in folders.items()}
+        return {b: f.result() for b, f in futures.items()}
+
+
+def _write_catalogue(folder: Path, batch: int) -> None:
+    ms = _catalogue_students()[batch]
+    for module in {m.section for m in ms}:
+        with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
+            f.write(_catalogue_code(ms, module))
+
+
+@pytest.fixture(scope="module")
+def catalogue_runs(request, tmp_path_factory, checks, pack):
+    """batch -> (the grader's run, ``lightlab check``'s run, selfcheck.py's report) of the
+    catalogue's students, graded together."""
+
+    def job(folder, batch):
+        ms = _catalogue_students()[batch]
+        sections = {s for m in ms for s in IMPORTED.get(m.section, (m.section,))}
+        run = run_checks(folder, [c for c in checks if c.section in sections])
+        public = run_checks(folder, [c for c in checks if c.section in sections and c.public])
+        return sections, run, public, _selfcheck_report(folder, pack, sections)
+
+    return _prepare(request, tmp_path_factory,
+                    "test_catalogued_mistakes_cost_points_only_in_their_functions_checks",
+                    _write_catalogue, job)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("batch", range(len(_catalogue_students())))
-def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, tmp_path,
-                                                                      checks, pack,
-                                                                      perfect_roots):
-    """... and the grader, ``lightlab check`` (the public checks alone) and ``selfcheck.py``
-    tell one story: the same verdict and cause on every public check, and every function any
-    of them says to fix first is one the student got wrong."""
+def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, checks,
+                                                                      catalogue_runs,
+                                                                      perfect_roots,
+                                                                      pack_names):
+    """... and the grader, ``lightlab check`` (the public checks alone), ``selfcheck.py`` and
+    the notebooks' SelfCheck tell one story: the same verdict, cause and misconception on
+    every public check, and every function any of them says to fix first is one the student
+    got wrong."""
     ms = _catalogue_students()[batch]
-    folder = tmp_path / "s"
-    shutil.copytree(PERFECT, folder)
-    for module in {m.section for m in ms}:
-        with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
-            f.write(_catalogue_code(ms, module))
-    sections = {s for m in ms for s in IMPORTED.get(m.section, (m.section,))}
-    run, by_id = _graded(folder, checks, sections)
+    sections, run, public, report = catalogue_runs[batch]
+    by_id = {r.id: r for r in run.results}
     mistaken: dict[str, set[str]] = {}
     for m in ms:
         mistaken.setdefault(m.section, set()).add(m.function)
@@ -336,23 +456,65 @@ def test_catalogued_mistakes_cost_points_only_in_their_functions_checks(batch, t
     _assert_charged_once(run, checks, mistaken, what)
     wrong = {f"{s}.{f}" for s, fs in mistaken.items() for f in fs}
     assert set(fix_first(run.results)) <= wrong, (what, fix_first(run.results))
-    public = run_checks(folder, [c for c in checks if c.section in sections and c.public])
     for r in public.results:
         full = by_id[r.id]
         assert (r.score, bool(r.cause)) == (full.score, bool(full.cause)), (what, r.id)
         if r.cause:
             assert r.cause["function"] == full.cause["function"], (what, r.id, r.cause,
                                                                    full.cause)
-    roots, text = _selfcheck_roots(folder, pack, sections)
+            assert (r.misconception or {}).get("id") == (full.misconception or {}).get("id"), \
+                (what, r.id, r.misconception, full.misconception)
+    # the notebooks show selfcheck.py's verdicts, causes and names, in its words
+    for section in sections:
+        shown = report["notebook"][section]
+        assert all(line in shown.splitlines() for line in report["lines"][section]), section
+        for f, sentence in report["causes"].items():
+            if any(line.endswith(f" {f}") or f"{f}(" in line or f" {f} " in line
+                   for line in report["lines"][section]) and f in shown:
+                assert sentence in shown, (what, section, sentence, shown[:1500])
     # selfcheck.py has no stand-ins: where a function fails its cases and every function it
     # relies on passes theirs, it names that function; one that uses a mistaken function
-    script = importlib.util.spec_from_file_location("_selfcheck", folder / "selfcheck.py")
-    module = importlib.util.module_from_spec(script)
-    script.loader.exec_module(module)
     bad = {w.partition(".")[2] for w in wrong}
-    uses = module.student_calls(sorted(sections), set(cause.ORDER_NAMES))
-    for f in set(roots) - perfect_roots:
-        assert f in bad or bad & set(uses.get(f, ())), (what, f, text[:2000])
+    uses = report["uses"]
+    for f in set(report["roots"]) - perfect_roots:
+        assert f in bad or bad & set(uses.get(f, ())), (what, f, report["roots"])
+    # the public unit checks' verdict and cause are selfcheck.py's for the same function
+    for r in public.results:
+        c = {x.id: x for x in checks}[r.id]
+        fn = (r.failing or "").partition(".")[2]
+        if not c.plan().cases or not r.cause or fn not in report["verdict"]:
+            continue
+        assert report["verdict"][fn] == "wrong", (what, r.id, fn, report["verdict"][fn])
+        root = r.cause["function"].partition(".")[2]
+        if report["verdict"].get(root) == "passed":
+            # the grader's cause passes the self-check's cases: its mistake does not show on
+            # the self-check's own draws, so it names the function whose cases fail
+            assert report["cause_of"].get(fn, fn) == fn, (what, r.id, report["cause_of"])
+            UNNAMED_HERE[f"{r.id} cause"] = f"{root}'s mistake does not show on its cases here"
+            continue
+        assert report["cause_of"].get(fn, fn) == root, (
+            what, r.id, report["cause_of"].get(fn, fn), r.cause)
+    # the misconception: named by selfcheck.py exactly where the grader names it on the
+    # self-check's own draws, and where that is not where the grader names it on its own
+    # draws, for a reason said per case
+    for m in ms:
+        graded = {(r.misconception or {}).get("id") for r in run.results
+                  if r.failing == f"{m.section}.{m.function}" and not r.rescued}
+        on_pack, why = pack_names[m.id]
+        said = report["misconceptions"].get(m.function)
+        assert said == (on_pack if on_pack and "+" not in on_pack else None), (
+            what, m.id, said, on_pack)
+        if m.id in graded and said != m.id:
+            assert why, (what, m.id, said)
+            UNNAMED_HERE[m.id] = why
+        if said is not None:
+            assert said in graded, (what, m.id, said, graded)
+
+
+#: misconception id (or check id and "cause") -> why selfcheck.py does not name it where the
+#: grader does (filled as the catalogue's students run; the test above requires a reason for
+#: each)
+UNNAMED_HERE: dict[str, str] = {}
 
 
 def _mutant_batches():
@@ -367,18 +529,38 @@ def _mutant_batches():
     return batches
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("batch", range(len(_mutant_batches())))
-def test_mutants_cost_points_only_in_their_functions_checks(batch, tmp_path, checks):
-    names = _mutant_batches()[batch]
-    folder = tmp_path / "s"
-    shutil.copytree(PERFECT, folder)
-    mistaken: dict[str, set[str]] = {}
-    for name in names:
+def _write_mutants(folder: Path, batch: int) -> None:
+    for name in _mutant_batches()[batch]:
         module, code = MUTANTS[name]
         with open(folder / f"{module}.py", "a", encoding="utf-8") as f:
             f.write("\n\n" + code + "\n")
+
+
+def _mistaken_by_mutants(names) -> dict[str, set[str]]:
+    mistaken: dict[str, set[str]] = {}
+    for name in names:
+        module, code = MUTANTS[name]
         mistaken.setdefault(module, set()).update(_mistaken_by_mutant(code))
-    sections = {s for m in mistaken for s in IMPORTED.get(m, (m,))}
-    run, _ = _graded(folder, checks, sections)
-    _assert_charged_once(run, checks, mistaken, "; ".join(names))
+    return mistaken
+
+
+@pytest.fixture(scope="module")
+def mutant_runs(request, tmp_path_factory, checks):
+    """batch -> the grader's run of the mutant students, graded together."""
+
+    def job(folder, batch):
+        mistaken = _mistaken_by_mutants(_mutant_batches()[batch])
+        sections = {s for m in mistaken for s in IMPORTED.get(m, (m,))}
+        return run_checks(folder, [c for c in checks if c.section in sections])
+
+    return _prepare(request, tmp_path_factory,
+                    "test_mutants_cost_points_only_in_their_functions_checks",
+                    _write_mutants, job)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("batch", range(len(_mutant_batches())))
+def test_mutants_cost_points_only_in_their_functions_checks(batch, checks, mutant_runs):
+    names = _mutant_batches()[batch]
+    _assert_charged_once(mutant_runs[batch], checks, _mistaken_by_mutants(names),
+                         "; ".join(names))
