@@ -168,6 +168,15 @@ def clip_reply_bytes(n_src: int) -> int:
     return 2 * MAX_CLIP_PIECES * n_src * per_piece + 4096
 
 
+def _strictly_inside(uv: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Which points ``q`` (N×2) lie strictly inside the counter-clockwise triangle ``uv``."""
+    inside = np.ones(len(q), bool)
+    for i in range(3):
+        p0, p1 = uv[i], uv[(i + 1) % 3]
+        inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1]) - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
+    return inside
+
+
 def _clip_judge(label, src_tris, rng):
     """Judge clip_near's pieces by what they cover, not by their order or split: per source
     triangle, random interior points (in its barycentric plane) must be covered exactly once
@@ -236,13 +245,7 @@ def _clip_judge(label, src_tris, rng):
             if not area > 1e-12:  # the source itself has +1 here
                 raise Fail(f"{label}: triangle {k} has the opposite winding of its source "
                            f"triangle {f} (or no area); pieces must keep the source's winding")
-            q = samples[f][:, 1:]
-            inside = np.ones(len(q), bool)
-            for i in range(3):
-                p0, p1 = uv[i], uv[(i + 1) % 3]
-                inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1])
-                           - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
-            count[f] += inside
+            count[f] += _strictly_inside(uv, samples[f][:, 1:])
         if (count[back] > 0).any():
             f = int(np.argwhere(count * back > 0)[0][0])
             raise Fail(f"{label}: the pieces of triangle {f} cover part of it that lies behind "
@@ -317,13 +320,7 @@ def _clip_wrong(src_tris, rng_state):
                     not area > 1e-12:
                 wrong[f] = True
                 continue
-            q = samples[f][:, 1:]
-            inside = np.ones(len(q), bool)
-            for i in range(3):
-                p0, p1 = uv[i], uv[(i + 1) % 3]
-                inside &= ((p1[0] - p0[0]) * (q[:, 1] - p0[1])
-                           - (p1[1] - p0[1]) * (q[:, 0] - p0[0])) > 0
-            count[f] += inside
+            count[f] += _strictly_inside(uv, samples[f][:, 1:])
         wrong |= ((count > 0) & back).any(axis=1) | ((count != 1) & front).any(axis=1)
         return wrong
 
