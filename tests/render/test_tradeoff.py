@@ -252,10 +252,10 @@ def test_ticks_always_give_labels():
 
 @pytest.mark.slow  # about two minutes: every knob, tiny images
 def test_command_writes_the_csv_table_and_figure(tmp_path):
-    """A small run (32 x 32 images) through the module's main: every knob and scene is in the
-    CSV, each scene has its defaults marked, the truths' errors and a pick line per scene and
-    material are in the table, the figure is a PNG."""
-    assert tradeoff.main(out=tmp_path, size=32) == 0
+    """A small run (32 x 32 images, three timing rounds) through the module's main: every knob
+    and scene is in the CSV, each scene has its defaults marked, the truths' errors and a pick
+    line per scene and material are in the table, the figure is a PNG."""
+    assert tradeoff.main(out=tmp_path, quick=True, size=32) == 0
     with open(tmp_path / "tradeoff.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert {r["scene"] for r in rows} == {"sphere", "floor", "torus"}
