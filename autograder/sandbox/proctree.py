@@ -159,45 +159,44 @@ def start_ticks(pid: int) -> int | None:
     return found[1] if found else None
 
 
-def kill_session(sid: int, since: int) -> None:
-    """SIGKILL every process of session ``sid`` started at or after ``since`` (ticks since
-    boot: the session leader's own start, so a later session that reuses the number after
-    the leader is gone is not it). Student code cannot leave its worker's session: the
-    seccomp filter denies ``setsid``."""
+def _kill_matching(matches) -> None:
+    """SIGKILL every other process for which ``matches(pid_text)`` holds, repeated until a
+    pass finds none (at most three passes: what forks meanwhile is found by the next)."""
     me = os.getpid()
     for _ in range(3):
         found = False
         for entry in os.listdir("/proc"):
             if not entry.isdigit() or int(entry) == me:
                 continue
-            info = _session_and_start(entry)
-            if info is None or info[0] != sid or info[1] < since:
-                continue
             try:
-                os.kill(int(entry), signal.SIGKILL)
-                found = True
+                if matches(entry):
+                    os.kill(int(entry), signal.SIGKILL)
+                    found = True
             except OSError:
                 continue
         if not found:
             return
+
+
+def kill_session(sid: int, since: int) -> None:
+    """SIGKILL every process of session ``sid`` started at or after ``since`` (ticks since
+    boot: the session leader's own start, so a later session that reuses the number after
+    the leader is gone is not it). Student code cannot leave its worker's session: the
+    seccomp filter denies ``setsid``."""
+    def matches(entry):
+        info = _session_and_start(entry)
+        return info is not None and info[0] == sid and info[1] >= since
+
+    _kill_matching(matches)
 
 
 def kill_token(token: str) -> None:
     """Best effort for the "rlimits" mode without a private uid: kill processes whose initial
     environment still carries the run's token (a child that rewrote it escapes this)."""
     needle = f"{RUN_TOKEN_VAR}={token}".encode()
-    for _ in range(3):
-        found = False
-        for entry in os.listdir("/proc"):
-            if not entry.isdigit() or int(entry) == os.getpid():
-                continue
-            try:
-                with open(f"/proc/{entry}/environ", "rb") as handle:
-                    if needle in handle.read().split(b"\0"):
-                        os.kill(int(entry), signal.SIGKILL)
-                        found = True
-            except OSError:
-                continue
-        if not found:
-            return
 
+    def matches(entry):
+        with open(f"/proc/{entry}/environ", "rb") as handle:
+            return needle in handle.read().split(b"\0")
+
+    _kill_matching(matches)

@@ -405,7 +405,7 @@ def _serve(run: Run, worker: Worker, calls: tuple[Call, ...], ids: list[int],
         answerer = getattr(calls[index], "answerer", None)
         unanswered = False
         while answerer is not None and kind is Exchange.REPLY and got.status == STATUS_VALUES:
-            question = standin.request_of(CallResult(True, got.values, None, False, 0.0))
+            question = standin.request_in(got.values)
             if question is None:
                 break
             asked_at = time.monotonic()

@@ -109,7 +109,11 @@ def numeric(value) -> np.ndarray:
 
 def request_of(result) -> Request | None:
     """The stand-in request a CallResult carries, or None (an ordinary result)."""
-    values = getattr(result, "values", ()) if getattr(result, "ok", False) else ()
+    return request_in(getattr(result, "values", ()) if getattr(result, "ok", False) else ())
+
+
+def request_in(values) -> Request | None:
+    """The stand-in request that a reply's values are, or None (ordinary values)."""
     if len(values) < 2:
         return None
     mark, head = values[0], values[1]

@@ -496,23 +496,31 @@ def _install_stand_ins(spec, blobs, np, asked, undo, ask=None):
                     s[key] = proxy
 
 
+def _read_frame(req_fd):
+    """One request frame: (header, blobs), None for a frame without the magic; EOFError once
+    the pipe closes."""
+    head = _read_exact(req_fd, 8)
+    if head[:4] != REQUEST_MAGIC:
+        return None
+    (header_len,) = struct.unpack("<I", head[4:])
+    header = json.loads(_read_exact(req_fd, header_len))
+    blobs = []
+    for _ in range(header.get("blobs", 0)):
+        (size,) = struct.unpack("<Q", _read_exact(req_fd, 8))
+        blobs.append(_read_exact(req_fd, size))
+    return header, blobs
+
+
 def _read_answer(req_fd, request_id, np):
     """The grader's answer to a stand-in's question (see above); a closed pipe or any other
     frame ends the worker: the grader does not answer, and nothing else may come."""
     try:
-        head = _read_exact(req_fd, 8)
-        if head[:4] != REQUEST_MAGIC:
-            os._exit(3)
-        (header_len,) = struct.unpack("<I", head[4:])
-        header = json.loads(_read_exact(req_fd, header_len))
-        blobs = []
-        for _ in range(header.get("blobs", 0)):
-            (size,) = struct.unpack("<Q", _read_exact(req_fd, 8))
-            blobs.append(_read_exact(req_fd, size))
+        frame = _read_frame(req_fd)
     except EOFError:
         os._exit(0)
-    if header.get("op") != "answer" or header.get("id") != request_id:
+    if frame is None or frame[0].get("op") != "answer" or frame[0].get("id") != request_id:
         os._exit(3)
+    header, blobs = frame
     return _known_entry(header["answer"], blobs, np)
 
 
@@ -547,17 +555,12 @@ def _serve(req_fd, res_fd, np):
     module = None
     while True:
         try:
-            head = _read_exact(req_fd, 8)
+            frame = _read_frame(req_fd)
         except EOFError:
             return 0
-        if head[:4] != REQUEST_MAGIC:
+        if frame is None:
             return 3
-        (header_len,) = struct.unpack("<I", head[4:])
-        header = json.loads(_read_exact(req_fd, header_len))
-        blobs = []
-        for _ in range(header.get("blobs", 0)):
-            (size,) = struct.unpack("<Q", _read_exact(req_fd, 8))
-            blobs.append(_read_exact(req_fd, size))
+        header, blobs = frame
         request_id = header["id"]
         if header["op"] == "import":
             try:
