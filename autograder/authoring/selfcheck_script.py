@@ -367,7 +367,7 @@ def foreign_imports(source, allowed, local=()):
 
     try:
         tree = ast.parse(source)
-    except (SyntaxError, ValueError):
+    except (SyntaxError, ValueError, RecursionError, MemoryError):  # nested past the limits
         return []
     names = []
     for node in ast.walk(tree):

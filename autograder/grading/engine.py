@@ -27,6 +27,7 @@ from autograder.checks.imports import foreign_imports, import_message
 from autograder.grading import cause, rubric
 from autograder.grading.diagnose import diagnose_all
 from autograder.judging import callgraph
+from autograder.judging.sources import LOCK as sources_lock
 from autograder.sandbox import Limits, SandboxError, forkserver, process
 from autograder.sandbox import run_module as plain_run_module
 
@@ -228,7 +229,8 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
         except (OSError, UnicodeDecodeError):
             source = ""  # unreadable: the import in the sandbox reports it
         sources[module] = source
-        foreign = foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES)
+        with sources_lock:  # ast.parse is not safe across threads (judging.sources)
+            foreign = foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES)
         if foreign:
             errors[module] = import_message(module, foreign, rubric.ALLOWED_PACKAGES)
             for group in by_module[module].values():

@@ -15,6 +15,7 @@ import importlib
 import inspect
 
 from autograder import MODULES
+from autograder.judging.sources import parse
 
 #: Graded functions whose right answers are many (any orientation, split or fragment order
 #: that has the properties): their results are never compared with the reference's to find
@@ -113,9 +114,8 @@ def reference(name: str):
 
 def _names(source: str) -> tuple[set, set]:
     """(identifiers a module's source uses, student modules it imports)."""
-    try:
-        tree = ast.parse(source)
-    except (SyntaxError, ValueError):
+    tree = parse(source)
+    if tree is None:
         return set(), set()
     used, imports = set(), set()
     for node in ast.walk(tree):
