@@ -13,6 +13,7 @@ import error, a crash or a time-out costs the checks that needed it and nothing 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -168,29 +169,34 @@ def _for_diagnosis(part, kept: int):
 
 
 def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
-               run_module: Callable | None = None) -> SubmissionRun:
+               run_module: Callable | None = None,
+               servers: forkserver.ServerPool | None = None) -> SubmissionRun:
     """Grade ``submission_dir`` (a clean flat folder) with ``checks``; never raises for the
     student's sake (a grader bug still raises).
 
     Without ``run_module``, every module run of the submission is forked from one sandbox
     (:class:`~autograder.sandbox.forkserver.ForkServer`) where that is possible (bubblewrap,
     as root), else each starts a sandbox of its own (:func:`autograder.sandbox.run_module`).
+    ``servers``: a class run's pool, whose server for this thread is reused (loaded with this
+    submission) instead of starting one.
 
     A check that fails is run once more with correct stand-ins for the other graded functions
     its module calls (:mod:`autograder.grading.cause`); the better score counts, and every
     failing check's ``cause`` names the function to fix first.
     """
     if run_module is None and forkserver.usable():
-        try:
-            server = forkserver.ForkServer(submission_dir)
-        except ValueError:  # not copyable: the plain runner reports why, call by call
-            server = None
-        except SandboxError:  # no zygote here: a sandbox per run, which says what fails
-            if process.interrupted():
-                raise
-            server = None
-        if server is not None:
-            with server:
+        with contextlib.ExitStack() as stack:
+            try:
+                server = stack.enter_context(
+                    servers.serving(submission_dir) if servers is not None
+                    else forkserver.ForkServer(submission_dir))
+            except ValueError:  # not copyable: the plain runner reports why, call by call
+                server = None
+            except SandboxError:  # no zygote here: a sandbox per run, which says what fails
+                if process.interrupted():
+                    raise
+                server = None
+            if server is not None:
                 return run_checks(submission_dir, checks, limits=limits,
                                   run_module=server.run_module)
     if run_module is None:

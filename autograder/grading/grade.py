@@ -57,6 +57,7 @@ from autograder.sandbox import (
     keep_private,
     require_strong_isolation,
 )
+from autograder.sandbox import forkserver
 from autograder.sandbox import process as sandbox_process
 from autograder.sandbox.limits import Limits
 from autograder.sandbox.policy import weakness
@@ -170,9 +171,10 @@ class Interrupted(Exception):
 
 
 def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
-              run_module=None, assignment: str | None = None) -> dict:
+              run_module=None, assignment: str | None = None, servers=None) -> dict:
     """Take in, grade and write one student; return its results object (never raises for a
-    student's sake; raises :class:`Interrupted` without writing when grading was stopped)."""
+    student's sake; raises :class:`Interrupted` without writing when grading was stopped).
+    ``servers``: the class run's :class:`~autograder.sandbox.forkserver.ServerPool`."""
 
     error, ignored = None, ()
     with tempfile.TemporaryDirectory(prefix="lightlab-intake-") as tmp:
@@ -185,7 +187,8 @@ def grade_one(student: str, path: Path, checks, out_dir: Path, *, limits=None,
         else:
             digest, ignored = taken.fingerprint(), taken.ignored
             folder = intake.write_modules(taken, Path(tmp) / "submission")
-            run = run_checks(folder, checks, limits=limits, run_module=run_module)
+            run = run_checks(folder, checks, limits=limits, run_module=run_module,
+                             servers=servers)
     if sandbox_process.interrupted():
         # the workers were killed under this run: its zeros are not the student's
         raise Interrupted(student)
@@ -320,12 +323,14 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
     # pool threads start workers: they never take SIGINT/SIGTERM (the main thread does, and
     # a signal between fork and exec would print a traceback from the child)
     pool = ThreadPoolExecutor(max_workers=jobs, initializer=_block_signals)
+    # one fork server per pool thread for the whole class, loaded with each submission in turn
+    servers = forkserver.ServerPool()
     bar = tqdm(total=len(todo), unit="submission", disable=None if progress else True,
                file=sys.stderr, desc="grading")
     try:
         if dask is None:
             futures = {pool.submit(grade_one, sid, p, checks, out, limits=limits,
-                                   assignment=assignment): sid
+                                   assignment=assignment, servers=servers): sid
                        for sid, p in todo}
             done = ((futures[fut], fut.result) for fut in as_completed(futures))
         else:  # the same loop over a Dask cluster's results (written here, by the client)
@@ -350,6 +355,7 @@ def grade_class(subs: Path, out: Path, *, jobs: int | None = None, force: bool =
         pool.shutdown(wait=True, cancel_futures=True)
     finally:
         pool.shutdown(wait=True)
+        servers.close()
         bar.close()
     if not _write_csv(out, ids, warn):
         raise LightlabError(f"{out / results_mod.GRADES} could not be written (the disk is "

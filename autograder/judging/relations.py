@@ -339,30 +339,44 @@ def _condition(mask, fields: Mapping[str, np.ndarray], values: Sequence[tuple] =
             if best is None or (False, rank, n_in) < best[0]:
                 best = ((False, rank, n_in), words)
             continue
-        if np.unique(fin).size < 2 or np.ptp(f) <= 1e-6 * max(1.0, float(np.abs(f).max())):
+        lo, hi = fin.min(), fin.max()
+        if lo == hi or np.ptp(f) <= 1e-6 * max(1.0, float(np.abs(f).max())):
             # a threshold under one wrong value (or one row's) is any field's coincidence; one
             # on a field that barely varies (the lengths of unit vectors) splits rounding noise
             continue
-        for v, note in (*named, *values):
+        # Every threshold below is judged on the sorted field: how many elements lie under
+        # (or at) v is a binary search, and a threshold that covers every wrong element also
+        # covers every right element between them and the wrong ones' extreme, so "right
+        # elements inside lie beyond the wrong ones" holds for all thresholds of one side or
+        # for none.
+        ordered = np.sort(f, axis=None)
+        n, room = ordered.size, max(2, MIN_RIGHT * f.size)
+        right_among_low = fout.size > 0 and fout.min() <= hi  # for "where f < v"
+        right_among_high = fout.size > 0 and fout.max() >= lo  # for "where f > v"
+        thresholds = (*named, *values)
+        at = np.asarray([v for v, _ in thresholds],
+                        dtype=f.dtype if f.dtype.kind == "f" else np.float64)
+        below = np.searchsorted(ordered, at, side="left")  # elements < v
+        upto = np.searchsorted(ordered, at, side="right")  # elements <= v
+        for (v, note), u, b, w in zip(thresholds, at, below.tolist(), upto.tolist(),
+                                      strict=True):
             for lower, inclusive in ((True, False), (True, True), (False, False),
                                      (False, True)):
                 if lower:
-                    cover = f <= v if inclusive else f < v
+                    covers_wrong = hi <= u if inclusive else hi < u
+                    n_cover = w if inclusive else b
                 else:
-                    cover = f >= v if inclusive else f > v
+                    covers_wrong = lo >= u if inclusive else lo > u
+                    n_cover = n - b if inclusive else n - w
                 # it leaves out a part where the result is right: two elements at least and
                 # MIN_RIGHT of them (a condition that covers all but one element says nothing)
-                if not np.all(cover[mask]) or int((~cover).sum()) < max(2, MIN_RIGHT * f.size):
+                if not covers_wrong or n - n_cover < room:
                     continue
-                if inclusive and not np.any(f == v):
-                    continue  # "<" says the same with fewer words
-                n_cover = int(cover.sum())
+                if inclusive and w == b:
+                    continue  # no element at v: "<" says the same with fewer words
                 # elements inside that are right must lie between the wrong ones and the
                 # threshold (near a knee two segments meet), never among the wrong ones
-                right_inside = cover & ~mask
-                if right_inside.any() and (
-                        (lower and not f[right_inside].min() > fin.max()) or
-                        (not lower and not f[right_inside].max() < fin.min())):
+                if right_among_low if lower else right_among_high:
                     continue
                 key = (n_cover != n_in, rank, n_cover)  # exact first, then the inputs' words
                 if best is None or key < best[0]:

@@ -42,6 +42,7 @@ that holds: bubblewrap, started as root (:func:`usable`); elsewhere
 from __future__ import annotations
 
 import array
+import contextlib
 import itertools
 import json
 import os
@@ -73,7 +74,7 @@ from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, np
 from autograder.sandbox.protocol import ReplyReader
 from autograder.sandbox.runner import DEFAULT_LIMITS
 from autograder.sandbox.runner import run_module as _run_module
-from autograder.sandbox.staging import copy_submission, start_precompile
+from autograder.sandbox.staging import copy_submission, empty_folder, start_precompile
 
 #: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID.
 ZYGOTE_CAPS = ("CAP_SYS_ADMIN",)
@@ -110,8 +111,10 @@ class ForkServer:
     """
 
     def __init__(self, submission_dir: Path) -> None:
-        self.submission_dir = Path(submission_dir)
+        self.submission_dir: Path | None = Path(submission_dir)
         self.run_dir = Path(tempfile.mkdtemp(prefix="lightlab-forkserver-"))
+        #: the private copy of the submission served now (bound at /submission)
+        self.slot = self.run_dir / "submission"
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
         #: the next module run's tree, forked ahead (see :meth:`_prefork`)
@@ -125,7 +128,7 @@ class ForkServer:
         self.proc: subprocess.Popen | None = None
         self.ctl: socket.socket | None = None
         try:
-            sub_dir = self.run_dir / "submission"
+            sub_dir = self.slot
             problem = copy_submission(self.submission_dir, sub_dir)
             if problem is not None:
                 raise ValueError(problem)
@@ -146,6 +149,46 @@ class ForkServer:
         except BaseException:
             self.close()
             raise
+
+    def alive(self) -> bool:
+        """Whether the sandbox and its zygote are still there to serve another submission."""
+        return (self.proc is not None and self.proc.poll() is None and self.ctl is not None
+                and not self._rx_closed)
+
+    def load(self, submission_dir: Path) -> None:
+        """Serve ``submission_dir`` from now on, in place of the submission served so far.
+
+        The private copy's folder is emptied and filled with the new submission's copy and
+        bytecode; the folder itself stays (the sandbox binds it at ``/submission``, read-only
+        to every module run). No module run is in progress: each ends with its whole tree
+        killed (:class:`ForkedWorker`), and the tree forked ahead for the next run (the
+        spare) has not started a worker, so nothing that ran the previous submission's code
+        is left, and the zygote, which never imports from the submission, holds none of it.
+
+        Raises
+        ------
+        ValueError
+            The submission cannot be copied (the server stays usable for the next).
+        SandboxError
+            The server cannot serve another submission (it is dead, or its copy cannot be
+            removed): close it and start another.
+        """
+        with self._lock:
+            self.submission_dir = None  # nothing is served until the copy is whole
+            if not self.alive():
+                raise SandboxError("the fork server is not running")
+            try:
+                empty_folder(self.slot)
+            except OSError as exc:
+                raise SandboxError(f"the fork server's copy could not be removed: {exc}") \
+                    from None
+            problem = copy_submission(Path(submission_dir), self.slot, into=True)
+            if problem is not None:
+                raise ValueError(problem)
+            start_precompile(self.slot, iso.SANDBOX_SUBMISSION).wait()
+            if process.interrupted():
+                raise SandboxError("grading was interrupted")
+            self.submission_dir = Path(submission_dir)
 
     # -- the zygote ----------------------------------------------------------------------
     def _start(self, sub_dir: Path) -> None:
@@ -283,7 +326,7 @@ class ForkServer:
                    limits: Limits = DEFAULT_LIMITS) -> RunResult:
         """:func:`autograder.sandbox.run_module` for this server's submission, every worker
         forked from the zygote (``submission_dir`` must be the server's own folder)."""
-        if Path(submission_dir) != self.submission_dir:
+        if self.submission_dir is None or Path(submission_dir) != self.submission_dir:
             raise ValueError(f"this fork server serves {self.submission_dir}, "
                              f"not {submission_dir}")
         with self._lock:
@@ -521,6 +564,71 @@ class ForkedWorker:
                 os.close(fd)
             except OSError:
                 pass
+
+
+class ServerPool:
+    """Fork servers kept from one submission to the next: a class run starts one sandbox per
+    grading thread instead of one per submission (bubblewrap, an interpreter and the NumPy
+    import once per thread; about 0.15 s of CPU per submission saved). Use as a context
+    manager; :meth:`serving` lends a thread its server, loaded with one submission
+    (:meth:`ForkServer.load`).
+
+    A server serves only the thread that started it: bubblewrap's ``--die-with-parent`` ties
+    the sandbox to that thread's life. A server that died, or whose zygote stopped answering
+    (it is closed then, see :meth:`ForkedWorker.kill`), is replaced by a fresh one for the
+    next submission.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        #: thread ident -> its idle server
+        self._idle: dict[int, ForkServer] = {}
+        self._closed = False
+
+    @contextlib.contextmanager
+    def serving(self, submission_dir: Path):
+        """This thread's server, serving ``submission_dir``; given back (or closed when it
+        cannot serve again) at the end. Raises what :class:`ForkServer` raises."""
+        me = threading.get_ident()
+        with self._lock:
+            server = self._idle.pop(me, None)
+        if server is not None:
+            try:
+                server.load(submission_dir)
+            except SandboxError:
+                server.close()
+                server = None
+            except BaseException:
+                self._give(me, server)
+                raise
+        if server is None:
+            server = ForkServer(submission_dir)
+        try:
+            yield server
+        finally:
+            self._give(me, server)
+
+    def _give(self, me: int, server: ForkServer) -> None:
+        keep = server.alive() and not process.interrupted()
+        with self._lock:
+            if keep and not self._closed and me not in self._idle:
+                self._idle[me] = server
+                return
+        server.close()
+
+    def close(self) -> None:
+        """Close every idle server (a server lent now is closed when it is given back)."""
+        with self._lock:
+            self._closed = True
+            idle, self._idle = list(self._idle.values()), {}
+        for server in idle:
+            server.close()
+
+    def __enter__(self) -> ServerPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -17,9 +18,12 @@ MAX_COPY_DEPTH = 4
 MAX_PRECOMPILE_BYTES = 1 << 20
 
 
-def _copy_tree(src: Path, dst: Path, budget: list[int], depth: int = 0) -> None:
-    """Copy regular files and directories only (no symlinks, devices, fifos; no __pycache__)."""
-    dst.mkdir(mode=0o755)
+def _copy_tree(src: Path, dst: Path, budget: list[int], depth: int = 0, *,
+               made: bool = False) -> None:
+    """Copy regular files and directories only (no symlinks, devices, fifos; no __pycache__).
+    ``made``: ``dst`` exists (and is empty)."""
+    if not made:
+        dst.mkdir(mode=0o755)
     with os.scandir(src) as entries:
         for entry in sorted(entries, key=lambda e: e.name):
             if entry.is_symlink() or entry.name == "__pycache__":
@@ -52,15 +56,28 @@ def _copy_tree(src: Path, dst: Path, budget: list[int], depth: int = 0) -> None:
             target.chmod(0o444)
 
 
-def copy_submission(src: Path, dst: Path) -> str | None:
+def copy_submission(src: Path, dst: Path, *, into: bool = False) -> str | None:
+    """Copy the submission folder ``src`` to ``dst`` (made here; with ``into``, an empty
+    folder that exists); the reason when it cannot be copied, else None."""
     if not src.is_dir() or src.is_symlink():
         return f"submission folder {src} does not exist or is not a folder"
     try:
-        _copy_tree(src, dst, [MAX_COPY_BYTES, MAX_COPY_FILES])
+        _copy_tree(src, dst, [MAX_COPY_BYTES, MAX_COPY_FILES], made=into)
     except (OSError, ValueError) as exc:
         return f"submission could not be copied: {exc}"
     return None
 
+
+def empty_folder(folder: Path) -> None:
+    """Remove everything inside ``folder`` (a private copy: the grader's own files, at most
+    :data:`MAX_COPY_DEPTH` deep), keeping the folder itself (its inode: a sandbox binds it).
+    Raises OSError when something cannot be removed."""
+    with os.scandir(folder) as entries:
+        for entry in list(entries):
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(entry.path)
+            else:
+                os.unlink(entry.path)
 
 
 #: Limits of the compiler process of :func:`precompile`: the source is hostile, and a file

@@ -250,3 +250,75 @@ def test_named_conditions_hold_over_every_comparison_at_once():
     g2[2, 3] = -5
     cs[1] = Comparison(g2, e, {}, (0.0, 0.0), None, {"at equal depths": np.zeros((3, 4), bool)})
     assert describe_all(cs, what="rasterize").where != "at equal depths"
+
+
+def _condition_element_by_element(mask, fields, values=(), *, zero_only=False):
+    """The threshold search of ``relations._condition`` written the plain way, one boolean
+    array per threshold (what the sorted search must agree with)."""
+    mask = np.asarray(mask, dtype=bool)
+    n_in, n_out = int(mask.sum()), int((~mask).sum())
+    if n_in == 0 or n_out == 0:
+        return None
+    best = None
+    for label, f in fields.items():
+        if f.shape != mask.shape or not np.all(np.isfinite(f)):
+            continue
+        fin = f[mask]
+        rank = 1 if label == "the expected value" else 0
+        raw = not any(ch in label for ch in "·|.− ")
+        named = [(0.0, "")] if zero_only else \
+            [(v, note) for v, note in relations._NAMED_VALUES if raw or not note]
+        if np.unique(fin).size < 2 or np.ptp(f) <= 1e-6 * max(1.0, float(np.abs(f).max())):
+            continue  # (no exact-value branch: the test's labels never take it)
+        for v, note in (*named, *values):
+            for lower, inclusive in ((True, False), (True, True), (False, False),
+                                     (False, True)):
+                cover = (f <= v if inclusive else f < v) if lower else \
+                    (f >= v if inclusive else f > v)
+                if not np.all(cover[mask]) or \
+                        int((~cover).sum()) < max(2, relations.MIN_RIGHT * f.size):
+                    continue
+                if inclusive and not np.any(f == v):
+                    continue
+                n_cover = int(cover.sum())
+                right_inside = cover & ~mask
+                if right_inside.any() and (
+                        (lower and not f[right_inside].min() > fin.max()) or
+                        (not lower and not f[right_inside].max() < fin.min())):
+                    continue
+                key = (n_cover != n_in, rank, n_cover)
+                if best is None or key < best[0]:
+                    best = (key, relations._threshold_words(label, lower, v, inclusive, note))
+    return best
+
+
+def test_the_sorted_threshold_search_agrees_with_the_plain_one(rng):
+    # fields on a grid of named values and knees (ties at thresholds, inclusive bounds),
+    # masks drawn as thresholds with noise, as runs of a region and at random
+    grid = np.array([-1.0, -0.5, 0.0, 0.0031308, 0.04045, 0.2, 0.5, 1.0, 1.5])
+    found = 0
+    for trial in range(600):
+        size = int(rng.integers(3, 60))
+        if trial % 3 == 0:
+            f = rng.choice(grid, size)
+        elif trial % 3 == 1:
+            f = rng.uniform(-1.5, 1.5, size)
+        else:
+            f = np.round(rng.normal(0, 0.6, size), 2)
+        kind = trial % 4
+        if kind == 0:
+            mask = f < rng.choice(grid)
+        elif kind == 1:
+            mask = f >= rng.choice(grid)
+        elif kind == 2:
+            mask = (f < rng.choice(grid)) ^ (rng.random(size) < 0.05)
+        else:
+            mask = rng.random(size) < 0.3
+        # an input itself (every named value, the knees too) and a component (no knees);
+        # neither is a derived field, so the exact-value branch is never taken
+        label = ("c", "n.x")[trial % 2]
+        values = [(0.2, " (width)")] if trial % 5 == 0 else []
+        want = _condition_element_by_element(mask, {label: f}, values)
+        assert relations._condition(mask, {label: f}, values) == want, (f, mask, label)
+        found += want is not None
+    assert found > 100  # the draws reach thresholds, not only "nothing fits"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -262,3 +263,101 @@ def test_the_zygote_never_imports_a_submissions_file(tmp_path):
     with forkserver.ForkServer(tmp_path) as server:
         run = server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST)
     assert run.calls[0].ok and run.calls[0].values[0] == 2
+
+
+# --------------------------------------------------------------------------- the class's pool
+
+
+def _submission(folder: Path, **modules: str) -> Path:
+    folder.mkdir()
+    for name, source in modules.items():
+        (folder / f"{name}.py").write_text(source)
+        os.utime(folder / f"{name}.py", (1_700_000_000, 1_700_000_000))
+    return folder
+
+
+def test_a_pooled_server_serves_the_next_submission_and_nothing_of_the_last(
+        tmp_path, without_landlock, without_ipc_rules):
+    # one zygote for two students in turn: the second imports its own modules (same size,
+    # same mtime: a bytecode file left from the first would be taken for its own), finds no
+    # module the first had and it lacks, and nothing the first's run left (files, IPC,
+    # processes), as between two module runs of one student
+    import shutil
+
+    first = tmp_path / "amy"
+    shutil.copytree(ATTACK, first)
+    (first / "color.py").write_text("def who():\n    return 1 if 2 == 2 else 0\n")
+    os.utime(first / "color.py", (1_700_000_000, 1_700_000_000))
+    second = tmp_path / "bob"
+    shutil.copytree(ATTACK, second)
+    _submission(second / "x")  # a folder the copy keeps, with nothing in it
+    # the same size, and a warning: compiled by the worker, not ahead (no bytecode file)
+    (second / "color.py").write_text("def who():\n    return 3 if 2 is 2 else 0\n")
+    os.utime(second / "color.py", (1_700_000_000, 1_700_000_000))
+    (first / "normals.py").write_text("def f():\n    return 1\n")
+    with forkserver.ServerPool() as pool:
+        with pool.serving(first) as server:
+            zygote = server.proc.pid
+            planted = server.run_module(first, "diffuse", [Call("plant"), Call("probe")],
+                                        limits=FAST)
+            amy = server.run_module(first, "color", [Call("who")], limits=FAST)
+            assert server.run_module(first, "normals", [Call("f")], limits=FAST).calls[0].ok
+        with pool.serving(second) as again:
+            assert again is server and again.proc.pid == zygote  # the same sandbox
+            with pytest.raises(ValueError, match="serves"):  # only the one it was given
+                again.run_module(first, "color", [Call("who")], limits=FAST)
+            bob = again.run_module(second, "color", [Call("who")], limits=FAST)
+            gone = again.run_module(second, "normals", [Call("f")], limits=FAST)
+            probe = again.run_module(second, "diffuse", [Call("probe")], limits=FAST)
+    # control: the first student's run saw what it planted
+    assert list(planted.calls[1].values[0][:4]) == [1, 1, int(planted.calls[0].values[0][1]), 1]
+    assert amy.calls[0].values[0] == 1 and bob.calls[0].values[0] == 3
+    assert "No module named 'normals'" in gone.import_error
+    later = probe.calls[0].values[0]
+    assert list(later[:4]) == [0, 0, 0, 0], later
+    assert later[5] <= 2
+
+
+def test_the_pool_replaces_a_dead_server_and_keeps_one_after_a_refused_copy(tmp_path):
+    good = _submission(tmp_path / "good", diffuse="def f():\n    return 1\n")
+    with forkserver.ServerPool() as pool:
+        with pool.serving(good) as server:
+            assert server.run_module(good, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+            server.kill()  # the sandbox dies (what an unanswered kill does: it is closed)
+            server.proc.wait()
+        with pool.serving(good) as fresh:
+            assert fresh is not server and fresh.alive()
+            assert fresh.run_module(good, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+        with pytest.raises(ValueError, match="does not exist"), \
+                pool.serving(tmp_path / "missing"):
+            pass
+        with pool.serving(good) as kept:  # a copy refused costs that submission alone
+            assert kept is fresh
+            assert kept.run_module(good, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+    assert not fresh.alive() and not fresh.run_dir.exists()  # closed with the pool
+
+
+def test_each_grading_thread_has_a_server_of_its_own(tmp_path):
+    import threading
+
+    good = _submission(tmp_path / "good", diffuse="def f():\n    return 1\n")
+    seen = []
+
+    def grade_two():
+        for _ in range(2):
+            with pool.serving(good) as server:
+                assert server.run_module(good, "diffuse", [Call("f")], limits=FAST).calls[0].ok
+                seen.append((threading.get_ident(), server))
+
+    with forkserver.ServerPool() as pool:
+        threads = [threading.Thread(target=grade_two) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    by_thread = {}
+    for ident, server in seen:
+        by_thread.setdefault(ident, set()).add(id(server))
+    assert len(seen) == 4 and len(by_thread) == 2
+    assert all(len(servers) == 1 for servers in by_thread.values())
+    assert len({id(s) for _, s in seen}) == 2
