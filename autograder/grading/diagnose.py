@@ -120,8 +120,84 @@ def wrong_version_outputs(function: str, flags, args, kwargs) -> tuple:
         return _as_tuple(VARIANTS[function](R, frozenset(flags), *args, **dict(kwargs)))
 
 
+class _Outputs:
+    """The reference's and the wrong versions' outputs by their inputs, kept for the class:
+    they depend on a call's inputs alone, which the hidden checks draw once for every
+    student, so the students who fail one check are compared with one computation of each
+    wrong version (the rasterizer's are the costly ones). Least recently used entries go
+    past :attr:`MAX_BYTES`; the arrays kept are read-only."""
+
+    MAX_BYTES = 128 << 20
+
+    def __init__(self) -> None:
+        import threading
+        from collections import OrderedDict
+
+        self._lock = threading.Lock()
+        self._kept: OrderedDict = OrderedDict()
+        self._bytes = 0
+        self.hits = self.misses = 0
+
+    def get(self, key, compute) -> tuple:
+        if key is None:
+            return compute()
+        with self._lock:
+            found = self._kept.get(key)
+            if found is not None:
+                self._kept.move_to_end(key)
+                self.hits += 1
+                return found[0]
+        out = tuple(a.view() for a in compute())  # flags of its own (an input may be one)
+        for a in out:
+            a.flags.writeable = False
+        size = sum(a.nbytes for a in out)
+        with self._lock:
+            self.misses += 1
+            if key not in self._kept and size <= self.MAX_BYTES // 8:
+                self._kept[key] = (out, size)
+                self._bytes += size
+                while self._bytes > self.MAX_BYTES:
+                    _, (_, gone) = self._kept.popitem(last=False)
+                    self._bytes -= gone
+        return out
+
+
+def _inputs_key(x):
+    """A hashable digest of a call's inputs (arrays by dtype, shape and bytes); None for
+    anything else (such a call is computed each time)."""
+    import hashlib
+
+    if isinstance(x, np.ndarray):
+        if x.dtype.hasobject:
+            return None
+        return ("a", x.dtype.str, x.shape,
+                hashlib.blake2b(np.ascontiguousarray(x).tobytes(), digest_size=16).digest())
+    if x is None or isinstance(x, (bool, int, float, complex, str, bytes, np.generic)):
+        return ("s", type(x).__name__, repr(x))
+    if isinstance(x, (tuple, list)):
+        parts = tuple(_inputs_key(v) for v in x)
+        return None if None in parts else (type(x).__name__, parts)
+    if isinstance(x, Mapping):
+        parts = tuple((str(k), _inputs_key(v)) for k, v in sorted(x.items(), key=str))
+        return None if any(p is None for _, p in parts) else ("m", parts)
+    return None
+
+
+OUTPUTS = _Outputs()
+
+
+def _call_key(function, flags, call):
+    inputs = _inputs_key((tuple(call.args), dict(call.kwargs)))
+    return None if inputs is None else (function, flags, inputs)
+
+
 def _variant(function, flags, call):
-    return wrong_version_outputs(function, flags, call.args, call.kwargs)
+    return OUTPUTS.get(_call_key(function, frozenset(flags), call),
+                       lambda: wrong_version_outputs(function, flags, call.args, call.kwargs))
+
+
+def _reference_outputs(function, call):
+    return OUTPUTS.get(_call_key(function, None, call), lambda: _run(getattr(R, function), call))
 
 
 def _group(pairs) -> tuple[list[_Calls], dict[str, str]]:
@@ -138,7 +214,7 @@ def _group(pairs) -> tuple[list[_Calls], dict[str, str]]:
             broken.setdefault(f, str(getattr(result, "error", None) or "not run"))
             continue
         try:
-            ref = _run(getattr(R, f), call)
+            ref = _reference_outputs(f, call)
         except Exception:  # noqa: BLE001 - inputs the reference refuses: not diagnosable
             broken.setdefault(f, "")
             continue

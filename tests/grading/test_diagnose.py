@@ -286,3 +286,36 @@ def test_the_report_shows_the_named_mistake_above_the_check_images(tmp_path):
     named = page.index("Likely mistake: unnormalised half vector")
     assert named < page.index("<figure>") < page.index("class='colourbar'")
     assert "the cyan line is the threshold 1" in page
+
+
+def test_outputs_on_the_same_inputs_are_computed_once_and_kept_read_only():
+    # the reference's and the wrong versions' outputs depend on a call's inputs alone: a
+    # second student failing on the same inputs reuses them; other inputs are computed
+    import numpy as np
+
+    from autograder.grading import diagnose
+    from autograder.sandbox import Call
+
+    kept = diagnose._Outputs()
+    calls = []
+
+    def compute(x):
+        calls.append(x)
+        return (np.asarray(x) * 2.0,)
+
+    a = np.array([0.1, 0.2, 0.3])
+    first = kept.get(diagnose._call_key("f", frozenset({"m"}), Call("f", (a,))),
+                     lambda: compute(a))
+    again = kept.get(diagnose._call_key("f", frozenset({"m"}), Call("f", (a.copy(),))),
+                     lambda: compute(a))
+    assert again is first and len(calls) == 1 and not first[0].flags.writeable
+    assert a.flags.writeable  # an input handed back stays the caller's to write
+    b = a.copy()
+    b[2] = np.nextafter(b[2], 1.0)
+    for key in (("f", frozenset({"m"}), Call("f", (b,))), ("f", frozenset(), Call("f", (a,))),
+                ("f", frozenset({"m"}), Call("f", (a.astype(np.float32),))),
+                ("f", frozenset({"m"}), Call("f", (a,), {"k": 1}))):
+        kept.get(diagnose._call_key(*key), lambda: compute(a))
+    assert len(calls) == 5 and (kept.hits, kept.misses) == (1, 5)
+    odd = Call("f", (object(),))  # not digestible: computed every time, never kept
+    assert diagnose._call_key("f", None, odd) is None
