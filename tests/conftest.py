@@ -26,3 +26,12 @@ def stub_submission(tmp_path_factory) -> Path:
         if src.exists():
             shutil.copy(src, dest / src.name)
     return dest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _session_servers():
+    """The fork servers the session's gradings share (helpers.servers), closed at its end."""
+    import helpers
+
+    yield
+    helpers.servers.close()

@@ -25,7 +25,7 @@ from autograder import EXAMPLES_DIR
 from autograder.checks import all_checks
 from autograder.grading import cause, rubric
 from autograder.judging import callgraph
-from autograder.grading.engine import run_checks
+from helpers import run_checks
 from autograder.grading.results import build_results, fix_first
 from autograder.sandbox import run_module
 from autograder.sandbox.standin import Answer, StandInCall, request_of

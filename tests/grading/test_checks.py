@@ -19,7 +19,7 @@ from autograder import EXAMPLES_DIR, MODULES
 from autograder.checks import all_checks, public_checks
 from autograder.checks.base import REGISTRY
 from autograder.grading import rubric
-from autograder.grading.engine import run_checks
+from helpers import run_checks
 
 PERFECT = EXAMPLES_DIR / "class" / "perfect"
 

@@ -21,7 +21,7 @@ import pytest
 from autograder import MODULES
 from autograder.checks import all_checks
 from autograder.checks.misconceptions import BY_ID, CATALOGUE, all_misconceptions
-from autograder.grading.engine import run_checks
+from helpers import run_checks
 from autograder.grading.results import build_results
 
 WRONG_SOURCE = (Path(__file__).resolve().parents[2] / "autograder" / "checks"

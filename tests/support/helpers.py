@@ -102,3 +102,35 @@ def processes_with(marker: str) -> list[int]:
         if marker.encode() in cmdline and state != "Z":
             pids.append(int(entry))
     return pids
+
+
+class _Servers:
+    """The test session's fork servers (:class:`autograder.sandbox.forkserver.ServerPool`),
+    as a class run keeps them: tests that grade many submissions in turn (the catalogue of
+    mistakes, the cause finder's students) start one sandbox, not one each. Started on first
+    use, closed at the session's end (``tests/conftest.py``); None where no fork server can
+    run (each grading then starts what it starts alone)."""
+
+    pool = None
+
+    def __call__(self):
+        from autograder.sandbox import forkserver
+
+        if self.pool is None and forkserver.usable():
+            self.pool = forkserver.ServerPool()
+        return self.pool
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+
+
+servers = _Servers()
+
+
+def run_checks(folder, checks, **kwargs):
+    """:func:`autograder.grading.engine.run_checks` with the session's fork servers."""
+    from autograder.grading.engine import run_checks as run
+
+    return run(folder, checks, servers=servers(), **kwargs)
