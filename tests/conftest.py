@@ -28,9 +28,11 @@ def stub_submission(tmp_path_factory) -> Path:
     return dest
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _session_servers():
-    """The fork servers the session's gradings share (helpers.servers), closed at its end."""
+@pytest.fixture(scope="module", autouse=True)
+def _shared_servers():
+    """The fork servers a test module's gradings share (helpers.servers), closed at its end:
+    the tests that count what a sandbox leaves (processes, cgroups) see none of another
+    module's."""
     import helpers
 
     yield

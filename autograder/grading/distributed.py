@@ -8,7 +8,8 @@ one task per submission carrying that submission's module files as bytes (no sha
 system is assumed). A task (:func:`grade_files`, run on a worker machine where lightlab and
 bubblewrap are installed) writes the files to a private folder, grades them through the same
 sandbox as a local run (:func:`autograder.checks.run_checks`: bubblewrap, one fork server per
-submission where the worker runs as root) and returns data only: per check its id, score and
+worker thread, kept from one task to the next, where the worker runs as root) and returns
+data only: per check its id, score and
 message, the images as PNG bytes, the student's captured output, the isolation used. That
 reply is built by grader code on the worker from the sandbox's data-only exchange (student
 code never produces a Python object that travels). The client checks it against its own
@@ -29,9 +30,11 @@ and bubblewrap. ``--jobs`` does not apply: the cluster's threads decide what run
 
 from __future__ import annotations
 
+import atexit
 import json
 import math
 import tempfile
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -58,6 +61,23 @@ def _client(address: str):
                             f"({type(exc).__name__}: {exc})") from None
 
 
+_SERVERS = None
+_SERVERS_LOCK = threading.Lock()
+
+
+def _worker_servers():
+    """This worker process's fork servers (one per thread, as in a local class run), closed
+    when the process exits."""
+    global _SERVERS
+    from autograder.sandbox import forkserver
+
+    with _SERVERS_LOCK:
+        if _SERVERS is None:
+            _SERVERS = forkserver.ServerPool()
+            atexit.register(_SERVERS.close)
+        return _SERVERS
+
+
 def grade_files(student: str, files: dict[str, bytes], checks, limits=None,
                 allow_weak_isolation: bool = False) -> dict:
     """The task run on a worker: grade one submission given as ``{module file name: bytes}``
@@ -73,7 +93,7 @@ def grade_files(student: str, files: dict[str, bytes], checks, limits=None,
             if name not in intake.MODULE_FILES or not isinstance(data, bytes):
                 raise ValueError(f"{student}: unexpected file {name!r} in the task")
             (folder / name).write_bytes(data)
-        run = run_checks(folder, checks, limits=limits)
+        run = run_checks(folder, checks, limits=limits, servers=_worker_servers())
     return run_to_data(run)
 
 

@@ -1,5 +1,6 @@
-"""A fork server: one bubblewrap sandbox per submission whose worker has imported NumPy once
-and forks a fresh process tree for every module run.
+"""A fork server: one bubblewrap sandbox whose worker has imported NumPy once and forks a
+fresh process tree for every module run; one per submission, or one per grading thread for
+a whole class (:class:`ServerPool`, :meth:`ForkServer.load`).
 
 Starting a worker costs bubblewrap, an interpreter and the NumPy import (about 85 ms of CPU);
 grading one submission starts eleven or more. A :class:`ForkServer` starts one sandbox for the

@@ -624,8 +624,9 @@ def _serve(req_fd, res_fd, np):
 
 # ---- fork-server mode (the grader's side is autograder/sandbox/forkserver.py) --------------
 #
-# One bubblewrap sandbox per submission runs this file as the *zygote*: it imports NumPy once
-# and never runs student code. For every module run it forks, on request, a fresh process tree:
+# One bubblewrap sandbox (per submission, or per grading thread for a class) runs this file
+# as the *zygote*: it imports NumPy once and never runs student code. For every module run it
+# forks, on request, a fresh process tree:
 #
 #   zygote ── M (throw-away) : unshare(mount, IPC, pid namespaces), a fresh private /tmp
 #                └─ I  (pid 1 of the new pid namespace, trusted): mounts its /proc, tells the

@@ -105,10 +105,10 @@ def processes_with(marker: str) -> list[int]:
 
 
 class _Servers:
-    """The test session's fork servers (:class:`autograder.sandbox.forkserver.ServerPool`),
+    """The fork servers of a test module (:class:`autograder.sandbox.forkserver.ServerPool`),
     as a class run keeps them: tests that grade many submissions in turn (the catalogue of
     mistakes, the cause finder's students) start one sandbox, not one each. Started on first
-    use, closed at the session's end (``tests/conftest.py``); None where no fork server can
+    use, closed at the module's end (``tests/conftest.py``); None where no fork server can
     run (each grading then starts what it starts alone)."""
 
     pool = None
