@@ -628,14 +628,15 @@ def _serve(req_fd, res_fd, np):
 # as the *zygote*: it imports NumPy once and never runs student code. For every module run it
 # forks, on request, a fresh process tree:
 #
-#   zygote ── M (throw-away) : unshare(mount, IPC, pid namespaces), a fresh private /tmp
-#                └─ I  (pid 1 of the new pid namespace, trusted): mounts its /proc, tells the
-#                   grader it is ready (the kernel adds its host pid, SO_PASSCRED), waits
-#                   until the grader has moved it into the run's cgroup and sent the run's
-#                   limits and uid (the grader asks for the next run's tree while the
-#                   current one works, so a tree is ready before its run is known), then
-#                   └─ S (the module's worker): own session, rlimits, private uid, no new
-#                      privileges, seccomp, then the ordinary request loop (_serve).
+#   zygote ── I  (pid 1 of a new pid namespace: the zygote unshares CLONE_NEWPID for its next
+#             child alone and sets its own namespace back right after the fork; trusted):
+#             new mount and IPC namespaces, a fresh private /tmp and its /proc, tells the
+#             zygote these are made and the grader it is ready (the kernel adds its host pid,
+#             SO_PASSCRED), waits until the grader has moved it into the run's cgroup and
+#             sent the run's limits and uid (the grader asks for the next run's tree while
+#             the current one works, so a tree is ready before its run is known), then
+#                └─ S (the module's worker): own session, rlimits, private uid, no new
+#                   privileges, seccomp, then the ordinary request loop (_serve).
 #
 # I reaps everything in its namespace and writes S's wait status to the grader's status pipe;
 # killing I (SIGKILL from the zygote) ends every process of that module run at once, as
@@ -690,6 +691,7 @@ def _zygote(config):
     # loaded above); only the module workers import, from the submission first.
     sys.path.insert(0, config["path"])
     _STUDENT_DIR[0] = os.path.realpath(config["path"])
+    config["pid_ns_fd"] = os.open("/proc/self/ns/pid", os.O_RDONLY | os.O_CLOEXEC)
     ctl = socket.socket(fileno=config["ctl"])
     inits = {}
     ctl.send(json.dumps({"hello": os.getpid()}).encode())
@@ -727,49 +729,61 @@ def _zygote(config):
 
 
 def _fork_module(ctl, request, fds, libc, np, config, inits):
-    """Fork M, which makes the namespaces and forks I; the error text, or None."""
+    """Fork I as pid 1 of a new pid namespace, which makes its own mount and IPC namespaces
+    and tells the zygote it did; the error text, or None.
+
+    ``unshare(CLONE_NEWPID)`` moves no process: it makes the zygote's *next* child pid 1 of a
+    new namespace, and ``setns`` to the zygote's own namespace right after the fork makes its
+    later children its own again (without it, every later fork would land in this run's
+    namespace, so the zygote exits where it fails)."""
     r, w = os.pipe()
-    pid_m = os.fork()
-    if pid_m == 0:
-        code = 1
-        try:
-            os.close(r)
-            _checked(libc.unshare(_CLONE_NEWNS | _CLONE_NEWIPC | _CLONE_NEWPID), libc, "unshare")
-            _mount(libc, None, b"/", None, _MS_REC | _MS_PRIVATE)
-            tmp = (f"size={config['tmp_bytes']},nr_inodes={config['tmp_inodes']},"
-                   "mode=1777").encode()
-            _mount(libc, b"tmpfs", b"/tmp", b"tmpfs", _MS_NOSUID | _MS_NODEV, tmp)
-            pid_i = os.fork()
-            if pid_i == 0:
-                os.close(w)
-                _module_init(ctl, request, fds, libc, np, config)
-            os.write(w, str(pid_i).encode())
-            code = 0
-        except BaseException as exc:  # noqa: BLE001 - reported by the zygote
-            try:
-                os.write(w, f"!{type(exc).__name__}: {exc}".encode())
-            except OSError:
-                pass
-        os._exit(code)
+    try:
+        _checked(libc.unshare(_CLONE_NEWPID), libc, "unshare")
+        pid_i = os.fork()
+    except BaseException as exc:  # noqa: BLE001 - reported by the zygote
+        for fd in (r, w, *fds):
+            os.close(fd)
+        return f"could not fork a module process: {type(exc).__name__}: {exc}"
+    if pid_i == 0:
+        os.close(r)
+        _module_init(ctl, request, fds, libc, np, config, w)
+    if libc.setns(config["pid_ns_fd"], _CLONE_NEWPID) != 0:
+        os._exit(71)
     os.close(w)
     for fd in fds:
         os.close(fd)
-    os.waitpid(pid_m, 0)
-    text = os.read(r, 4096).decode("utf-8", "replace")
+    text = os.read(r, 4096).decode("utf-8", "replace")  # I's namespaces are made
     os.close(r)
-    if not text or text.startswith("!"):
+    if text != "ok":
+        try:
+            os.kill(pid_i, 9)
+        except ProcessLookupError:
+            pass
+        os.waitpid(pid_i, 0)
         return f"could not fork a module process: {text[1:] or 'no answer'}"
-    inits[request["id"]] = int(text)
+    inits[request["id"]] = pid_i
     return None
 
 
-def _module_init(ctl, request, fds, libc, np, config):
+def _module_init(ctl, request, fds, libc, np, config, made_w):
     """I: pid 1 of the module's pid namespace (trusted code only). Never returns."""
     import signal
 
     req_r, res_w, out_w, status_w, go_r = fds
     try:
-        _mount(libc, b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC)
+        try:
+            _checked(libc.unshare(_CLONE_NEWNS | _CLONE_NEWIPC), libc, "unshare")
+            _mount(libc, None, b"/", None, _MS_REC | _MS_PRIVATE)
+            tmp = (f"size={config['tmp_bytes']},nr_inodes={config['tmp_inodes']},"
+                   "mode=1777").encode()
+            _mount(libc, b"tmpfs", b"/tmp", b"tmpfs", _MS_NOSUID | _MS_NODEV, tmp)
+            _mount(libc, b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC)
+            os.close(config["pid_ns_fd"])
+        except BaseException as exc:  # noqa: BLE001 - reported by the zygote
+            os.write(made_w, f"!{type(exc).__name__}: {exc}".encode())
+            os._exit(1)
+        os.write(made_w, b"ok")
+        os.close(made_w)
         ctl.send(json.dumps({"id": request["id"], "ready": True}).encode())
         ctl.close()
         # The grader has put this process in the run's cgroup and sends the run's limits and
