@@ -14,9 +14,9 @@ own, unchanged.
 What every module run still gets, as with a sandbox of its own (see the zygote's notes at the
 end of ``worker.py``):
 
-* its own process tree: a throw-away child of the zygote creates new mount, IPC and pid
-  namespaces and a fresh 64 MiB ``/tmp``, and forks the tree's init (pid 1 of the new pid
-  namespace, trusted code), which forks the module's worker. The worker then sets its own
+* its own process tree: the zygote forks the tree's init as pid 1 of a new pid namespace
+  (trusted code), which makes new mount and IPC namespaces and a fresh 64 MiB ``/tmp`` and
+  forks the module's worker. The worker then sets its own
   session, ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), joins a
   fresh session keyring (:mod:`autograder.sandbox.keyring`), drops to
   the run's private uid, sets no-new-privileges, loads the seccomp filter and
