@@ -20,6 +20,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import threading
 from pathlib import Path
 
 from autograder import SECTIONS
@@ -282,16 +284,44 @@ def not_graded(out_dir: Path, students) -> list[tuple[str, str]]:
     return out
 
 
-def grades_rows(out_dir: Path, students) -> list[list[str]]:
-    """One row per graded student (those not graded at all are listed in rejected.txt)."""
-    rows = []
-    for student in sorted(set(students)):
-        data = load_results(student_dir(out_dir, student) / RESULTS)
-        if data is None or data["extra_data"]["lightlab"].get("error"):
-            continue
+#: results.json path -> (its stat: inode, size, mtime, ctime; its grades.csv row or None):
+#: a class run rebuilds grades.csv after every submission, and reading every results file
+#: each time made a class's bookkeeping grow with the square of its size (0.3 ms a file:
+#: 12 s of a 200-student run, 5 minutes of a 1,000-student one)
+_ROWS: dict[str, tuple[tuple, list[str] | None]] = {}
+_ROWS_LOCK = threading.Lock()
+
+
+def _row(path: Path, student: str) -> list[str] | None:
+    try:
+        info = os.stat(path)
+    except OSError:
+        return None
+    key = (info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
+    with _ROWS_LOCK:
+        kept = _ROWS.get(str(path))
+    if kept is not None and kept[0] == key:
+        return kept[1]
+    data = load_results(path)
+    row = None
+    if data is not None and not data["extra_data"]["lightlab"].get("error"):
         sec = data["extra_data"]["lightlab"]["sections"]
         vals = [float(sec[s]) for _, s in SECTIONS]
-        rows.append([student, *(fmt_points(v) for v in vals), fmt_points(sum(vals))])
+        row = [student, *(fmt_points(v) for v in vals), fmt_points(sum(vals))]
+    with _ROWS_LOCK:
+        _ROWS[str(path)] = (key, row)
+    return row
+
+
+def grades_rows(out_dir: Path, students) -> list[list[str]]:
+    """One row per graded student (those not graded at all are listed in rejected.txt).
+    A results file unchanged since it was last read here (the same inode, size and times:
+    every write replaces the file) gives the row it gave then."""
+    rows = []
+    for student in sorted(set(students)):
+        row = _row(student_dir(out_dir, student) / RESULTS, student)
+        if row is not None:
+            rows.append(list(row))
     return rows
 
 

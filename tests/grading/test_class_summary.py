@@ -96,3 +96,33 @@ def test_a_student_report_explains_a_named_mistake_once(tmp_path):
         "isolation": "bubblewrap", "checks": [{"id": "c", "public": True, "images": {}}]}}}
     page = report.render_html(results, tmp_path)
     assert page.count(explanation) == 1 and "4 of 7 values differ" in page
+
+
+def test_grades_csv_is_rebuilt_reading_only_the_results_that_changed(tmp_path, monkeypatch):
+    # a class run rebuilds grades.csv after every submission: a results file unchanged since
+    # the last rebuild is not read again, a rewritten one is (its new points are in the csv),
+    # and one removed or made partial drops out
+    from autograder.fileio import write_text_atomic
+    from autograder.grading import results
+
+    ids = [f"s{i}" for i in range(5)]
+    for sid in ids:
+        _student(tmp_path, sid)
+    read = []
+    real = results.load_results
+    monkeypatch.setattr(results, "load_results", lambda p: read.append(p.parent.name) or real(p))
+    results.write_grades_csv(tmp_path, ids)
+    assert sorted(read) == ids
+    read.clear()
+    results.write_grades_csv(tmp_path, ids)
+    assert read == []
+    path = tmp_path / STUDENTS / "s2" / RESULTS
+    data = json.loads(path.read_text())
+    data["extra_data"]["lightlab"]["sections"][SECTIONS[0]] = 3.5
+    write_text_atomic(path, json.dumps(data))
+    (tmp_path / STUDENTS / "s4" / RESULTS).write_text("{")  # a partial write
+    results.write_grades_csv(tmp_path, ids)
+    assert sorted(read) == ["s2", "s4"]
+    rows = (tmp_path / GRADES).read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["s0", "s1", "s2", "s3"]
+    assert rows[3].split(",")[1:2] == ["3.5"] and rows[3].split(",")[-1] == "3.5"
