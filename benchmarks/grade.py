@@ -155,9 +155,13 @@ def _suite(folder, checks, repeat, baseline):
 
 
 def _class(subs, out, checks, jobs, *, baseline=False, dask=None):
+    from autograder.grading import diagnose
     from autograder.grading.grade import grade_class
 
     shutil.rmtree(out, ignore_errors=True)
+    # a class run starts with the diagnosis's outputs not yet computed, as a fresh
+    # `lightlab grade` does (this process has graded other runs before)
+    diagnose.OUTPUTS = diagnose._Outputs()
     with _baseline(baseline):
         t0 = time.perf_counter()
         run = grade_class(subs, out, jobs=jobs, progress=True, checks=checks, dask=dask,
