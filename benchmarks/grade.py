@@ -161,7 +161,7 @@ def _class(subs, out, checks, jobs, *, baseline=False, dask=None):
     shutil.rmtree(out, ignore_errors=True)
     # a class run starts with the diagnosis's outputs not yet computed, as a fresh
     # `lightlab grade` does (this process has graded other runs before)
-    diagnose.OUTPUTS = diagnose._Outputs()
+    diagnose.OUTPUTS.clear()
     with _baseline(baseline):
         t0 = time.perf_counter()
         run = grade_class(subs, out, jobs=jobs, progress=True, checks=checks, dask=dask,

@@ -25,7 +25,10 @@ whose results match the reference is never diagnosed, so correct code never is.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -130,13 +133,15 @@ class _Outputs:
     MAX_BYTES = 128 << 20
 
     def __init__(self) -> None:
-        import threading
-        from collections import OrderedDict
-
         self._lock = threading.Lock()
-        self._kept: OrderedDict = OrderedDict()
-        self._bytes = 0
-        self.hits = self.misses = 0
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every output (a fresh ``lightlab grade`` process starts so)."""
+        with self._lock:
+            self._kept: OrderedDict = OrderedDict()
+            self._bytes = 0
+            self.hits = self.misses = 0
 
     def get(self, key, compute) -> tuple:
         if key is None:
@@ -165,8 +170,6 @@ class _Outputs:
 def _inputs_key(x):
     """A hashable digest of a call's inputs (arrays by dtype, shape and bytes); None for
     anything else (such a call is computed each time)."""
-    import hashlib
-
     if isinstance(x, np.ndarray):
         if x.dtype.hasobject:
             return None

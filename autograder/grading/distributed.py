@@ -9,10 +9,10 @@ system is assumed). A task (:func:`grade_files`, run on a worker machine where l
 bubblewrap are installed) writes the files to a private folder, grades them through the same
 sandbox as a local run (:func:`autograder.checks.run_checks`: bubblewrap, one fork server per
 worker thread, kept from one task to the next, where the worker runs as root) and returns
-data only: per check its id, score and
-message, the images as PNG bytes, the student's captured output, the isolation used. That
-reply is built by grader code on the worker from the sandbox's data-only exchange (student
-code never produces a Python object that travels). The client checks it against its own
+data only: per check its id, score and message, the images as PNG bytes, the student's
+captured output, the isolation used. That reply is built by grader code on the worker from
+the sandbox's data-only exchange (student code never produces a Python object that
+travels). The client checks it against its own
 checks and writes every file under ``--out`` as a local run does (atomically, ``results.json``
 last), so a client killed mid-class and run again resumes from the results on disk, and the
 grades, results and reports are the same as a local run's.

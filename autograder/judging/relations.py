@@ -351,8 +351,8 @@ def _condition(mask, fields: Mapping[str, np.ndarray], values: Sequence[tuple] =
         # for none.
         ordered = np.sort(f, axis=None)
         n, room = ordered.size, max(2, MIN_RIGHT * f.size)
-        right_among_low = fout.size > 0 and fout.min() <= hi  # for "where f < v"
-        right_among_high = fout.size > 0 and fout.max() >= lo  # for "where f > v"
+        right_among_low = fout.min() <= hi  # for "where f < v" (fout is never empty)
+        right_among_high = fout.max() >= lo  # for "where f > v"
         thresholds = (*named, *values)
         at = np.asarray([v for v, _ in thresholds],
                         dtype=f.dtype if f.dtype.kind == "f" else np.float64)

@@ -570,7 +570,7 @@ class ForkedWorker:
 class ServerPool:
     """Fork servers kept from one submission to the next: a class run starts one sandbox per
     grading thread instead of one per submission (bubblewrap, an interpreter and the NumPy
-    import once per thread; about 0.15 s of CPU per submission saved). Use as a context
+    import once per thread; about 0.2 s of CPU per submission saved). Use as a context
     manager; :meth:`serving` lends a thread its server, loaded with one submission
     (:meth:`ForkServer.load`).
 

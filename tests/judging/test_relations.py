@@ -252,7 +252,7 @@ def test_named_conditions_hold_over_every_comparison_at_once():
     assert describe_all(cs, what="rasterize").where != "at equal depths"
 
 
-def _condition_element_by_element(mask, fields, values=(), *, zero_only=False):
+def _condition_element_by_element(mask, fields, values=()):
     """The threshold search of ``relations._condition`` written the plain way, one boolean
     array per threshold (what the sorted search must agree with)."""
     mask = np.asarray(mask, dtype=bool)
@@ -266,8 +266,7 @@ def _condition_element_by_element(mask, fields, values=(), *, zero_only=False):
         fin = f[mask]
         rank = 1 if label == "the expected value" else 0
         raw = not any(ch in label for ch in "·|.− ")
-        named = [(0.0, "")] if zero_only else \
-            [(v, note) for v, note in relations._NAMED_VALUES if raw or not note]
+        named = [(v, note) for v, note in relations._NAMED_VALUES if raw or not note]
         if np.unique(fin).size < 2 or np.ptp(f) <= 1e-6 * max(1.0, float(np.abs(f).max())):
             continue  # (no exact-value branch: the test's labels never take it)
         for v, note in (*named, *values):

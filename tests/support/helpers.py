@@ -130,7 +130,7 @@ servers = _Servers()
 
 
 def run_checks(folder, checks, **kwargs):
-    """:func:`autograder.grading.engine.run_checks` with the session's fork servers."""
+    """:func:`autograder.grading.engine.run_checks` with the test module's fork servers."""
     from autograder.grading.engine import run_checks as run
 
     return run(folder, checks, servers=servers(), **kwargs)
