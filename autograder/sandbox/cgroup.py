@@ -91,6 +91,8 @@ class Group:
     v2: str | None = None
     v1: dict[str, str] = field(default_factory=dict)
     limited: set[str] = field(default_factory=set)
+    #: ``cpu.stat`` kept open: a run samples it every few milliseconds (pread, no reopen)
+    _cpu_fd: int | None = field(default=None, repr=False, compare=False)
 
     def dirs(self) -> list[str]:
         return [d for d in (self.v2, *self.v1.values()) if d]
@@ -120,12 +122,21 @@ class Group:
 
     def cpu_seconds(self) -> float:
         """CPU seconds (user + system) of every process that was ever in the group."""
-        text = _read(os.path.join(self.v2, "cpu.stat")) if self.v2 else None
+        text = self._cpu_stat() if self.v2 else None
         for line in (text or "").splitlines():
             key, _, value = line.partition(" ")
             if key == "usage_usec":
                 return int(value) / 1e6
         return 0.0
+
+    def _cpu_stat(self) -> str | None:
+        try:
+            if self._cpu_fd is None:
+                self._cpu_fd = os.open(os.path.join(self.v2, "cpu.stat"),
+                                       os.O_RDONLY | os.O_CLOEXEC)
+            return os.pread(self._cpu_fd, 1 << 16, 0).decode("ascii", "replace")
+        except OSError:
+            return None
 
     def pids(self) -> list[int]:
         found: set[int] = set()
@@ -153,6 +164,9 @@ class Group:
     def remove(self) -> None:
         """Kill what is left and remove the directories (nothing stays in the kernel)."""
         self.kill()
+        if self._cpu_fd is not None:
+            os.close(self._cpu_fd)
+            self._cpu_fd = None
         for directory in self.dirs():
             deadline = time.monotonic() + EMPTY_TIMEOUT_S
             while True:
@@ -200,16 +214,30 @@ def sweep_stale() -> int:
     return removed
 
 
+@functools.lru_cache(maxsize=1)
+def _layout(pid: int) -> tuple[list[tuple[str, str, set[str]]], dict[str, str]]:
+    """The cgroup mounts and this process's own groups, read once per process (``pid``: a
+    forked child reads them again); :func:`create` makes a group per module run."""
+    return _mounts(), _own_paths()
+
+
 def create(memory_bytes: int, max_procs: int) -> Group | None:
     """A fresh group for one worker, capped at ``memory_bytes`` and ``max_procs`` where the
     controllers allow; None where no cgroup can be created here."""
     if not ENABLED:
         return None
     sweep_stale()
+    group = _create(*_layout(os.getpid()), memory_bytes, max_procs)
+    if group is None:  # moved or remounted since the layout was read: read it again
+        _layout.cache_clear()
+        group = _create(*_layout(os.getpid()), memory_bytes, max_procs)
+    return group
+
+
+def _create(mounts, own, memory_bytes: int, max_procs: int) -> Group | None:
     name = f"{PREFIX}{os.getpid()}-{secrets.token_hex(6)}"
-    own = _own_paths()
     group = Group()
-    for mount, kind, _ in _mounts():
+    for mount, kind, _ in mounts:
         if kind == "cgroup2" and group.v2 is None:
             here = own.get("", "/")
             for parent in dict.fromkeys([mount, mount + here.rstrip("/")]):
@@ -225,7 +253,7 @@ def create(memory_bytes: int, max_procs: int) -> Group | None:
                 group.limited.add("memory")
             if "pids" in enabled and _write(os.path.join(group.v2, "pids.max"), str(max_procs)):
                 group.limited.add("pids")
-    for mount, kind, options in _mounts():
+    for mount, kind, options in mounts:
         for controller in ("memory", "pids"):
             if kind != "cgroup" or controller not in options or controller in group.limited:
                 continue

@@ -331,8 +331,10 @@ class ForkServer:
             raise ValueError(f"this fork server serves {self.submission_dir}, "
                              f"not {submission_dir}")
         with self._lock:
-            return _run_module(self.submission_dir, module, calls, limits=limits,
-                               isolation=iso.BUBBLEWRAP, start_worker=self._start_worker)
+            # the server's slot is the submission's private copy already: no copy per run
+            return _run_module(self.slot, module, calls, limits=limits,
+                               isolation=iso.BUBBLEWRAP, start_worker=self._start_worker,
+                               copied=True)
 
     def kill(self, token: str = "") -> None:
         """Kill the whole sandbox now: its pid 1, and with it the zygote and every module

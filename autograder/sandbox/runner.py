@@ -226,7 +226,7 @@ def _final_cpu(worker: Worker, start: float, limit: float) -> float:
 
 def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
                limits: Limits = DEFAULT_LIMITS, isolation: str | None = None,
-               start_worker=None) -> RunResult:
+               start_worker=None, copied: bool = False) -> RunResult:
     """Import ``module`` from a private copy of ``submission_dir`` in a fresh sandboxed worker
     and run ``calls`` one at a time.
 
@@ -248,6 +248,10 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         Starts each worker instead of :class:`~autograder.sandbox.process.Worker` (same
         arguments); :class:`autograder.sandbox.forkserver.ForkServer` forks them from one
         sandbox per submission.
+    copied : bool
+        ``submission_dir`` is already this run's private copy (a fork server's, bound
+        read-only in its sandbox), used as it is instead of being copied for the run; the
+        uid-drop level, which hands its copy to the run's uid, copies it all the same.
 
     Returns
     -------
@@ -280,10 +284,13 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
     run_dir = Path(tempfile.mkdtemp(prefix=f"{tmpfs.RUN_PREFIX}{os.getpid()}-"))
     uid = None
     try:
-        sub_dir = run_dir / "submission"
-        problem = copy_submission(Path(submission_dir), sub_dir)
-        if problem is not None:
-            return RunResult(tuple(_failed(problem) for _ in calls), problem, "", mode)
+        if copied and mode != iso.UIDDROP:
+            sub_dir = Path(submission_dir)
+        else:
+            sub_dir = run_dir / "submission"
+            problem = copy_submission(Path(submission_dir), sub_dir)
+            if problem is not None:
+                return RunResult(tuple(_failed(problem) for _ in calls), problem, "", mode)
         uid = _private_uid()
         if uid is not None and mode != iso.BUBBLEWRAP and not iso.private_uid_possible():
             uid = None  # the interpreter would be unreadable after the drop

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import shutil
 import stat
 import subprocess
@@ -178,7 +179,7 @@ class Precompiling:
         if self.proc is not None:
             left = PRECOMPILE_TIMEOUT_S - (time.monotonic() - self.started)
             try:
-                self.proc.wait(timeout=max(left, 0.0))
+                _wait_exit(self.proc, max(left, 0.0))
             except subprocess.TimeoutExpired:
                 self.proc.kill()  # what it wrote before it was stopped is whole and stays
                 self.proc.wait()
@@ -187,6 +188,23 @@ class Precompiling:
             return []
         return sorted(path.name.split(".")[0]
                       for path in (self.folder / "__pycache__").glob("*.pyc"))
+
+
+def _wait_exit(proc: subprocess.Popen, timeout: float) -> None:
+    """``proc.wait(timeout)``, woken by the exit itself (a pidfd) where the kernel has them:
+    Popen's own wait polls with sleeps that double up to 50 ms, which a short compile
+    would spend waiting; raises :class:`subprocess.TimeoutExpired` as ``wait`` does."""
+    try:
+        fd = os.pidfd_open(proc.pid)
+    except (AttributeError, OSError):  # no pidfd here, or the process is already reaped
+        proc.wait(timeout=timeout)
+        return
+    try:
+        if not select.select([fd], [], [], timeout)[0]:
+            raise subprocess.TimeoutExpired(proc.args, timeout)
+    finally:
+        os.close(fd)
+    proc.wait()
 
 
 def start_precompile(folder: Path, sandbox_path: str) -> Precompiling:

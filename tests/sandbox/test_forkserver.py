@@ -361,3 +361,25 @@ def test_each_grading_thread_has_a_server_of_its_own(tmp_path):
     assert len(seen) == 4 and len(by_thread) == 2
     assert all(len(servers) == 1 for servers in by_thread.values())
     assert len({id(s) for _, s in seen}) == 2
+
+
+def test_the_compiler_is_waited_for_by_its_exit_and_stopped_at_its_time_limit():
+    # the wait wakes on the exit itself (a pidfd), and a compiler past its time raises as
+    # Popen.wait does, so that Precompiling.wait kills it
+    import subprocess
+    import sys
+    import time
+
+    from autograder.sandbox import staging
+
+    quick = subprocess.Popen([sys.executable, "-c", "pass"])
+    staging._wait_exit(quick, 30.0)
+    assert quick.returncode == 0
+    stuck = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    start = time.monotonic()
+    with pytest.raises(subprocess.TimeoutExpired):
+        staging._wait_exit(stuck, 0.3)
+    assert time.monotonic() - start < 30
+    assert stuck.poll() is None
+    stuck.kill()
+    stuck.wait()

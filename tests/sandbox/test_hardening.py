@@ -478,3 +478,39 @@ def test_tmpfs_of_a_grader_that_was_killed_is_unmounted():
     assert tmpfs.sweep_stale() >= 1 and not tmpfs.mounted_under(left)
     os.rmdir(left)
     os.rmdir(os.path.dirname(left))
+
+
+@needs_cgroup
+def test_a_group_counts_cpu_from_one_kept_descriptor_closed_with_it():
+    # cpu.stat is read through one descriptor for the group's life (a run samples it every few
+    # milliseconds); it counts a child's CPU as it grows, and removing the group closes it
+    import subprocess
+
+    def open_stats():
+        found = []
+        for fd in os.listdir("/proc/self/fd"):
+            try:
+                target = os.readlink(f"/proc/self/fd/{fd}")
+            except OSError:
+                continue
+            if target.endswith("/cpu.stat") and cgroup.PREFIX in target:
+                found.append(target)
+        return found
+
+    group = cgroup.create(256 << 20, 16)
+    try:
+        assert group.cpu_seconds() == 0.0
+        child = subprocess.Popen(["python3", "-c", "import sys\nsys.stdin.read()\n"
+                                  "t = __import__('time').process_time()\n"
+                                  "while __import__('time').process_time() - t < 0.3: pass"],
+                                 stdin=subprocess.PIPE)
+        for directory in group.dirs():
+            with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
+                fh.write(str(child.pid))
+        child.communicate(b"", timeout=30)
+        assert group.cpu_seconds() >= 0.25
+        assert len(open_stats()) == 1
+    finally:
+        group.remove()
+    assert open_stats() == []
+    assert not cgroup.leftovers()
