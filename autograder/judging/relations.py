@@ -344,22 +344,21 @@ def _condition(mask, fields: Mapping[str, np.ndarray], values: Sequence[tuple] =
             # a threshold under one wrong value (or one row's) is any field's coincidence; one
             # on a field that barely varies (the lengths of unit vectors) splits rounding noise
             continue
-        # Every threshold below is judged on the sorted field: how many elements lie under
-        # (or at) v is a binary search, and a threshold that covers every wrong element also
-        # covers every right element between them and the wrong ones' extreme, so "right
-        # elements inside lie beyond the wrong ones" holds for all thresholds of one side or
-        # for none.
-        ordered = np.sort(f, axis=None)
-        n, room = ordered.size, max(2, MIN_RIGHT * f.size)
+        # Every threshold below is judged on two counts of the field, the elements under v
+        # and those under or at it (a pass each: cheaper than sorting the field for the few
+        # thresholds there are), and a threshold that covers every wrong element also covers
+        # every right element between them and the wrong ones' extreme, so "right elements
+        # inside lie beyond the wrong ones" holds for all thresholds of one side or for none.
+        flat = f.reshape(-1)
+        n, room = flat.size, max(2, MIN_RIGHT * f.size)
         right_among_low = fout.min() <= hi  # for "where f < v" (fout is never empty)
         right_among_high = fout.max() >= lo  # for "where f > v"
         thresholds = (*named, *values)
         at = np.asarray([v for v, _ in thresholds],
                         dtype=f.dtype if f.dtype.kind == "f" else np.float64)
-        below = np.searchsorted(ordered, at, side="left")  # elements < v
-        upto = np.searchsorted(ordered, at, side="right")  # elements <= v
-        for (v, note), u, b, w in zip(thresholds, at, below.tolist(), upto.tolist(),
-                                      strict=True):
+        below = [int(np.count_nonzero(flat < u)) for u in at]  # elements < v
+        upto = [int(np.count_nonzero(flat <= u)) for u in at]  # elements <= v
+        for (v, note), u, b, w in zip(thresholds, at, below, upto, strict=True):
             for lower, inclusive in ((True, False), (True, True), (False, False),
                                      (False, True)):
                 if lower:

@@ -291,7 +291,7 @@ def _condition_element_by_element(mask, fields, values=()):
     return best
 
 
-def test_the_sorted_threshold_search_agrees_with_the_plain_one(rng):
+def test_the_counted_threshold_search_agrees_with_the_plain_one(rng):
     # fields on a grid of named values and knees (ties at thresholds, inclusive bounds),
     # masks drawn as thresholds with noise, as runs of a region and at random
     grid = np.array([-1.0, -0.5, 0.0, 0.0031308, 0.04045, 0.2, 0.5, 1.0, 1.5])
