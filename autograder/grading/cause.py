@@ -220,7 +220,8 @@ def probe(send: Callable, asked: Sequence, mentioned, over_budget: Callable[[], 
     its stand-in answered, with the answers) is called in the student's module on the very
     arguments the student's code passed it. One that agrees with the answer is right there;
     one that differs is tried again with its own callees stood in: if it then agrees, the
-    blame goes down to those (recursively), else it is the callee's own.
+    blame goes down to those (recursively), else it is the callee's own. Both tries of a
+    callee are one module run, the plain calls first, where it has callees to stand in.
     ``send(module, calls) -> RunResult``."""
     words = {} if words is None else words
     by_name: dict[str, list] = {}
@@ -236,22 +237,30 @@ def probe(send: Callable, asked: Sequence, mentioned, over_budget: Callable[[], 
                 function in PROPERTY_JUDGED:
             continue
         plain = [Call(function, q.args, q.kwargs) for q, _ in pairs]
-        rr = send(module, plain)
-        if rr.import_error:
-            roots.append(name)
-            continue
-        if all(_agrees(r, a) for r, (_, a) in zip(rr.calls, pairs, strict=False)) and \
-                len(rr.calls) == len(pairs):
-            continue
-        words.setdefault(name, _difference(function, rr.calls, pairs))
         names = _names_for(module, function, True, mentioned)
-        if not names or depth >= PROBE_DEPTH:
+        deeper_too = bool(names) and depth < PROBE_DEPTH
+        # where the callee could be tried again with its own callees stood in, both tries go
+        # in one module run (the plain calls first): a probe is asked where something is
+        # wrong, so the second try is the usual case, and a module run costs more than calls
+        if deeper_too:
+            err, both = resolve(lambda cs, module=module: send(module, cs),
+                                [*plain, *(StandInCall(c.function, c.args, c.kwargs, None, names)
+                                           for c in plain)], over_budget)
+            got, again = both[:len(plain)], both[len(plain):]
+        else:
+            rr = send(module, plain)
+            err, got, again = rr.import_error, list(rr.calls), []
+        if err:
             roots.append(name)
             continue
-        err, again = resolve(lambda cs, module=module: send(module, cs),
-                             [StandInCall(c.function, c.args, c.kwargs, None, names)
-                              for c in plain], over_budget)
-        if err or not all(_agrees(r, a) for r, (_, a) in zip(again, pairs, strict=True)):
+        if all(_agrees(r, a) for r, (_, a) in zip(got, pairs, strict=False)) and \
+                len(got) == len(pairs):
+            continue
+        words.setdefault(name, _difference(function, got, pairs))
+        if not deeper_too:
+            roots.append(name)
+            continue
+        if not all(_agrees(r, a) for r, (_, a) in zip(again, pairs, strict=True)):
             roots.append(name)
             continue
         deeper = probe(send, [p for r in again for p in r.asked], mentioned, over_budget,
