@@ -189,8 +189,20 @@ def _inputs_key(x):
 OUTPUTS = _Outputs()
 
 
+#: per thread, while :func:`diagnose_all` runs: id(call) -> (call, its inputs' key), so that a
+#: call's inputs are digested once, not once for the reference and once per wrong version
+_DIGESTS = threading.local()
+
+
 def _call_key(function, flags, call):
-    inputs = _inputs_key((tuple(call.args), dict(call.kwargs)))
+    memo = getattr(_DIGESTS, "memo", None)
+    found = memo.get(id(call)) if memo is not None else None
+    if found is not None and found[0] is call:
+        inputs = found[1]
+    else:
+        inputs = _inputs_key((tuple(call.args), dict(call.kwargs)))
+        if memo is not None:
+            memo[id(call)] = (call, inputs)  # the call kept: its id stays its own
     return None if inputs is None else (function, flags, inputs)
 
 
@@ -461,6 +473,14 @@ def diagnose_all(by_check: Mapping[str, Sequence[tuple]]) -> dict[str, Diagnosis
     None)`` triples (every round of a chained check). A misconception is named in a check only
     where it fits the student's results in *every* check that calls the function and some
     check shows it (see the module docstring)."""
+    _DIGESTS.memo = {}
+    try:
+        return _diagnose_all(by_check)
+    finally:
+        _DIGESTS.memo = None
+
+
+def _diagnose_all(by_check):
     per_check: dict[str, tuple[list, dict]] = {}
     by_function: dict[str, list[_Candidates]] = {}
     for cid, pairs in by_check.items():

@@ -319,3 +319,31 @@ def test_outputs_on_the_same_inputs_are_computed_once_and_kept_read_only():
     assert len(calls) == 5 and (kept.hits, kept.misses) == (1, 5)
     odd = Call("f", (object(),))  # not digestible: computed every time, never kept
     assert diagnose._call_key("f", None, odd) is None
+
+
+def test_a_calls_inputs_are_digested_once_per_diagnosis(monkeypatch):
+    # the reference and every wrong version look their outputs up by the call's inputs: one
+    # digest of a call serves them all while diagnose_all runs, and none is kept after it
+    from answers import by_function, diagnoses
+
+    from autograder.grading import diagnose
+    from solutions import color
+
+    digested = []
+    plain = diagnose._inputs_key
+
+    def counting(x):
+        if isinstance(x, tuple) and len(x) == 2 and isinstance(x[1], dict):  # a call's
+            digested.append(x)
+        return plain(x)
+
+    monkeypatch.setattr(diagnose, "_inputs_key", counting)
+    checks = [c for c in all_checks() if c.section == "color"]
+    twice = by_function({"srgb_to_linear": lambda c: color.srgb_to_linear(
+        color.srgb_to_linear(c))})
+    found = diagnoses(checks, twice, "srgb_to_linear")
+    assert found  # the mistake is diagnosed: the lookups happened
+    # each digest is of another call (its arguments are other objects)
+    inputs = [(tuple(map(id, args)), tuple(map(id, kwargs.values()))) for args, kwargs in digested]
+    assert len(digested) > 1 and len(set(inputs)) == len(inputs)
+    assert diagnose._DIGESTS.memo is None
