@@ -91,14 +91,19 @@ class Group:
     v2: str | None = None
     v1: dict[str, str] = field(default_factory=dict)
     limited: set[str] = field(default_factory=set)
+    #: ``(memory_bytes, max_procs)`` the group is capped at (where it caps them)
+    caps: tuple | None = None
     #: ``cpu.stat`` kept open: a run samples it every few milliseconds (pread, no reopen)
     _cpu_fd: int | None = field(default=None, repr=False, compare=False)
+    #: CPU seconds the group had counted when its current run began (:meth:`restart`)
+    _cpu_base: float = field(default=0.0, repr=False, compare=False)
 
     def dirs(self) -> list[str]:
         return [d for d in (self.v2, *self.v1.values()) if d]
 
     def set_limits(self, memory_bytes: int, max_procs: int) -> None:
         """Cap the group at ``memory_bytes`` and ``max_procs`` (where it caps them at all)."""
+        self.caps = (memory_bytes, max_procs)
         if "memory" in self.v1:
             directory = self.v1["memory"]
             _write(os.path.join(directory, "memory.limit_in_bytes"), str(memory_bytes))
@@ -121,13 +126,28 @@ class Group:
         return self.v2 is not None
 
     def cpu_seconds(self) -> float:
-        """CPU seconds (user + system) of every process that was ever in the group."""
+        """CPU seconds (user + system) of every process that was ever in the group during
+        its current run (since it was made, or since :meth:`restart`)."""
+        return self._usage() - self._cpu_base
+
+    def _usage(self) -> float:
         text = self._cpu_stat() if self.v2 else None
         for line in (text or "").splitlines():
             key, _, value = line.partition(" ")
             if key == "usage_usec":
                 return int(value) / 1e6
         return 0.0
+
+    def restart(self, memory_bytes: int, max_procs: int) -> bool:
+        """Make an emptied group ready for another run of the same submission, capped at
+        ``memory_bytes`` and ``max_procs``, its CPU counted from now; False (and the group
+        unchanged) where a process is still in it."""
+        if self.pids():
+            return False
+        if self.caps != (memory_bytes, max_procs):
+            self.set_limits(memory_bytes, max_procs)
+        self._cpu_base = self._usage()
+        return True
 
     def _cpu_stat(self) -> str | None:
         try:
@@ -273,6 +293,7 @@ def _create(mounts, own, memory_bytes: int, max_procs: int) -> Group | None:
                 os.rmdir(directory)
     if not group.dirs():
         return None
+    group.caps = (memory_bytes, max_procs)
     return group
 
 

@@ -23,7 +23,9 @@ end of ``worker.py``):
   ``RLIMIT_NPROC``, exactly as a worker started by bubblewrap does;
 * its own cgroup (:mod:`autograder.sandbox.cgroup`, where one can be made): the grader moves
   the tree's init into it before the worker is forked, so ``cpu.stat``, the memory and pids caps
-  and ``cgroup.kill`` cover every process of the run, as for a worker of its own; elsewhere
+  and ``cgroup.kill`` cover every process of the run, as for a worker of its own (a group
+  emptied by a finished run of the same submission serves a later one, capped again and its
+  CPU counted from zero; none serves another submission); elsewhere
   the CPU time is sampled from ``/proc`` over the tree under its init, which reaps every
   orphan of the namespace;
 * a kill that ends everything at once: the zygote SIGKILLs the init, the kernel kills its whole
@@ -120,6 +122,11 @@ class ForkServer:
         self._lock = threading.Lock()
         #: the next module run's tree, forked ahead (see :meth:`_prefork`)
         self._spare: _Spare | None = None
+        #: cgroups of this submission's finished runs, emptied, for its next runs
+        #: (:meth:`_group_for`); removed when another submission is loaded
+        self._groups: list = []
+        self._groups_lock = threading.Lock()
+        self._groups_open = True
         #: messages read while waiting for another id's: id -> (message, sender's pid)
         self._inbox: dict = {}
         #: guards the inbox; one waiting thread at a time reads the control socket
@@ -176,6 +183,7 @@ class ForkServer:
         """
         with self._lock:
             self.submission_dir = None  # nothing is served until the copy is whole
+            self._drop_groups(reopen=True)  # no cgroup of one submission serves the next
             if not self.alive():
                 raise SandboxError("the fork server is not running")
             try:
@@ -348,10 +356,41 @@ class ForkServer:
         except (ProcessLookupError, PermissionError):
             pass
 
+    def _group_for(self, memory_bytes: int, max_procs: int):
+        """A cgroup for the next run's tree: an emptied one of this submission's finished
+        runs, capped again and its CPU counted from zero, else a fresh one (None where none
+        can be made). A run's group is made and removed once per submission, not once per run
+        (about 1 ms of the grader's CPU each, and the kernel's own work on the group)."""
+        while True:
+            with self._groups_lock:
+                group = self._groups.pop() if self._groups else None
+            if group is None:
+                return cgroup.create(memory_bytes, max_procs)
+            if group.restart(memory_bytes, max_procs):
+                return group
+            group.remove()
+
+    def _recycle(self, group) -> None:
+        """Keep a finished run's cgroup for the submission's next run where it is empty."""
+        with self._groups_lock:
+            if self._groups_open and len(self._groups) < 4 and not group.pids():
+                self._groups.append(group)
+                return
+        group.remove()
+
+    def _drop_groups(self, reopen: bool = False) -> None:
+        with self._groups_lock:
+            dropped, self._groups = self._groups, []
+            self._groups_open = reopen
+        for group in dropped:
+            group.remove()
+
     def close(self) -> None:
         """Kill the whole sandbox (every module process with it) and remove its files."""
         with process._LIVE_LOCK:
             process._LIVE.pop(self, None)
+        if getattr(self, "_groups_lock", None) is not None:
+            self._drop_groups()
         if getattr(self, "ctl", None) is not None:  # wakes a spare's setup still waiting
             try:
                 self.ctl.shutdown(socket.SHUT_RDWR)
@@ -392,8 +431,9 @@ class _Spare:
     """A module run's process tree asked of the zygote ahead of its run: the pipes of its
     worker, and its init, which waits on ``go_w`` for the run's limits and uid.
 
-    A thread of its own waits for the init's ready and moves it into a fresh cgroup made
-    with the limits of the run that asked for it (the next run's are nearly always the same;
+    A thread of its own waits for the init's ready and moves it into a cgroup (an emptied
+    one of the submission's finished runs, else a fresh one) capped with the limits of the run
+    that asked for it (the next run's are nearly always the same;
     :meth:`take` adjusts them where not). The move is what costs: the kernel's first cgroup
     migration after a quiet spell waits for an RCU grace period (about 7 ms here), so it is
     done while the current run works, not before the next one starts."""
@@ -436,7 +476,7 @@ class _Spare:
                               f"its output: {self.server._log()!r}")
                 return
             self.pid = pid
-            self.group = cgroup.create(*self._limits)
+            self.group = self.server._group_for(*self._limits)
             if self.group is not None:  # the tree's init, before it forks the worker
                 for directory in self.group.dirs():
                     with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
@@ -560,7 +600,7 @@ class ForkedWorker:
 
     def close(self) -> None:
         if self.group is not None:
-            self.group.remove()
+            self.server._recycle(self.group)  # killed and emptied by now, or removed
             self.group = None
         for fd in (self.req_w, self.res_r, self.out_r, self.status_r):
             try:

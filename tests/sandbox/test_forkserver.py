@@ -383,3 +383,49 @@ def test_the_compiler_is_waited_for_by_its_exit_and_stopped_at_its_time_limit():
     assert stuck.poll() is None
     stuck.kill()
     stuck.wait()
+
+
+def test_a_runs_cgroup_serves_the_submissions_next_runs_and_never_the_next_submission(
+        tmp_path, monkeypatch):
+    # made and removed once per submission, not once per run: an emptied group of a finished
+    # run is capped again for the next run of the same submission, its CPU counted from zero;
+    # loading another submission removes them, and nothing is left after the server
+    from helpers import cgroup_counts_cpu
+
+    from autograder.sandbox import cgroup
+
+    if not cgroup_counts_cpu():
+        pytest.skip("no cgroup v2 can be created here")
+    made = []
+    create = cgroup.create
+
+    def counted(*args):
+        made.append(create(*args))
+        return made[-1]
+
+    monkeypatch.setattr(cgroup, "create", counted)
+    first, second = tmp_path / "a", tmp_path / "b"
+    for folder in (first, second):
+        folder.mkdir()
+        (folder / "diffuse.py").write_text(
+            "import time\ndef spin(s):\n    t = time.process_time()\n"
+            "    while time.process_time() - t < s:\n        pass\n    return 1.0\n")
+    wider = dataclasses.replace(FAST, tree_memory_bytes=FAST.tree_memory_bytes + (64 << 20))
+    with forkserver.ForkServer(first) as server:
+        spun = server.run_module(first, "diffuse", [Call("spin", (0.3,))], limits=FAST)
+        assert spun.calls[0].ok and spun.calls[0].cpu_seconds >= 0.25
+        for limits in (FAST, wider, FAST, wider, FAST):
+            run = server.run_module(first, "diffuse", [Call("spin", (0.0,))], limits=limits)
+            assert run.calls[0].ok and run.calls[0].cpu_seconds < 0.2, run.calls[0]
+        assert len(made) <= 3  # six runs, each with a spare forked ahead
+        # the first run's group served later runs: the kernel counts its 0.3 s, the group
+        # counts only the run it serves now
+        assert made[0]._usage() >= 0.25 and made[0].cpu_seconds() < 0.2
+        assert {g.caps for g in made} <= {(x.tree_memory_bytes, x.max_procs)
+                                          for x in (FAST, wider)}
+        assert server._groups
+        server.load(second)
+        assert server._groups == []
+        run = server.run_module(second, "diffuse", [Call("spin", (0.0,))], limits=FAST)
+        assert run.calls[0].ok
+    assert not cgroup.leftovers()
