@@ -140,12 +140,11 @@ class Group:
 
     def restart(self, memory_bytes: int, max_procs: int) -> bool:
         """Make an emptied group ready for another run of the same submission, capped at
-        ``memory_bytes`` and ``max_procs``, its CPU counted from now; False (and the group
-        unchanged) where a process is still in it."""
-        if self.pids():
+        ``memory_bytes`` and ``max_procs`` as it is, its CPU counted from now; False (the
+        group unchanged) where a process is still in it or its caps differ (a lower memory
+        cap may not take while the last run's page cache is still charged to the group)."""
+        if self.caps != (memory_bytes, max_procs) or self.pids():
             return False
-        if self.caps != (memory_bytes, max_procs):
-            self.set_limits(memory_bytes, max_procs)
         self._cpu_base = self._usage()
         return True
 

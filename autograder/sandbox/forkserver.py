@@ -24,7 +24,7 @@ end of ``worker.py``):
 * its own cgroup (:mod:`autograder.sandbox.cgroup`, where one can be made): the grader moves
   the tree's init into it before the worker is forked, so ``cpu.stat``, the memory and pids caps
   and ``cgroup.kill`` cover every process of the run, as for a worker of its own (a group
-  emptied by a finished run of the same submission serves a later one, capped again and its
+  emptied by a finished run of the same submission serves a later one with the same caps, its
   CPU counted from zero; none serves another submission); elsewhere
   the CPU time is sampled from ``/proc`` over the tree under its init, which reaps every
   orphan of the namespace;
@@ -172,6 +172,8 @@ class ForkServer:
         killed (:class:`ForkedWorker`), and the tree forked ahead for the next run (the
         spare) has not started a worker, so nothing that ran the previous submission's code
         is left, and the zygote, which never imports from the submission, holds none of it.
+        The cgroups kept for the previous submission's runs are removed, and a spare put in
+        one of them is killed: no group serves two submissions.
 
         Raises
         ------
@@ -183,7 +185,20 @@ class ForkServer:
         """
         with self._lock:
             self.submission_dir = None  # nothing is served until the copy is whole
-            self._drop_groups(reopen=True)  # no cgroup of one submission serves the next
+            # no cgroup of one submission serves the next: the removed ones, and the one the
+            # tree forked ahead was put in, if an earlier run of this submission had it
+            spare = self._spare
+            if spare is not None and spare.thread is not None:
+                spare.thread.join(STARTUP_TIMEOUT_S)
+            if spare is not None and spare.reused:
+                self._spare = None
+                try:  # the zygote kills its init and reaps it, as at a run's end
+                    self._request({"op": "kill", "id": spare.id})
+                    self._await(spare.id, REAP_TIMEOUT_S)
+                except OSError:
+                    pass
+                spare.close()
+            self._drop_groups(reopen=True)
             if not self.alive():
                 raise SandboxError("the fork server is not running")
             try:
@@ -357,17 +372,17 @@ class ForkServer:
             pass
 
     def _group_for(self, memory_bytes: int, max_procs: int):
-        """A cgroup for the next run's tree: an emptied one of this submission's finished
-        runs, capped again and its CPU counted from zero, else a fresh one (None where none
-        can be made). A run's group is made and removed once per submission, not once per run
-        (about 1 ms of the grader's CPU each, and the kernel's own work on the group)."""
+        """``(group, reused)``: a cgroup for the next run's tree, an emptied one of this
+        submission's finished runs with the same caps, its CPU counted from zero, else a
+        fresh one (None where none can be made). A run's group is made and removed once or
+        twice per submission, not once per run (about 1 ms of the machine's CPU each)."""
         while True:
             with self._groups_lock:
                 group = self._groups.pop() if self._groups else None
             if group is None:
-                return cgroup.create(memory_bytes, max_procs)
+                return cgroup.create(memory_bytes, max_procs), False
             if group.restart(memory_bytes, max_procs):
-                return group
+                return group, True
             group.remove()
 
     def _recycle(self, group) -> None:
@@ -432,8 +447,8 @@ class _Spare:
     worker, and its init, which waits on ``go_w`` for the run's limits and uid.
 
     A thread of its own waits for the init's ready and moves it into a cgroup (an emptied
-    one of the submission's finished runs, else a fresh one) capped with the limits of the run
-    that asked for it (the next run's are nearly always the same;
+    one of the submission's finished runs with the same caps, else a fresh one) capped with
+    the limits of the run that asked for it (the next run's are nearly always the same;
     :meth:`take` adjusts them where not). The move is what costs: the kernel's first cgroup
     migration after a quiet spell waits for an RCU grace period (about 7 ms here), so it is
     done while the current run works, not before the next one starts."""
@@ -443,6 +458,8 @@ class _Spare:
         self.id = next(server._ids)
         self.pid: int | None = None
         self.group = None
+        #: the group served an earlier run of the submission (see ForkServer.load)
+        self.reused = False
         self.error: str | None = None
         self._limits = (limits.tree_memory_bytes, limits.max_procs)
         self._taken = False
@@ -476,7 +493,7 @@ class _Spare:
                               f"its output: {self.server._log()!r}")
                 return
             self.pid = pid
-            self.group = self.server._group_for(*self._limits)
+            self.group, self.reused = self.server._group_for(*self._limits)
             if self.group is not None:  # the tree's init, before it forks the worker
                 for directory in self.group.dirs():
                     with open(os.path.join(directory, "cgroup.procs"), "w") as fh:

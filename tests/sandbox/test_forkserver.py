@@ -388,22 +388,27 @@ def test_the_compiler_is_waited_for_by_its_exit_and_stopped_at_its_time_limit():
 def test_a_runs_cgroup_serves_the_submissions_next_runs_and_never_the_next_submission(
         tmp_path, monkeypatch):
     # made and removed once per submission, not once per run: an emptied group of a finished
-    # run is capped again for the next run of the same submission, its CPU counted from zero;
-    # loading another submission removes them, and nothing is left after the server
+    # run with the same caps serves the next run of the same submission, its CPU counted from
+    # zero; loading another submission removes them, and nothing is left after the server
     from helpers import cgroup_counts_cpu
 
     from autograder.sandbox import cgroup
 
     if not cgroup_counts_cpu():
         pytest.skip("no cgroup v2 can be created here")
-    made = []
-    create = cgroup.create
+    made, served = [], []
+    create, close = cgroup.create, forkserver.ForkedWorker.close
 
     def counted(*args):
         made.append(create(*args))
         return made[-1]
 
+    def noted(worker):
+        served.append(worker.group)
+        close(worker)
+
     monkeypatch.setattr(cgroup, "create", counted)
+    monkeypatch.setattr(forkserver.ForkedWorker, "close", noted)
     first, second = tmp_path / "a", tmp_path / "b"
     for folder in (first, second):
         folder.mkdir()
@@ -411,21 +416,30 @@ def test_a_runs_cgroup_serves_the_submissions_next_runs_and_never_the_next_submi
             "import time\ndef spin(s):\n    t = time.process_time()\n"
             "    while time.process_time() - t < s:\n        pass\n    return 1.0\n")
     wider = dataclasses.replace(FAST, tree_memory_bytes=FAST.tree_memory_bytes + (64 << 20))
+
+    def run(folder, seconds=0.0, limits=FAST):
+        done = server.run_module(folder, "diffuse", [Call("spin", (seconds,))], limits=limits)
+        assert done.calls[0].ok, done.calls[0]
+        return done.calls[0]
+
     with forkserver.ForkServer(first) as server:
-        spun = server.run_module(first, "diffuse", [Call("spin", (0.3,))], limits=FAST)
-        assert spun.calls[0].ok and spun.calls[0].cpu_seconds >= 0.25
-        for limits in (FAST, wider, FAST, wider, FAST):
-            run = server.run_module(first, "diffuse", [Call("spin", (0.0,))], limits=limits)
-            assert run.calls[0].ok and run.calls[0].cpu_seconds < 0.2, run.calls[0]
-        assert len(made) <= 3  # six runs, each with a spare forked ahead
-        # the first run's group served later runs: the kernel counts its 0.3 s, the group
+        for seconds in (0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0):
+            assert (run(first, seconds).cpu_seconds >= 0.25) == (seconds > 0)
+        assert len(made) <= 3  # seven runs, each with a spare forked ahead
+        # the spinning run's group served later runs: the kernel counts its 0.3 s, the group
         # counts only the run it serves now
-        assert made[0]._usage() >= 0.25 and made[0].cpu_seconds() < 0.2
-        assert {g.caps for g in made} <= {(x.tree_memory_bytes, x.max_procs)
-                                          for x in (FAST, wider)}
-        assert server._groups
+        spun = served[3]
+        assert any(spun is g for g in served[4:])
+        assert spun._usage() >= 0.25 and spun.cpu_seconds() < 0.2
+        run(first, limits=wider)
+        assert served[-1].caps == (wider.tree_memory_bytes, wider.max_procs)
+        run(first)
+        run(first)
+        before = len(served)
         server.load(second)
         assert server._groups == []
-        run = server.run_module(second, "diffuse", [Call("spin", (0.0,))], limits=FAST)
-        assert run.calls[0].ok
+        for _ in range(3):
+            run(second)
+        # no group that served the first submission serves the second
+        assert not any(g is h for g in served[before:] for h in served[:before])
     assert not cgroup.leftovers()
