@@ -200,7 +200,9 @@ def _wait_exit(proc: subprocess.Popen, timeout: float) -> None:
         proc.wait(timeout=timeout)
         return
     try:
-        if not select.select([fd], [], [], timeout)[0]:
+        waiting = select.poll()  # not select(): a descriptor past 1023 is fine
+        waiting.register(fd, select.POLLIN)
+        if not waiting.poll(timeout * 1000):
             raise subprocess.TimeoutExpired(proc.args, timeout)
     finally:
         os.close(fd)
