@@ -192,12 +192,11 @@ class ForkServer:
                 spare.thread.join(STARTUP_TIMEOUT_S)
             if spare is not None and spare.reused:
                 self._spare = None
-                try:  # the zygote kills its init and reaps it, as at a run's end
-                    self._request({"op": "kill", "id": spare.id})
-                    self._await(spare.id, REAP_TIMEOUT_S)
-                except OSError:
-                    pass
+                answered = self._kill_tree(spare.id)  # reaped as at a run's end
                 spare.close()
+                if not answered:
+                    self.close()
+                    raise SandboxError("the fork server did not answer")
             self._drop_groups(reopen=True)
             if not self.alive():
                 raise SandboxError("the fork server is not running")
@@ -371,6 +370,16 @@ class ForkServer:
         except (ProcessLookupError, PermissionError):
             pass
 
+    def _kill_tree(self, run_id: int) -> bool:
+        """Have the zygote kill module run ``run_id``'s init (its pid namespace dies with it)
+        and reap it; whether the zygote said it did."""
+        try:
+            self._request({"op": "kill", "id": run_id})
+            reply, _ = self._await(run_id, REAP_TIMEOUT_S)
+        except OSError:
+            return False
+        return bool(reply and reply.get("killed"))
+
     def _group_for(self, memory_bytes: int, max_procs: int):
         """``(group, reused)``: a cgroup for the next run's tree, an emptied one of this
         submission's finished runs with the same caps, its CPU counted from zero, else a
@@ -386,9 +395,10 @@ class ForkServer:
             group.remove()
 
     def _recycle(self, group) -> None:
-        """Keep a finished run's cgroup for the submission's next run where it is empty."""
+        """Keep a finished run's cgroup for the submission's next run (:meth:`_group_for`
+        takes it only once it is empty)."""
         with self._groups_lock:
-            if self._groups_open and len(self._groups) < 4 and not group.pids():
+            if self._groups_open and len(self._groups) < 4:
                 self._groups.append(group)
                 return
         group.remove()
@@ -599,12 +609,7 @@ class ForkedWorker:
         the tree's init; its pid namespace dies with it)."""
         if self.pid is not None:
             self.pid = None
-            try:
-                self.server._request({"op": "kill", "id": self.id})
-                reply, _ = self.server._await(self.id, REAP_TIMEOUT_S)
-            except OSError:
-                reply = None
-            if not reply or not reply.get("killed"):
+            if not self.server._kill_tree(self.id):
                 self.server.close()  # the zygote did not answer: the whole sandbox goes
         if self.group is not None:  # empty by now, unless the zygote failed
             self.group.kill()
