@@ -7,6 +7,7 @@ from __future__ import annotations
 import errno
 import platform
 import socket
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -106,6 +107,73 @@ def test_the_program_is_deterministic_and_denies_what_it_documents():
     assert {"socket", "ptrace", "mount", "umount2", "unshare", "setns", "pivot_root",
             "add_key", "request_key", "keyctl", "bpf", "perf_event_open",
             "io_uring_setup", "setsid"} <= set(seccomp.DENIED)
+
+
+def _verdict(program: bytes, nr: int, arch: int, args) -> int:
+    """What a classic-BPF seccomp ``program`` returns for one system call: the few
+    instructions libseccomp emits (load a word of ``seccomp_data``, AND, JEQ/JGT/JGE, RET)."""
+    data = struct.pack("<iIQ6Q", nr, arch, 0, *args)
+    acc, pc = 0, 0
+    while True:
+        code, jt, jf, k = struct.unpack_from("<HBBI", program, pc * 8)
+        pc += 1
+        if code == 0x20:  # BPF_LD | BPF_W | BPF_ABS
+            acc = struct.unpack_from("<I", data, k)[0]
+        elif code == 0x54:  # BPF_ALU | BPF_AND | BPF_K
+            acc &= k
+        elif code in (0x15, 0x25, 0x35):  # BPF_JMP | JEQ / JGT / JGE | BPF_K
+            taken = acc == k if code == 0x15 else acc > k if code == 0x25 else acc >= k
+            pc += jt if taken else jf
+        elif code == 0x06:  # BPF_RET | BPF_K
+            return k
+        else:
+            raise AssertionError(f"instruction {code:#x} is not one libseccomp was seen to emit")
+
+
+def test_the_tree_form_of_the_filter_gives_every_call_the_plain_forms_verdict():
+    # Workers load the filter sorted into a binary tree (the kernel runs a new filter once per
+    # call number when it is loaded); it must deny exactly what the plain list denies
+    tree, plain = seccomp.build_program(), seccomp.build_program(tree=False)
+    lib = seccomp._library()
+    arch = lib.seccomp_arch_native()
+    number = {name: lib.seccomp_syscall_resolve_name(name.encode())
+              for name in ("socket", "getpid", "clone", "ioctl", "madvise", "preadv2", "read")}
+    flags = [0, *seccomp.CLONE_NEW_FLAGS.values(), 0x11 | seccomp.CLONE_NEW_FLAGS["CLONE_NEWNS"]]
+    requests = [0, seccomp.TIOCSTI, seccomp.TIOCLINUX, (1 << 32) | seccomp.TIOCSTI, 0x5401]
+    argsets = {(0,) * 6}
+    for value in flags + requests + [*seccomp.MADV_EVICT, 4, seccomp.RWF_NOWAIT, 0xFFFFFFFF]:
+        for at in range(6):
+            argsets.add(tuple(value if i == at else 0 for i in range(6)))
+    allow, eperm = seccomp.SCMP_ACT_ALLOW, seccomp.SCMP_ACT_ERRNO(EPERM)
+    checked = 0
+    for nr in [*range(0, 600), *range(0x40000000, 0x40000000 + 600, 7), -1]:
+        for args in argsets if nr in number.values() else [(0,) * 6]:
+            for a in (arch, 0x40000003):  # this architecture, i386
+                assert _verdict(tree, nr, a, args) == _verdict(plain, nr, a, args), (nr, a, args)
+                checked += 1
+    assert checked > 1000
+    # not a filter that answers the same whatever it is asked (the emulator reads both right)
+    for program in (tree, plain):
+        assert _verdict(program, number["getpid"], arch, (0,) * 6) == allow
+        assert _verdict(program, number["socket"], arch, (0,) * 6) == eperm
+        newpid = seccomp.CLONE_NEW_FLAGS["CLONE_NEWPID"]
+        assert _verdict(program, number["clone"], arch, (newpid | 0x11,) + (0,) * 5) == eperm
+        assert _verdict(program, number["clone"], arch, (0x11,) + (0,) * 5) == allow
+        assert _verdict(program, number["getpid"], 0x40000003, (0,) * 6) == \
+            seccomp.SCMP_ACT_KILL_PROCESS
+    if lib.seccomp_version is not None and _libseccomp_at_least(lib, 2, 5):
+        assert tree != plain  # the attribute took: the tree is what workers load
+
+
+def _libseccomp_at_least(lib, major: int, minor: int) -> bool:
+    import ctypes
+
+    class Version(ctypes.Structure):
+        _fields_ = [("major", ctypes.c_uint), ("minor", ctypes.c_uint), ("micro", ctypes.c_uint)]
+
+    lib.seccomp_version.restype = ctypes.POINTER(Version)
+    got = lib.seccomp_version().contents
+    return (got.major, got.minor) >= (major, minor)
 
 
 def test_probe_runs_from_any_interpreter():
