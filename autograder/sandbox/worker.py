@@ -306,10 +306,41 @@ def _install_seccomp(program):
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_SECCOMP) failed")
 
 
+#: The header ``np.save`` writes for a numeric array in format 1.0, exactly (what the grader
+#: sends; the grader's reader of replies, ``protocol._canonical_header``, knows formats 1 and 2).
+_NPY_HEADER = (b"\x93NUMPY\x01\x00", rb"\{'descr': '([<>|][biuf][0-9]{1,2})', "
+               rb"'fortran_order': (False|True), 'shape': \(([0-9, ]*)\), \} *\n\Z")
+
+
+def _load_array(blob, np):
+    """An array the grader sent, as ``np.load`` gives it (dtype, shape, memory order, owned
+    and writable), read without evaluating the header's text: NumPy's reader parses it with
+    ``ast.literal_eval``, 40 us an array, where a module run decodes a few hundred. Any other
+    header goes to ``np.load``."""
+    import re
+
+    magic, pattern = _NPY_HEADER
+    if blob[:8] == magic and len(blob) >= 10:
+        (size,) = struct.unpack_from("<H", blob, 8)
+        match = re.compile(pattern).match(blob, 10, 10 + size)
+        if match is not None:
+            descr, fortran, dims = match.groups()
+            shape = tuple(int(d) for d in dims.split(b",") if d.strip())
+            dtype = np.dtype(descr.decode("ascii"))
+            count = 1
+            for d in shape:
+                count *= d
+            if count * dtype.itemsize == len(blob) - 10 - size:
+                flat = np.frombuffer(blob, dtype=dtype, count=count, offset=10 + size)
+                order = "F" if fortran == b"True" else "C"
+                return flat.reshape(shape, order=order).copy(order="K")
+    return np.load(io.BytesIO(blob), allow_pickle=False)
+
+
 def _decode_args(header, blobs, np):
     def value(spec):
         if spec["t"] == "a":
-            return np.load(io.BytesIO(blobs[spec["i"]]), allow_pickle=False)
+            return _load_array(blobs[spec["i"]], np)
         if spec["t"] == "f":
             return float.fromhex(spec["v"])
         return spec["v"]
@@ -433,7 +464,7 @@ def _stand_in_modules():
 def _known_entry(entry, blobs, np):
     if "error" in entry:
         return ("error", str(entry["error"]))
-    values = [np.load(io.BytesIO(blobs[i]), allow_pickle=False) for i in entry["values"]]
+    values = [_load_array(blobs[i], np) for i in entry["values"]]
     return ("values", values, bool(entry.get("tuple")))
 
 

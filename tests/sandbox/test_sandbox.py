@@ -995,6 +995,33 @@ def test_worker_conversion_mutant_is_rejected():
         check_to_blobs(_to_blobs_naive)
 
 
+def test_the_worker_reads_the_graders_arrays_as_numpy_does():
+    # the worker reads the arguments' .npy headers without NumPy's literal_eval: every array
+    # the grader can send comes out as np.load gives it (values, dtype, shape, memory order,
+    # owned and writable), and a header of another form goes to np.load itself
+    load = _load_worker()._load_array
+    rng = np.random.default_rng(7)
+    arrays = [np.float64(2.5) * np.ones(()), np.zeros((0, 3)), np.arange(6, dtype=np.uint8),
+              rng.random((4, 5, 3)), np.asfortranarray(rng.random((3, 4))),
+              rng.random((2, 3)).astype(">f4"), np.array([True, False]),
+              rng.integers(-9, 9, (2, 2, 2, 2), dtype=np.int16), rng.random((1, 1, 7)).T,
+              np.arange(12, dtype=np.int64).reshape(3, 4)[:, ::2]]
+    for array in arrays:
+        blob = _npy(array)
+        got, want = load(blob, np), np.load(io.BytesIO(blob), allow_pickle=False)
+        assert got.dtype == want.dtype and got.shape == want.shape, (got.dtype, got.shape)
+        assert got.flags.c_contiguous == want.flags.c_contiguous
+        assert got.flags.f_contiguous == want.flags.f_contiguous
+        assert got.flags.writeable and got.flags.owndata
+        np.testing.assert_array_equal(got, want)
+    wide = np.lib.format.header_data_from_array_1_0(np.zeros(3))
+    stream = io.BytesIO()
+    np.lib.format.write_array_header_2_0(stream, wide)  # format 2.0: not the fast path
+    np.testing.assert_array_equal(load(stream.getvalue() + np.zeros(3).tobytes(), np), [0, 0, 0])
+    with pytest.raises(ValueError):  # a header that lies about the length: np.load says so
+        load(_npy(np.zeros(4))[:-8], np)
+
+
 def test_a_list_is_one_value_and_a_tuple_several(tmp_path):
     """A correct function may return ``v.tolist()``: one array. A tuple is several values."""
     (tmp_path / "diffuse.py").write_text(
