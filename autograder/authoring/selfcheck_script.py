@@ -358,17 +358,19 @@ def load():
 # ---- the grader's rule for imports (a copy of autograder/checks/imports.py, kept identical)
 
 
-def foreign_imports(source, allowed, local=()):
+def foreign_imports(source, allowed, local=(), tree=None):
     """Top-level packages that ``source`` imports (``import x``, ``from x import y``,
     ``__import__("x")``, ``importlib.import_module("x")``) and that are neither the standard
     library nor in ``allowed`` nor one of ``local``, in order of appearance; [] for source that
-    does not parse (the import itself reports that)."""
+    does not parse (the import itself reports that). ``tree``: ``ast.parse(source)``, where
+    the caller has it already."""
     import ast
 
-    try:
-        tree = ast.parse(source)
-    except (SyntaxError, ValueError, RecursionError, MemoryError):  # nested past the limits
-        return []
+    if tree is None:
+        try:
+            tree = ast.parse(source)
+        except (SyntaxError, ValueError, RecursionError, MemoryError):  # nested past the limits
+            return []
     names = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):

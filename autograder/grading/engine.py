@@ -28,7 +28,7 @@ from autograder.checks.imports import foreign_imports, import_message
 from autograder.grading import cause, rubric
 from autograder.grading.diagnose import diagnose_all
 from autograder.judging import callgraph
-from autograder.judging.sources import LOCK as sources_lock
+from autograder.judging.sources import parse as parse_source
 from autograder.sandbox import Limits, SandboxError, forkserver, process
 from autograder.sandbox import run_module as plain_run_module
 
@@ -213,6 +213,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
     errors: dict[str, str] = {}
     isolation = ["none"]
     sources: dict[str, str] = {}
+    trees: dict = {}  # module -> its syntax tree (None where it does not parse)
     kept = [0]  # bytes of returned values held in `seen` for the diagnosis
     by_module: dict[str, dict[tuple, list[Check]]] = {}
     for c in checks:
@@ -235,8 +236,11 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
         except (OSError, UnicodeDecodeError):
             source = ""  # unreadable: the import in the sandbox reports it
         sources[module] = source
-        with sources_lock:  # ast.parse is not safe across threads (judging.sources)
-            foreign = foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES)
+        # parsed once, for the import rule and the call graph (judging.sources: one thread
+        # at a time); source that does not parse imports nothing the rule could name
+        trees[module] = tree = parse_source(source)
+        foreign = [] if tree is None else \
+            foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES, tree=tree)
         if foreign:
             errors[module] = import_message(module, foreign, rubric.ALLOWED_PACKAGES)
             for group in by_module[module].values():
@@ -285,7 +289,7 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
         return over_budget() or time.monotonic() > second_until
 
     standin: dict[str, tuple[Outcome, list, frozenset]] = {}
-    mentioned = callgraph.mentioned_names(sources)
+    mentioned = callgraph.mentioned_names(sources, trees)
     for module, mchecks, glimits in work:
         if module in errors:
             continue

@@ -112,9 +112,10 @@ def reference(name: str):
     return getattr(importlib.import_module(f"solutions.{module}"), function)
 
 
-def _names(source: str) -> tuple[set, set]:
-    """(identifiers a module's source uses, student modules it imports)."""
-    tree = parse(source)
+def _names(source: str, tree: ast.Module | None = None) -> tuple[set, set]:
+    """(identifiers a module's source uses, student modules it imports); ``tree``: the
+    source parsed already, where the caller has it."""
+    tree = parse(source) if tree is None else tree
     if tree is None:
         return set(), set()
     used, imports = set(), set()
@@ -131,9 +132,12 @@ def _names(source: str) -> tuple[set, set]:
     return used, imports
 
 
-def mentioned_names(sources: dict[str, str]) -> dict[str, tuple[frozenset, frozenset]]:
-    """module -> (names used by it and the student modules it imports, those modules)."""
-    parsed = {m: _names(s) for m, s in sources.items()}
+def mentioned_names(sources: dict[str, str], trees: dict | None = None
+                    ) -> dict[str, tuple[frozenset, frozenset]]:
+    """module -> (names used by it and the student modules it imports, those modules);
+    ``trees``: module -> its source's syntax tree, where the caller parsed it already."""
+    trees = trees or {}
+    parsed = {m: _names(s, trees.get(m)) for m, s in sources.items()}
     out = {}
     for m in parsed:
         seen, todo = {m}, [m]

@@ -61,6 +61,29 @@ def test_the_grader_says_up_front_what_is_not_available(reference_submission, tm
     assert all(r.score == r.max_points for r in run.results if r.section == "diffuse")
 
 
+def test_the_grader_parses_each_module_once(reference_submission, tmp_path, monkeypatch):
+    # the import rule and the call graph read one syntax tree per module, and the rule says
+    # the same with that tree as with the source alone
+    folder = _with_colour(reference_submission, tmp_path / "sub")
+    sources = {(folder / f"{m}.py").read_text() for m in ("color", "diffuse")}
+    parsed = []
+    real = ast.parse
+
+    def counting(source, *args, **kwargs):
+        if source in sources:
+            parsed.append(source)
+        return real(source, *args, **kwargs)
+
+    monkeypatch.setattr(ast, "parse", counting)
+    run = run_checks(folder, [c for c in all_checks() if c.section in ("color", "diffuse")])
+    assert run.module_errors["color"] == MESSAGE
+    assert sorted(parsed) == sorted(sources), len(parsed)
+    for source in sources:
+        assert rule.foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES,
+                                    tree=real(source)) == \
+            rule.foreign_imports(source, rubric.ALLOWED_PACKAGES, MODULES)
+
+
 def test_selfcheck_says_the_same(reference_submission, tmp_path):
     folder = _with_colour(reference_submission, tmp_path / "bundle")
     for name, data in selfcheck_data.pack_files():
