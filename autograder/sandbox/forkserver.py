@@ -14,28 +14,32 @@ own, unchanged.
 What every module run still gets, as with a sandbox of its own (see the zygote's notes at the
 end of ``worker.py``):
 
-* its own process tree: the zygote forks the tree's init as pid 1 of a new pid namespace
-  (trusted code), which makes new mount and IPC namespaces and a fresh 64 MiB ``/tmp`` and
-  forks the module's worker. The worker then sets its own
-  session, ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), joins a
-  fresh session keyring (:mod:`autograder.sandbox.keyring`), drops to
-  the run's private uid, sets no-new-privileges, loads the seccomp filter and
-  ``RLIMIT_NPROC``, exactly as a worker started by bubblewrap does;
+* its own process tree: the zygote forks the module's worker as pid 1 of a new pid
+  namespace. Still trusted code, it makes new mount and IPC namespaces and a fresh 64 MiB
+  ``/tmp``, and waits for its run. Then it sets its own session,
+  ``RLIMIT_CORE``/``CPU``/``AS``/``FSIZE`` (from the run's :class:`Limits`), joins a fresh
+  session keyring (:mod:`autograder.sandbox.keyring`), drops to the run's private uid, sets
+  no-new-privileges, loads the seccomp filter and ``RLIMIT_NPROC``, as a worker started by
+  bubblewrap does. One process per run, not an init and a worker: a fork and an exit of the
+  zygote's 15 MB image fewer (a trivial run 14 % less CPU). As its namespace's init the worker
+  reaps nothing it did not start itself, and ignores the signals it sends itself (see
+  ``worker._module_process``; the CPU limit is the hard one);
 * its own cgroup (:mod:`autograder.sandbox.cgroup`, where one can be made): the grader moves
-  the tree's init into it before the worker is forked, so ``cpu.stat``, the memory and pids caps
+  the worker into it before it runs the module, so ``cpu.stat``, the memory and pids caps
   and ``cgroup.kill`` cover every process of the run, as for a worker of its own (a group
   emptied by a finished run of the same submission serves a later one with the same caps, its
-  CPU counted from zero; none serves another submission); elsewhere
-  the CPU time is sampled from ``/proc`` over the tree under its init, which reaps every
-  orphan of the namespace;
-* a kill that ends everything at once: the zygote SIGKILLs the init, the kernel kills its whole
-  pid namespace, and the zygote's ``waitpid`` returns only when it is empty, before the next
-  module run starts. Nothing of one module run (a process, a file in ``/tmp``, a SysV or POSIX
-  IPC object) is there for the next, so the check groups that keep one check's inputs away from
-  another's worker stay apart.
+  CPU counted from zero; none serves another submission); elsewhere the CPU time is sampled
+  from ``/proc`` over the tree under the worker, to which every orphan of the namespace goes;
+* a kill that ends everything at once: the zygote SIGKILLs the worker, the kernel kills its
+  whole pid namespace, and the zygote's ``waitpid`` returns only when it is empty, before the
+  next module run starts. A worker that ends by itself is reaped as it ends (SIGCHLD wakes the
+  zygote), and its wait status goes to the grader. Nothing of one module run (a process, a
+  file in ``/tmp``, a SysV or POSIX IPC object) is there for the next, so the check groups
+  that keep one check's inputs away from another's worker stay apart.
 
-The zygote runs as root inside the sandbox with ``CAP_SETUID``, ``CAP_SETGID`` and (to make
-the namespaces) ``CAP_SYS_ADMIN``, in bubblewrap's own pid, network and IPC namespaces; it
+The zygote runs as root inside the sandbox with ``CAP_SETUID``, ``CAP_SETGID``, (to make
+the namespaces) ``CAP_SYS_ADMIN`` and (to kill a worker under its run's uid) ``CAP_KILL``, in
+bubblewrap's own pid, network and IPC namespaces, where it sees no process of the host; it
 never imports or runs student code, and the module workers, under another uid with no
 capabilities and the seccomp filter, cannot signal, trace or see it. It is used only where
 that holds: bubblewrap, started as root (:func:`usable`); elsewhere
@@ -79,8 +83,10 @@ from autograder.sandbox.runner import DEFAULT_LIMITS
 from autograder.sandbox.runner import run_module as _run_module
 from autograder.sandbox.staging import copy_submission, empty_folder, start_precompile
 
-#: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID.
-ZYGOTE_CAPS = ("CAP_SYS_ADMIN",)
+#: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID: the
+#: namespaces and mounts of each run, and the kill of a run's worker, which runs under the
+#: run's uid.
+ZYGOTE_CAPS = ("CAP_SYS_ADMIN", "CAP_KILL")
 _UCRED = struct.Struct("3i")  # pid, uid, gid of SCM_CREDENTIALS
 #: How long a run waits beyond the start timeout for a spare's cgroup set-up to finish.
 SETUP_WAIT_S = 5.0
@@ -262,7 +268,7 @@ class ForkServer:
             return ""
 
     def _receive(self, timeout: float) -> tuple[dict | None, int | None]:
-        """One message from the zygote or a module init, and the sender's host pid; (None,
+        """One message from the zygote or a module worker, and the sender's host pid; (None,
         None) when none came in ``timeout``. Raises EOFError once the socket is closed."""
         sel = selectors.DefaultSelector()
         sel.register(self.ctl, selectors.EVENT_READ)
@@ -281,7 +287,7 @@ class ForkServer:
         return json.loads(msg), pid
 
     def _await(self, run_id: int, timeout: float) -> tuple[dict | None, int | None]:
-        """The next message about module run ``run_id`` (its init's ready, the zygote's
+        """The next message about module run ``run_id`` (its worker's ready, the zygote's
         error or kill confirmation); messages about other runs that arrive first are kept for
         their own wait. (None, None) on a timeout or a closed socket.
 
@@ -317,7 +323,7 @@ class ForkServer:
 
     def _prefork(self, limits: Limits) -> None:
         """Ask the zygote for the next module run's tree now: it is forked (namespaces,
-        ``/tmp``, its init) and put in its cgroup while the current run works, and its init
+        ``/tmp``, its worker) and put in its cgroup while the current run works, and its worker
         waits until a run takes it (the run's limits and uid are given then, in
         :class:`ForkedWorker`)."""
         if self._spare is None:
@@ -371,7 +377,7 @@ class ForkServer:
             pass
 
     def _kill_tree(self, run_id: int) -> bool:
-        """Have the zygote kill module run ``run_id``'s init (its pid namespace dies with it)
+        """Have the zygote kill module run ``run_id``'s worker (its pid namespace dies with it)
         and reap it; whether the zygote said it did."""
         try:
             self._request({"op": "kill", "id": run_id})
@@ -454,9 +460,9 @@ class ForkServer:
 
 class _Spare:
     """A module run's process tree asked of the zygote ahead of its run: the pipes of its
-    worker, and its init, which waits on ``go_w`` for the run's limits and uid.
+    worker, which waits on ``go_w`` for the run's limits and uid.
 
-    A thread of its own waits for the init's ready and moves it into a cgroup (an emptied
+    A thread of its own waits for the worker's ready and moves it into a cgroup (an emptied
     one of the submission's finished runs with the same caps, else a fresh one) capped with
     the limits of the run that asked for it (the next run's are nearly always the same;
     :meth:`take` adjusts them where not). The move is what costs: the kernel's first cgroup
@@ -504,7 +510,7 @@ class _Spare:
                 return
             self.pid = pid
             self.group, self.reused = self.server._group_for(*self._limits)
-            if self.group is not None:  # the tree's init, before it forks the worker
+            if self.group is not None:  # the worker, before it runs the module
                 for directory in self.group.dirs():
                     with open(os.path.join(directory, "cgroup.procs"), "w") as fh:
                         fh.write(str(pid))
@@ -512,7 +518,7 @@ class _Spare:
             self.error = f"the fork server could not set up a module process: {exc}"
 
     def take(self, limits: Limits) -> tuple[int, object]:
-        """The ready tree's init pid and its cgroup (limits set to ``limits``), for one run."""
+        """The ready worker's pid and its cgroup (limits set to ``limits``), for one run."""
         self.thread.join(STARTUP_TIMEOUT_S + SETUP_WAIT_S)
         self._taken = True
         if self.thread.is_alive():
@@ -526,7 +532,7 @@ class _Spare:
         return self.pid, self.group
 
     def close(self) -> None:
-        """Close the pipes; a tree nobody took loses its cgroup (the init dies with them)."""
+        """Close the pipes; a tree nobody took loses its cgroup (its worker dies with them)."""
         if self.thread is not None and self.thread.is_alive():
             self.thread.join(STARTUP_TIMEOUT_S)
         if not self._taken and self.group is not None:
@@ -550,6 +556,7 @@ class ForkedWorker:
         self.pid: int | None = None
         self._status: int | None = None
         self.group = None
+        self.cpu_s = limits.cpu_s
         spare = server._take_spare(limits)
         self.id = spare.id
         self.req_w, self.res_r, self.out_r, self.status_r = (spare.req_w, spare.res_r,
@@ -570,7 +577,7 @@ class ForkedWorker:
             self.sampler = TreeSampler(pid)
             try:
                 os.write(go_w, json.dumps(go).encode())  # less than a pipe's atomic write
-            except OSError as exc:  # its init is gone (the sandbox died under it)
+            except OSError as exc:  # its worker is gone (the sandbox died under it)
                 raise SandboxError(f"the fork server's module process is gone ({exc}); its "
                                    f"output: {server._log()!r}") from None
             server._prefork(limits)  # the next run's tree, forked while this one works
@@ -601,12 +608,16 @@ class ForkedWorker:
             return "closed its results pipe"
         if os.WIFSIGNALED(status):
             name = _signal_name(os.WTERMSIG(status))
+            if name == "SIGKILL" and self.cpu_seconds() >= self.cpu_s - 2 / CLK_TCK:
+                # the worker is its namespace's init, which ignores SIGXCPU: its CPU limit is
+                # the hard one, whose SIGKILL comes at the same second
+                return "was killed at its CPU time limit (SIGKILL from RLIMIT_CPU)"
             return f"was killed by {name}{_SIGNAL_HINTS.get(name, '')}"
         return f"exited with status {os.waitstatus_to_exitcode(status)}"
 
     def kill(self, token: str) -> None:
         """Kill the module's whole process tree and wait until it is gone (the zygote kills
-        the tree's init; its pid namespace dies with it)."""
+        the worker, its namespace's init; the namespace dies with it)."""
         if self.pid is not None:
             self.pid = None
             if not self.server._kill_tree(self.id):

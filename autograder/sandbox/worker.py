@@ -659,20 +659,24 @@ def _serve(req_fd, res_fd, np):
 # as the *zygote*: it imports NumPy once and never runs student code. For every module run it
 # forks, on request, a fresh process tree:
 #
-#   zygote ── I  (pid 1 of a new pid namespace: the zygote unshares CLONE_NEWPID for its next
-#             child alone and sets its own namespace back right after the fork; trusted):
-#             new mount and IPC namespaces, a fresh private /tmp and its /proc, tells the
-#             zygote these are made and the grader it is ready (the kernel adds its host pid,
-#             SO_PASSCRED), waits until the grader has moved it into the run's cgroup and
-#             sent the run's limits and uid (the grader asks for the next run's tree while
-#             the current one works, so a tree is ready before its run is known), then
-#                └─ S (the module's worker): own session, rlimits, private uid, no new
-#                   privileges, seccomp, then the ordinary request loop (_serve).
+#   zygote ── W  (pid 1 of a new pid namespace: the zygote unshares CLONE_NEWPID for its next
+#             child alone and sets its own namespace back right after the fork). First, as
+#             trusted code: new mount and IPC namespaces, a fresh private /tmp and its /proc;
+#             it tells the zygote these are made and the grader it is ready (the kernel adds
+#             its host pid, SO_PASSCRED), and waits until the grader has moved it into the
+#             run's cgroup and sent the run's limits and uid (the grader asks for the next
+#             run's tree while the current one works, so a tree is ready before its run is
+#             known). Then, as the module's worker: own session, rlimits, private uid, no new
+#             privileges, seccomp, and the ordinary request loop (_serve).
 #
-# I reaps everything in its namespace and writes S's wait status to the grader's status pipe;
-# killing I (SIGKILL from the zygote) ends every process of that module run at once, as
-# killing bubblewrap's pid 1 does for a sandbox of its own. Nothing survives from one module
-# run to the next: new pid, IPC (SysV, POSIX queues) and mount namespaces, a new /tmp, a new uid.
+# One process per run: a fork and an exit of the zygote's NumPy-sized image is what a run
+# costs most, and an init of its own (a second fork, which did nothing but reap) doubled it.
+# The zygote reaps W as W ends (SIGCHLD wakes its loop) and writes W's wait status to the
+# grader's status pipe; killing W (SIGKILL from the zygote, which has CAP_KILL for it) ends
+# every process of that module run at once, as killing bubblewrap's pid 1 does for a sandbox
+# of its own, and W's orphans are W's own (they are re-parented to the namespace's init).
+# Nothing survives from one module run to the next: new pid, IPC (SysV, POSIX queues) and
+# mount namespaces, a new /tmp, a new uid.
 
 _CLONE_NEWNS, _CLONE_NEWIPC, _CLONE_NEWPID = 0x00020000, 0x08000000, 0x20000000
 _MS_NOSUID, _MS_NODEV, _MS_NOEXEC, _MS_REC, _MS_PRIVATE = 2, 4, 8, 1 << 14, 1 << 18
@@ -698,7 +702,8 @@ _ZYGOTE_PRELOAD = ("importlib", "typing", "math", "dataclasses", "functools", "i
 def _zygote(config):
     import array
     import ctypes
-    import signal  # noqa: F401 - imported here once, not by every module run's init
+    import select
+    import signal
     import socket
     import traceback  # noqa: F401 - a module run's failure report, imported once
 
@@ -724,13 +729,28 @@ def _zygote(config):
     _STUDENT_DIR[0] = os.path.realpath(config["path"])
     config["pid_ns_fd"] = os.open("/proc/self/ns/pid", os.O_RDONLY | os.O_CLOEXEC)
     ctl = socket.socket(fileno=config["ctl"])
+    #: run id -> [its worker's pid, the zygote's end of its status pipe (None once written)]
     inits = {}
+    # A worker that ends by itself (an exit, a crash, a limit) is reaped as it ends and its
+    # wait status goes to the grader: SIGCHLD wakes the loop through this pipe.
+    wake_r, wake_w = os.pipe2(os.O_NONBLOCK | os.O_CLOEXEC)
+    signal.signal(signal.SIGCHLD, _no_op)
+    signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
+    waiting = select.poll()
+    waiting.register(ctl.fileno(), select.POLLIN)
+    waiting.register(wake_r, select.POLLIN)
     ctl.send(json.dumps({"hello": os.getpid()}).encode())
     while True:
-        try:
-            msg, ancdata, _, _ = ctl.recvmsg(1 << 16, socket.CMSG_SPACE(8 * 4))
-        except InterruptedError:
+        ready = {fd for fd, _ in waiting.poll()}
+        if wake_r in ready:
+            try:
+                os.read(wake_r, 4096)
+            except BlockingIOError:
+                pass
+            _report_exits(inits)
+        if ctl.fileno() not in ready:
             continue
+        msg, ancdata, _, _ = ctl.recvmsg(1 << 16, socket.CMSG_SPACE(8 * 4))
         if not msg:
             return 0
         fds = array.array("i")
@@ -745,13 +765,16 @@ def _zygote(config):
         elif request["op"] == "kill":
             for fd in fds:
                 os.close(fd)
-            pid = inits.pop(request["id"], None)
-            if pid is not None:
-                try:
-                    os.kill(pid, 9)
-                except ProcessLookupError:
-                    pass
-                os.waitpid(pid, 0)  # returns once every process of its namespace is gone
+            entry = inits.pop(request["id"], None)
+            if entry is not None:
+                pid, status_w = entry
+                if status_w is not None:  # not reaped yet
+                    os.close(status_w)
+                    try:
+                        os.kill(pid, 9)  # CAP_KILL: the worker runs under the run's uid
+                    except ProcessLookupError:
+                        pass
+                    os.waitpid(pid, 0)  # returns once every process of its namespace is gone
             ctl.send(json.dumps({"id": request["id"], "killed": True}).encode())
         else:
             for fd in fds:
@@ -759,49 +782,80 @@ def _zygote(config):
             ctl.send(json.dumps({"id": request.get("id"), "error": "bad request"}).encode())
 
 
+def _no_op(signum, frame):
+    """SIGCHLD's handler in the zygote: the signal only wakes its loop (set_wakeup_fd)."""
+
+
+def _report_exits(inits):
+    """Reap every module worker that has ended and write its wait status to the grader."""
+    for entry in inits.values():
+        pid, status_w = entry
+        if status_w is None:
+            continue
+        try:
+            done, status = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:  # reaped already: nothing to tell
+            done, status = pid, None
+        if done:
+            try:
+                if status is not None:
+                    os.write(status_w, struct.pack("<i", status))
+            except OSError:  # the grader has closed its end: the run is over
+                pass
+            os.close(status_w)
+            entry[1] = None
+
+
 def _fork_module(ctl, request, fds, libc, np, config, inits):
-    """Fork I as pid 1 of a new pid namespace, which makes its own mount and IPC namespaces
-    and tells the zygote it did; the error text, or None.
+    """Fork W, the module's worker, as pid 1 of a new pid namespace; it makes its own mount
+    and IPC namespaces and tells the zygote it did. The error text, or None.
 
     ``unshare(CLONE_NEWPID)`` moves no process: it makes the zygote's *next* child pid 1 of a
     new namespace, and ``setns`` to the zygote's own namespace right after the fork makes its
     later children its own again (without it, every later fork would land in this run's
-    namespace, so the zygote exits where it fails)."""
+    namespace, so the zygote exits where it fails). The zygote keeps its end of the status
+    pipe: W's wait status is written when W ends (:func:`_report_exits`)."""
+    req_r, res_w, out_w, status_w, go_r = fds
     r, w = os.pipe()
     try:
         _checked(libc.unshare(_CLONE_NEWPID), libc, "unshare")
-        pid_i = os.fork()
+        pid = os.fork()
     except BaseException as exc:  # noqa: BLE001 - reported by the zygote
         for fd in (r, w, *fds):
             os.close(fd)
         return f"could not fork a module process: {type(exc).__name__}: {exc}"
-    if pid_i == 0:
+    if pid == 0:
         os.close(r)
         _module_init(ctl, request, fds, libc, np, config, w)
     if libc.setns(config["pid_ns_fd"], _CLONE_NEWPID) != 0:
         os._exit(71)
     os.close(w)
-    for fd in fds:
+    for fd in (req_r, res_w, out_w, go_r):
         os.close(fd)
-    text = os.read(r, 4096).decode("utf-8", "replace")  # I's namespaces are made
+    text = os.read(r, 4096).decode("utf-8", "replace")  # W's namespaces are made
     os.close(r)
     if text != "ok":
+        os.close(status_w)
         try:
-            os.kill(pid_i, 9)
+            os.kill(pid, 9)
         except ProcessLookupError:
             pass
-        os.waitpid(pid_i, 0)
+        os.waitpid(pid, 0)
         return f"could not fork a module process: {text[1:] or 'no answer'}"
-    inits[request["id"]] = pid_i
+    inits[request["id"]] = [pid, status_w]
     return None
 
 
 def _module_init(ctl, request, fds, libc, np, config, made_w):
-    """I: pid 1 of the module's pid namespace (trusted code only). Never returns."""
+    """W before the run's limits: pid 1 of the module's pid namespace, still trusted code
+    (its namespaces, then the wait for its run). Never returns: it becomes the module's
+    worker (:func:`_module_process`)."""
     import signal
 
     req_r, res_w, out_w, status_w, go_r = fds
     try:
+        signal.set_wakeup_fd(-1)  # the zygote's SIGCHLD wake-up is not this process's
+        signal.signal(signal.SIGCHLD, signal.SIG_DFL)
         try:
             _checked(libc.unshare(_CLONE_NEWNS | _CLONE_NEWIPC), libc, "unshare")
             _mount(libc, None, b"/", None, _MS_REC | _MS_PRIVATE)
@@ -829,29 +883,21 @@ def _module_init(ctl, request, fds, libc, np, config, made_w):
         if not go:  # the run was given up
             os._exit(1)
         request = {**request, **json.loads(go)}
-        pid_s = os.fork()
-        if pid_s == 0:
-            _module_process(request, req_r, res_w, out_w, status_w, np, config)
-        for fd in (req_r, res_w, out_w):
-            os.close(fd)
     except BaseException:  # noqa: BLE001 - no ready message: the grader reports it
         os._exit(1)
-    while True:
-        try:
-            pid, status = os.waitpid(-1, 0)
-        except ChildProcessError:
-            signal.pause()  # nothing left; the zygote kills this process at the run's end
-            continue
-        except InterruptedError:
-            continue
-        if pid == pid_s and status_w is not None:
-            os.write(status_w, struct.pack("<i", status))
-            os.close(status_w)
-            status_w = None
+    _module_process(request, req_r, res_w, out_w, status_w, np, config)
 
 
 def _module_process(request, req_r, res_w, out_w, status_w, np, config):
-    """S: the module's worker, forked from I. Never returns."""
+    """W as the module's worker: its session, limits, uid and filters, then the requests.
+    Never returns.
+
+    Being its namespace's init, W ignores the signals sent from inside the namespace whose
+    action it left at the default: a self-sent ``SIGTERM`` or ``SIGKILL`` is lost (the code
+    goes on), ``abort`` ends in ``SIGSEGV`` instead of ``SIGABRT``, where a worker of its own
+    sandbox would die of them; a fault, the kernel's SIGKILL and the grader's kill end it as
+    before. ``SIGXCPU`` is one of them, so the CPU limit is the hard one, a SIGKILL at the
+    same second (the grader names it: ``forkserver.ForkedWorker.exit_text``)."""
     code = 70
     try:
         os.setsid()
@@ -866,7 +912,7 @@ def _module_process(request, req_r, res_w, out_w, status_w, np, config):
                     pass
         limits = request["limits"]
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-        resource.setrlimit(resource.RLIMIT_CPU, (limits["cpu_s"], limits["cpu_s"] + 1))
+        resource.setrlimit(resource.RLIMIT_CPU, (limits["cpu_s"], limits["cpu_s"]))
         resource.setrlimit(resource.RLIMIT_AS, (limits["memory_bytes"],) * 2)
         resource.setrlimit(resource.RLIMIT_FSIZE, (limits["file_bytes"],) * 2)
         if config.get("keyctl") is not None:  # a fresh, empty session keyring of its own

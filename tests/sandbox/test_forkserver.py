@@ -60,7 +60,7 @@ def test_nothing_of_one_module_run_reaches_the_next(without_landlock, without_ip
     later = second.calls[0].values[0]
     assert list(later[:4]) == [0, 0, 0, 0], later
     assert later[4] != same[4] and later[4] != 0
-    assert later[5] <= 2  # its own pid namespace: its init and itself
+    assert later[5] == 1  # its own pid namespace, where the worker is the only process
 
 
 def test_a_crash_or_hang_costs_only_that_module(tmp_path):
@@ -315,7 +315,7 @@ def test_a_pooled_server_serves_the_next_submission_and_nothing_of_the_last(
     assert "No module named 'normals'" in gone.import_error
     later = probe.calls[0].values[0]
     assert list(later[:4]) == [0, 0, 0, 0], later
-    assert later[5] <= 2
+    assert later[5] == 1
 
 
 def test_the_pool_replaces_a_dead_server_and_keeps_one_after_a_refused_copy(tmp_path):

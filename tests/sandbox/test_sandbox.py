@@ -921,8 +921,11 @@ def test_file_size_limit():
 def test_cpu_limit_kills_the_worker():
     limits = Limits(call_timeout_s=20.0, cpu_s=1)
     result = run("infinite_loop", [Call("hang", (0,)), Call("good", (1,))], limits=limits)
-    # unshare --fork loses the child's signal (see runner.exit_text): the message says so
-    expected = "CPU time limit" if BEST == UNSHARE else "SIGXCPU"
+    # unshare --fork loses the child's signal (see runner.exit_text), and a forked worker is
+    # its namespace's init, which ignores SIGXCPU (the hard limit's SIGKILL comes at the same
+    # second): the message says so
+    plain = run_module.__module__ == "autograder.sandbox.runner" and BEST != UNSHARE
+    expected = "SIGXCPU (CPU time limit)" if plain else "CPU time limit"
     assert not result.calls[0].timed_out and expected in result.calls[0].error
     assert float(values(result.calls[1])[0]) == 2.0
 
