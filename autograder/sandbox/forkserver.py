@@ -347,8 +347,10 @@ class ForkServer:
         return ForkedWorker(self, limits, uid)
 
     def _start_worker(self, mode, run_dir, sub_dir, limits, uid, token):
+        """The runner's hook (``run_dir()`` makes the run's folder, which only a worker of its
+        own sandbox needs)."""
         if mode != iso.BUBBLEWRAP or uid is None:  # no private uid: a sandbox of its own
-            return Worker(mode, run_dir, sub_dir, limits, uid, token)
+            return Worker(mode, run_dir(), sub_dir, limits, uid, token)
         return self.fork(limits, uid)
 
     def run_module(self, submission_dir: Path, module: str, calls: Sequence[Call], *,

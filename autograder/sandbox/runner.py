@@ -245,9 +245,10 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
         available one; used by tests and benchmarks. Asking for more than is available raises
         :class:`SandboxError`.
     start_worker : callable, optional
-        Starts each worker instead of :class:`~autograder.sandbox.process.Worker` (same
-        arguments); :class:`autograder.sandbox.forkserver.ForkServer` forks them from one
-        sandbox per submission.
+        Starts each worker instead of :class:`~autograder.sandbox.process.Worker` (the same
+        arguments, but the run's folder as a function that makes it: a forked worker needs
+        none); :class:`autograder.sandbox.forkserver.ForkServer` forks them from one sandbox
+        per submission.
     copied : bool
         ``submission_dir`` is already this run's private copy (a fork server's, bound
         read-only in its sandbox), used as it is instead of being copied for the run; the
@@ -281,13 +282,21 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
 
     run = Run(limits, mode)
     total_deadline = time.monotonic() + limits.total_timeout_s
-    run_dir = Path(tempfile.mkdtemp(prefix=f"{tmpfs.RUN_PREFIX}{os.getpid()}-"))
+    made: list[Path] = []  # the run's folder, made where the run needs one
+
+    def run_dir(ready: bool = True) -> Path:
+        if not made:
+            made.append(Path(tempfile.mkdtemp(prefix=f"{tmpfs.RUN_PREFIX}{os.getpid()}-")))
+        if ready:  # what goes in before the worker starts is there: open it to the run's uid
+            os.chmod(made[0], 0o711)
+        return made[0]
+
     uid = None
     try:
         if copied and mode != iso.UIDDROP:
             sub_dir = Path(submission_dir)
         else:
-            sub_dir = run_dir / "submission"
+            sub_dir = run_dir(ready=False) / "submission"
             problem = copy_submission(Path(submission_dir), sub_dir)
             if problem is not None:
                 return RunResult(tuple(_failed(problem) for _ in calls), problem, "", mode)
@@ -300,11 +309,13 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
                                    "other users can read")
             uiddrop.prepare()
             uiddrop.hand_over(sub_dir, uid)
-        os.chmod(run_dir, 0o711)
         results: list[CallResult] = []
         import_error = None
         while True:
-            worker = (start_worker or Worker)(mode, run_dir, sub_dir, limits, uid, run.token)
+            if start_worker is not None:
+                worker = start_worker(mode, run_dir, sub_dir, limits, uid, run.token)
+            else:
+                worker = Worker(mode, run_dir(), sub_dir, limits, uid, run.token)
             try:
                 failure = _start(run, worker, module, limits, total_deadline)
                 if failure is not None:
@@ -344,7 +355,8 @@ def run_module(submission_dir: Path, module: str, calls: Sequence[Call], *,
     finally:
         if mode == iso.UIDDROP and uid is not None:
             uiddrop.sweep(uid)
-        sweep.remove_tree(str(run_dir))  # any depth: a student's tree in its home included
+        if made:
+            sweep.remove_tree(str(made[0]))  # any depth: a student's tree in its home included
 
 
 def _request_id() -> int:

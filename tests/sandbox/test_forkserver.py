@@ -63,6 +63,30 @@ def test_nothing_of_one_module_run_reaches_the_next(without_landlock, without_ip
     assert later[5] == 1  # its own pid namespace, where the worker is the only process
 
 
+def test_a_forked_run_makes_no_folder_of_its_own(tmp_path, monkeypatch):
+    # the server's private copy is the run's submission and its sandbox holds the run's /tmp:
+    # nothing is made (and removed) on the grader's side per module run
+    import tempfile
+
+    from autograder.sandbox import tmpfs
+
+    (tmp_path / "diffuse.py").write_text("def f():\n    return 1.0\n")
+    made = []
+    real = tempfile.mkdtemp
+
+    def mkdtemp(*args, **kwargs):
+        path = real(*args, **kwargs)
+        made.append(os.path.basename(path))
+        return path
+
+    with forkserver.ForkServer(tmp_path) as server:
+        monkeypatch.setattr(tempfile, "mkdtemp", mkdtemp)
+        runs = [server.run_module(tmp_path, "diffuse", [Call("f")], limits=FAST)
+                for _ in range(3)]
+    assert all(r.calls[0].ok for r in runs), runs
+    assert not [name for name in made if name.startswith(tmpfs.RUN_PREFIX)], made
+
+
 def test_a_crash_or_hang_costs_only_that_module(tmp_path):
     (tmp_path / "color.py").write_text("def luminance(c):\n    return 0.5\n")
     (tmp_path / "normals.py").write_text("while True:\n    pass\n")
