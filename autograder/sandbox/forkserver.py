@@ -81,7 +81,12 @@ from autograder.sandbox.proctree import CLK_TCK, REAP_TIMEOUT_S, TreeSampler, np
 from autograder.sandbox.protocol import ReplyReader
 from autograder.sandbox.runner import DEFAULT_LIMITS
 from autograder.sandbox.runner import run_module as _run_module
-from autograder.sandbox.staging import copy_submission, empty_folder, start_precompile
+from autograder.sandbox.staging import (
+    CompileServer,
+    copy_submission,
+    empty_folder,
+    start_precompile,
+)
 
 #: Capabilities the zygote keeps inside the sandbox besides CAP_SETUID and CAP_SETGID: the
 #: namespaces and mounts of each run, and the kill of a run's worker, which runs under the
@@ -141,6 +146,8 @@ class ForkServer:
         self._rx_closed = False
         self.proc: subprocess.Popen | None = None
         self.ctl: socket.socket | None = None
+        #: compiles each submission this server serves (one interpreter for all of them)
+        self.compiler: CompileServer | None = None
         try:
             sub_dir = self.slot
             problem = copy_submission(self.submission_dir, sub_dir)
@@ -148,7 +155,8 @@ class ForkServer:
                 raise ValueError(problem)
             # compiled once here instead of in every module run (a pipeline run imports
             # four), while the sandbox starts
-            compiling = start_precompile(sub_dir, iso.SANDBOX_SUBMISSION)
+            self.compiler = CompileServer()
+            compiling = start_precompile(sub_dir, iso.SANDBOX_SUBMISSION, self.compiler)
             try:
                 os.chmod(self.run_dir, 0o711)
                 if process.interrupted():
@@ -214,7 +222,7 @@ class ForkServer:
             problem = copy_submission(Path(submission_dir), self.slot, into=True)
             if problem is not None:
                 raise ValueError(problem)
-            start_precompile(self.slot, iso.SANDBOX_SUBMISSION).wait()
+            start_precompile(self.slot, iso.SANDBOX_SUBMISSION, self.compiler).wait()
             if process.interrupted():
                 raise SandboxError("grading was interrupted")
             self.submission_dir = Path(submission_dir)
@@ -451,6 +459,9 @@ class ForkServer:
             self.ctl.close()
         if getattr(self, "log", None) is not None:
             self.log.close()
+        if getattr(self, "compiler", None) is not None:
+            self.compiler.close()
+            self.compiler = None
         shutil.rmtree(self.run_dir, ignore_errors=True)
 
     def __enter__(self) -> ForkServer:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import select
 import shutil
@@ -90,45 +91,83 @@ PRECOMPILE_MEMORY_BYTES = 1 << 30
 PRECOMPILE_FILE_BYTES = 16 << 20
 PRECOMPILE_TIMEOUT_S = 20.0
 
-#: The compiler process (``python -I -S -B -c``: standard library only). Each module's
-#: ``.pyc`` is written to a temporary name and renamed, so a process killed midway leaves only
-#: whole files. Warnings are errors: a module that warns while compiling (a SyntaxWarning)
-#: gets no file, so that the worker compiles it and the student sees the warning as before.
-_COMPILER = """
-import resource, sys
-cpu, memory, file_bytes = (int(v) for v in sys.argv[4:7])
-resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
-resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
-resource.setrlimit(resource.RLIMIT_FSIZE, (file_bytes, file_bytes))
-resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-import importlib.util, marshal, os, stat, struct, warnings
-folder, sandbox_path, max_bytes = sys.argv[1], sys.argv[2], int(sys.argv[3])
-warnings.simplefilter("error")
-cache = os.path.join(folder, "__pycache__")
-for name in sorted(os.listdir(folder)):
-    path = os.path.join(folder, name)
-    if not name.endswith(".py"):
-        continue
-    try:
-        info = os.stat(path, follow_symlinks=False)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > max_bytes:
+#: What compiles one folder, in the compiler process and in a compile server's child
+#: (standard library only). Each module's ``.pyc`` is written to a temporary name and renamed,
+#: so a process killed midway leaves only whole files. Warnings are errors: a module that warns
+#: while compiling (a SyntaxWarning) gets no file, so that the worker compiles it and the
+#: student sees the warning as before.
+_COMPILE = """
+def compile_folder(folder, sandbox_path, max_bytes):
+    import importlib.util, marshal, os, stat, struct, sys, warnings
+    warnings.simplefilter("error")
+    cache = os.path.join(folder, "__pycache__")
+    for name in sorted(os.listdir(folder)):
+        path = os.path.join(folder, name)
+        if not name.endswith(".py"):
             continue
-        with open(path, "rb") as fh:
-            source = fh.read()
-        code = compile(source, sandbox_path + "/" + name, "exec", dont_inherit=True,
-                       optimize=0)
-        data = importlib.util.MAGIC_NUMBER + struct.pack(
-            "<III", 0, int(info.st_mtime) & 0xFFFFFFFF, info.st_size & 0xFFFFFFFF
-        ) + marshal.dumps(code)
-        if not os.path.isdir(cache):
-            os.mkdir(cache, 0o755)
-        target = os.path.join(cache, name[:-3] + "." + sys.implementation.cache_tag + ".pyc")
-        with open(target + ".part", "wb") as fh:
-            fh.write(data)
-        os.chmod(target + ".part", 0o444)
-        os.replace(target + ".part", target)
-    except Exception:
-        continue
+        try:
+            info = os.stat(path, follow_symlinks=False)
+            if not stat.S_ISREG(info.st_mode) or info.st_size > max_bytes:
+                continue
+            with open(path, "rb") as fh:
+                source = fh.read()
+            code = compile(source, sandbox_path + "/" + name, "exec", dont_inherit=True,
+                           optimize=0)
+            data = importlib.util.MAGIC_NUMBER + struct.pack(
+                "<III", 0, int(info.st_mtime) & 0xFFFFFFFF, info.st_size & 0xFFFFFFFF
+            ) + marshal.dumps(code)
+            if not os.path.isdir(cache):
+                os.mkdir(cache, 0o755)
+            tag = sys.implementation.cache_tag
+            target = os.path.join(cache, name[:-3] + "." + tag + ".pyc")
+            with open(target + ".part", "wb") as fh:
+                fh.write(data)
+            os.chmod(target + ".part", 0o444)
+            os.replace(target + ".part", target)
+        except Exception:
+            continue
+
+
+def limit(cpu, memory, file_bytes):
+    import resource
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+    resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (file_bytes, file_bytes))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+"""
+
+#: The compiler process (``python -I -S -B -c``): the limits first, then one folder.
+_COMPILER = _COMPILE + """
+import sys
+limit(*(int(v) for v in sys.argv[4:7]))
+compile_folder(sys.argv[1], sys.argv[2], int(sys.argv[3]))
+"""
+
+#: A compile server (``python -I -S -B -c``): one JSON request a line on stdin, ``[folder,
+#: sandbox path, max bytes, cpu, memory, file bytes, timeout]``; each folder is compiled in a
+#: fork of it that sets the limits first, killed (through its pidfd) at the timeout; one line
+#: back when it has ended. The server itself never compiles, so a source that crashes or hangs
+#: the compiler costs that child alone.
+_SERVER = _COMPILE + """
+import json, os, select, signal, sys
+for line in sys.stdin:
+    folder, sandbox_path, max_bytes, cpu, memory, file_bytes, timeout = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        try:
+            limit(cpu, memory, file_bytes)
+            compile_folder(folder, sandbox_path, max_bytes)
+        finally:
+            os._exit(0)
+    fd = os.pidfd_open(pid)
+    waiting = select.poll()
+    waiting.register(fd, select.POLLIN)
+    if not waiting.poll(timeout * 1000):
+        signal.pidfd_send_signal(fd, signal.SIGKILL)
+    os.close(fd)
+    os.waitpid(pid, 0)
+    sys.stdout.write("done\\n")
+    sys.stdout.flush()
 """
 
 
@@ -157,11 +196,15 @@ class Precompiling:
     written. The fork server starts its sandbox meanwhile: nothing there reads the copy's
     bytecode before the first module run, which starts after :meth:`wait`."""
 
-    def __init__(self, folder: Path, sandbox_path: str) -> None:
+    def __init__(self, folder: Path, sandbox_path: str, *,
+                 server: CompileServer | None = None) -> None:
         self.folder = Path(folder)
+        self.sandbox_path = sandbox_path
         self.started = time.monotonic()
         self.proc: subprocess.Popen | None = None
-        if sys.implementation.cache_tag is None:  # pragma: no cover - no bytecode cache here
+        #: the compile server whose child compiles the folder (it answers once it has ended)
+        self.server = server
+        if sys.implementation.cache_tag is None or server is not None:
             return
         try:
             self.proc = subprocess.Popen(
@@ -176,6 +219,15 @@ class Precompiling:
             self.proc = None
 
     def wait(self) -> list[str]:
+        if self.server is not None:
+            server, self.server = self.server, None
+            # the server kills its child at PRECOMPILE_TIMEOUT_S: a server that has not
+            # answered a little after is closed, and the folder compiled the old way
+            left = PRECOMPILE_TIMEOUT_S + 5.0 - (time.monotonic() - self.started)
+            if not server._answer(left):
+                server.close()
+                again = Precompiling(self.folder, self.sandbox_path)
+                self.started, self.proc = again.started, again.proc
         if self.proc is not None:
             left = PRECOMPILE_TIMEOUT_S - (time.monotonic() - self.started)
             try:
@@ -209,7 +261,65 @@ def _wait_exit(proc: subprocess.Popen, timeout: float) -> None:
     proc.wait()
 
 
-def start_precompile(folder: Path, sandbox_path: str) -> Precompiling:
-    """:func:`precompile`, started in the background."""
+def start_precompile(folder: Path, sandbox_path: str,
+                     server: CompileServer | None = None) -> Precompiling:
+    """:func:`precompile`, started in the background (in a fork of ``server`` where it is
+    running, else in a compiler process of its own)."""
+    if server is not None and server.alive():
+        return server.start(folder, sandbox_path)
     return Precompiling(folder, sandbox_path)
+
+
+class CompileServer:
+    """A compile server (:data:`_SERVER`) kept for the submissions of one grading thread, one
+    after another: one interpreter start (about 16 ms of CPU, more than the compile of a
+    submission) for all of them, each submission compiled in a fork of it with the same
+    limits as a compiler process of its own. A fork server keeps one; :meth:`close` ends it.
+    Where it cannot start or stops answering, :func:`start_precompile` starts a compiler
+    process per submission as before."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen | None = None
+        if sys.implementation.cache_tag is None or not hasattr(os, "pidfd_open"):
+            return  # pragma: no cover - no bytecode cache, or no pidfd for the timeout
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-I", "-S", "-B", "-c", _SERVER], stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                env={"PATH": "/usr/bin:/bin", "LC_ALL": "C.UTF-8"})
+        except OSError:
+            self.proc = None
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def start(self, folder: Path, sandbox_path: str) -> Precompiling:
+        request = [str(folder), sandbox_path, MAX_PRECOMPILE_BYTES, PRECOMPILE_CPU_S,
+                   PRECOMPILE_MEMORY_BYTES, PRECOMPILE_FILE_BYTES, PRECOMPILE_TIMEOUT_S]
+        try:
+            self.proc.stdin.write((json.dumps(request) + "\n").encode())
+            self.proc.stdin.flush()
+        except (OSError, ValueError):  # gone: a compiler process of its own
+            self.close()
+            return Precompiling(folder, sandbox_path)
+        return Precompiling(folder, sandbox_path, server=self)
+
+    def _answer(self, timeout: float) -> bool:
+        """Whether the server said its child has ended within ``timeout`` seconds."""
+        waiting = select.poll()
+        waiting.register(self.proc.stdout.fileno(), select.POLLIN)
+        if not waiting.poll(max(timeout, 0.0) * 1000):
+            return False
+        return self.proc.stdout.readline() == b"done\n"
+
+    def close(self) -> None:
+        if self.proc is not None:
+            self.proc.kill()  # its child, if one is compiling, ends at its own limits
+            self.proc.wait()
+            for pipe in (self.proc.stdin, self.proc.stdout):
+                try:
+                    pipe.close()
+                except OSError:
+                    pass
+            self.proc = None
 

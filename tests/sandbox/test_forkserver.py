@@ -267,6 +267,83 @@ def test_precompiling_a_compiler_bomb_is_cut_off_by_its_limits(tmp_path):
     assert [p.name.split(".")[0] for p in (tmp_path / "__pycache__").glob("*.pyc")] == ["color"]
 
 
+def _bytecode(folder: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted((folder / "__pycache__").glob("*.pyc"))}
+
+
+def test_a_compile_server_writes_what_a_compiler_process_does_and_outlives_a_bomb(tmp_path):
+    # one interpreter for a thread's submissions: each folder is compiled in a fork of it,
+    # under the compiler process's limits; the same bytes, and a bomb costs its child alone
+    import shutil
+
+    from autograder.sandbox import staging
+
+    first = tmp_path / "first"
+    first.mkdir()
+    (first / "diffuse.py").write_text("import numpy as np\ndef f(x):\n    return 2 * x\n")
+    (first / "broken.py").write_text("def f(:\n")
+    (first / "warns.py").write_text("X = 1 is 1\n")
+    alone = tmp_path / "alone"
+    shutil.copytree(first, alone, copy_function=shutil.copy2)  # the same mtimes
+    assert staging.precompile(alone, "/submission") == ["diffuse"]
+    bomb = tmp_path / "bomb"
+    bomb.mkdir()
+    names = ",".join(f"v{i:x}" for i in range(40000))
+    (bomb / "normals.py").write_text(f"def f({names}):\n return {'lambda:' * 200}({names})\n")
+    (bomb / "color.py").write_text("X = 1\n")
+    last = tmp_path / "last"
+    last.mkdir()
+    (last / "cel.py").write_text("Y = 2\n")
+    server = staging.CompileServer()
+    try:
+        assert server.alive()
+        assert staging.start_precompile(first, "/submission", server).wait() == ["diffuse"]
+        assert _bytecode(first) == _bytecode(alone)
+        assert staging.start_precompile(bomb, "/submission", server).wait() == ["color"]
+        assert server.alive()  # the bomb's child hit its limits; the server goes on
+        assert staging.start_precompile(last, "/submission", server).wait() == ["cel"]
+        server.proc.kill()  # a server that is gone: a compiler process of its own instead
+        server.proc.wait()
+        again = tmp_path / "again"
+        shutil.copytree(last, again / "x")
+        assert staging.start_precompile(again / "x", "/submission", server).wait() == ["cel"]
+    finally:
+        server.close()
+
+
+def test_a_fork_server_compiles_every_submission_it_serves_with_one_interpreter(tmp_path,
+                                                                               monkeypatch):
+    import subprocess
+
+    from autograder.sandbox import staging
+
+    started = []
+    real = subprocess.Popen
+
+    def popen(args, *rest, **kwargs):
+        if "-c" in args:
+            started.append(args[args.index("-c") + 1])
+        return real(args, *rest, **kwargs)
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    folders = []
+    for k in range(3):
+        folder = tmp_path / f"s{k}"
+        folder.mkdir()
+        (folder / "diffuse.py").write_text(f"def f():\n    return {k}.0\n")
+        folders.append(folder)
+    with forkserver.ForkServer(folders[0]) as server:
+        got = []
+        for folder in folders:
+            if server.submission_dir != folder:
+                server.load(folder)
+            assert sorted(p.name.split(".")[0] for p in
+                          (server.slot / "__pycache__").glob("*.pyc")) == ["diffuse"]
+            got.append(server.run_module(folder, "diffuse", [Call("f")], limits=FAST))
+    assert [float(r.calls[0].values[0]) for r in got] == [0.0, 1.0, 2.0]
+    assert started.count(staging._SERVER) == 1 and staging._COMPILER not in started
+
+
 def test_a_module_that_warns_is_compiled_by_the_worker_so_the_student_sees_it(tmp_path):
     from autograder.sandbox import staging
 
