@@ -189,14 +189,21 @@ def _agrees(result, a: Answer) -> bool:
 def probe_own(send: Callable, name: str, triples, mentioned, over_budget, words=None):
     """:func:`probe` for a check's own function ``name`` on the inputs the check sent it
     (the correct outputs computed here): the functions to blame for its results."""
-    section, _, function = name.rpartition(".")
+    asked = own_requests(name, triples)
+    return probe(send, asked, mentioned, over_budget, words=words) if asked else ()
+
+
+def own_requests(name: str, triples) -> list:
+    """What :func:`probe_own` probes: ``(Request, Answer)`` of the check's first calls of its
+    own function ``name`` (the correct outputs computed here)."""
+    function = name.rpartition(".")[2]
     asked = []
     for call, _result, _case in triples:
         if call.function != function or len(asked) >= PROBE_CALLS:
             continue
         q = Request(name, "", tuple(call.args), dict(call.kwargs))
         asked.append((q, answer(q)))
-    return probe(send, asked, mentioned, over_budget, words=words) if asked else ()
+    return asked
 
 
 def _difference(function: str, results, pairs) -> str:
@@ -222,14 +229,74 @@ def probe(send: Callable, asked: Sequence, mentioned, over_budget: Callable[[], 
     one that differs is tried again with its own callees stood in: if it then agrees, the
     blame goes down to those (recursively), else it is the callee's own. Both tries of a
     callee are one module run, the plain calls first, where it has callees to stand in.
-    ``send(module, calls) -> RunResult``."""
-    words = {} if words is None else words
+    ``send(module, calls) -> RunResult``. :func:`probe_all` probes for several checks at
+    once."""
+    return probe_all(send, [(asked, words)], mentioned, over_budget, depth)[0]
+
+
+def probe_all(send: Callable, jobs: Sequence, mentioned, over_budget: Callable[[], bool],
+              depth: int = 0) -> list[tuple[str, ...]]:
+    """:func:`probe` for each ``(asked, words)`` of ``jobs`` (``words``: a dict it fills, or
+    None), its answers in order. The probes go on level by level, all of them together, and
+    each level's calls of one module are one module run, whichever callee or job they are
+    for: a run costs more than its calls (a failing render check probed two levels down
+    asked seven runs, the same calls now take four). Every job reads its results in the order
+    a probe of its own would take them, so it finds what it would alone."""
+    steps = [_probe_steps(asked, mentioned, over_budget, depth, {} if w is None else w)
+             for asked, w in jobs]
+    roots: list = [()] * len(steps)
+    wanted: dict[int, list] = {}
+    for k, step in enumerate(steps):
+        try:
+            wanted[k] = next(step)
+        except StopIteration as done:
+            roots[k] = done.value
+    while wanted:
+        got = _send_merged(send, wanted, over_budget)
+        for k in list(wanted):
+            try:
+                wanted[k] = steps[k].send(got[k])
+            except StopIteration as done:
+                roots[k] = done.value
+                del wanted[k]
+    return roots
+
+
+def _send_merged(send: Callable, wanted: dict, over_budget) -> dict:
+    """Answer every job's requests of this level, ``{job: [(module, calls, stand_ins)]}``:
+    one module run per module and kind (plain calls, or calls with stand-ins answered as
+    they ask, :func:`resolve`), split back into ``{job: [(import_error, results)]}``."""
+    groups: dict[tuple, list] = {}
+    for k, requests in wanted.items():
+        for i, (module, calls, stand_ins) in enumerate(requests):
+            groups.setdefault((module, stand_ins), []).append((k, i, calls))
+    got = {k: [None] * len(requests) for k, requests in wanted.items()}
+    for (module, stand_ins), items in groups.items():
+        merged = [c for _, _, calls in items for c in calls]
+        if stand_ins:
+            err, out = resolve(lambda cs, module=module: send(module, cs), merged, over_budget)
+        else:
+            rr = send(module, merged)
+            err, out = rr.import_error, list(rr.calls)
+        at = 0
+        for k, i, calls in items:
+            got[k][i] = (err, out[at:at + len(calls)])
+            at += len(calls)
+    return got
+
+
+def _probe_steps(asked: Sequence, mentioned, over_budget: Callable[[], bool], depth: int,
+                 words: dict):
+    """:func:`probe` as a generator: it yields one level's requests, ``[(module, calls,
+    stand_ins)]``, is sent their ``[(import_error, results)]``, and returns the roots. A
+    callee's deeper level is asked for where a probe of its own would recurse, so the roots
+    and ``words`` come out in the same order."""
     by_name: dict[str, list] = {}
     for q, a in asked:
         by_name.setdefault(q.name, [])
         if len(by_name[q.name]) < PROBE_CALLS and a.error is None:
             by_name[q.name].append((q, a))
-    roots = []
+    todo, requests = [], []
     for name in sorted(by_name, key=lambda n: ORDER.get(n, len(ORDER))):
         pairs = by_name[name]
         module, _, function = name.rpartition(".")
@@ -243,13 +310,16 @@ def probe(send: Callable, asked: Sequence, mentioned, over_budget: Callable[[], 
         # in one module run (the plain calls first): a probe is asked where something is
         # wrong, so the second try is the usual case, and a module run costs more than calls
         if deeper_too:
-            err, both = resolve(lambda cs, module=module: send(module, cs),
-                                [*plain, *(StandInCall(c.function, c.args, c.kwargs, None, names)
-                                           for c in plain)], over_budget)
-            got, again = both[:len(plain)], both[len(plain):]
+            calls = [*plain, *(StandInCall(c.function, c.args, c.kwargs, None, names)
+                               for c in plain)]
         else:
-            rr = send(module, plain)
-            err, got, again = rr.import_error, list(rr.calls), []
+            calls = plain
+        todo.append((name, pairs, function, deeper_too))
+        requests.append((module, tuple(calls), deeper_too))
+    answers = (yield requests) if requests else []
+    roots = []
+    for (name, pairs, function, deeper_too), (err, out) in zip(todo, answers, strict=True):
+        got, again = (out[:len(pairs)], out[len(pairs):]) if deeper_too else (out, [])
         if err:
             roots.append(name)
             continue
@@ -263,8 +333,8 @@ def probe(send: Callable, asked: Sequence, mentioned, over_budget: Callable[[], 
         if not all(_agrees(r, a) for r, (_, a) in zip(again, pairs, strict=True)):
             roots.append(name)
             continue
-        deeper = probe(send, [p for r in again for p in r.asked], mentioned, over_budget,
-                       depth + 1, words)
+        deeper = yield from _probe_steps([p for r in again for p in r.asked], mentioned,
+                                         over_budget, depth + 1, words)
         roots.extend(deeper or (name,))
     return tuple(dict.fromkeys(roots))
 

@@ -350,26 +350,31 @@ def run_checks(submission_dir: Path, checks: Sequence[Check], *, limits=None,
                                    relation=relation.to_json() if relation is not None
                                    else None))
     failing_fns = {r.failing for r in results if r.failing}
+    unit = frozenset(c.id for c in checks if c.plan().cases)
+    # the probes of every check, level by level together (cause.probe_all): a rescued check's
+    # stood-in callees, where no check of theirs failed, are called on what this check passed
+    # them; a render check that blames a function no unit check here finds wrong calls it on
+    # the buffers it sent, with its own callees stood in, before blaming it
+    probes = []  # (index, own: the render check's own function, asked, words)
     for k, r in enumerate(results):
         if r.rescued and not failing_fns.intersection(r.stood_in) and not second_over():
-            # no check of a stood-in callee failed: call them on what this check passed them
             asked = [p for _, res, _ in standin[r.id][1] for p in getattr(res, "asked", ())]
-            words: dict[str, str] = {}
-            found = cause.probe(lambda m, cs: send(m, cs, limits), asked, mentioned,
-                                second_over, words=words)
+            probes.append((k, False, asked, {}))
+        elif r.failing and r.id not in unit and not r.rescued and \
+                r.failing not in known_wrong and not second_over():
+            asked = cause.own_requests(r.failing, chosen[r.id][1])
+            if asked:
+                probes.append((k, True, asked, {}))
+    found_all = cause.probe_all(lambda m, cs: send(m, cs, limits),
+                                [(asked, words) for _, _, asked, words in probes],
+                                mentioned, second_over) if probes else []
+    for (k, own, _, words), found in zip(probes, found_all, strict=True):
+        r = results[k]
+        if not own:
             results[k] = replace(r, culprits=found,
                                  culprit_words=words.get(found[0], "") if found else "")
-    unit = frozenset(c.id for c in checks if c.plan().cases)
-    for k, r in enumerate(results):
-        if r.failing and r.id not in unit and not r.rescued and r.failing not in known_wrong \
-                and not second_over():
-            # a render check blames a function no unit check here finds wrong: call it on the
-            # buffers this check sent, with its own callees stood in, before blaming it
-            words = {}
-            found = cause.probe_own(lambda m, cs: send(m, cs, limits), r.failing,
-                                    chosen[r.id][1], mentioned, second_over, words)
-            if found and found != (r.failing,):
-                results[k] = replace(r, culprits=found, culprit_words=words.get(found[0], ""))
+        elif found and found != (r.failing,):
+            results[k] = replace(r, culprits=found, culprit_words=words.get(found[0], ""))
     results = cause.with_causes(tuple(results), unit)
     return SubmissionRun(results, isolation[0], outputs, errors, time.perf_counter() - start)
 

@@ -105,6 +105,48 @@ def test_a_stand_in_answers_with_the_graders_outputs_and_refuses_other_names(tmp
     np.testing.assert_allclose(again.calls[0].values[0], 2 * ref.lambert(n, l))
 
 
+def test_probes_of_several_checks_share_their_module_runs_and_find_what_each_finds_alone(
+        checks, monkeypatch):
+    # gamma_shortcuts' two failing render checks each probe their callees two and three
+    # levels down; together, each level's calls of a module are one run, and every check
+    # blames the same functions in the same words as it does probed alone
+    from autograder.grading import engine
+    from autograder.sandbox import Call, forkserver
+
+    folder = EXAMPLES_DIR / "class" / "gamma_shortcuts"
+    made = []
+    real = cause.probe_all
+
+    def recording(send, jobs, mentioned, over_budget, depth=0):
+        made.append(([(list(asked), None) for asked, _ in jobs], mentioned))
+        return real(send, jobs, mentioned, over_budget, depth)
+
+    monkeypatch.setattr(cause, "probe_all", recording)
+    engine.run_checks(folder, checks)
+    (jobs, mentioned), = made
+    assert len(jobs) >= 2
+    sent = []
+    with forkserver.ForkServer(folder) as server:
+        def send(module, calls):
+            sent.append(module)
+            assert all(isinstance(c, Call) for c in calls)
+            return server.run_module(folder, module, calls, limits=engine.grading_limits())
+
+        words = [{} for _ in jobs]
+        together = cause.probe_all(send, [(asked, w) for (asked, _), w in zip(jobs, words)],
+                                   mentioned, lambda: False)
+        runs_together, sent[:] = len(sent), []
+        alone, alone_words = [], []
+        for asked, _ in jobs:
+            w = {}
+            alone.append(cause.probe(send, asked, mentioned, lambda: False, words=w))
+            alone_words.append(w)
+        runs_alone = len(sent)
+    assert together == alone and words == alone_words
+    assert any(together) and any(w for w in words)  # the probes blame something, in words
+    assert runs_together < runs_alone, (runs_together, runs_alone)
+
+
 def test_the_worker_and_the_grader_mark_a_request_alike():
     """The worker is self-contained (it imports nothing of lightlab), so the mark that makes a
     reply a stand-in request is written in both: held equal here."""
