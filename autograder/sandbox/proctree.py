@@ -56,9 +56,10 @@ class TreeSampler:
 
     Each live process counts its own user + system time (all its threads) plus its reaped
     children's (``cutime``/``cstime``), so a waited-for child counts once, running or reaped;
-    in a pid namespace its init reaps orphans, so they are counted too. But a child whose
-    parent ignores SIGCHLD is reaped by the kernel and its time appears in nobody's
-    ``cutime``: the live tree forgets it the moment it exits. Each sample therefore also
+    in a pid namespace orphans go to its init (which reaps them, or, where the worker is the
+    init, keeps them as zombies, whose times stay readable), so they are counted too. But a
+    child whose parent ignores SIGCHLD is reaped by the kernel and its time appears in
+    nobody's ``cutime``: the live tree forgets it the moment it exits. Each sample therefore also
     keeps the largest own time (user + system, no children) seen for each process (keyed by
     pid and start time, so a reused pid is a new process); the tree's CPU is the larger of
     the live tree's total and the sum over every process ever seen. Both are lower bounds;
