@@ -239,9 +239,9 @@ def probe_all(send: Callable, jobs: Sequence, mentioned, over_budget: Callable[[
     """:func:`probe` for each ``(asked, words)`` of ``jobs`` (``words``: a dict it fills, or
     None), its answers in order. The probes go on level by level, all of them together, and
     each level's calls of one module are one module run, whichever callee or job they are
-    for: a run costs more than its calls (a failing render check probed two levels down
-    asked seven runs, the same calls now take four). Every job reads its results in the order
-    a probe of its own would take them, so it finds what it would alone."""
+    for: a run costs more than its calls (gamma_shortcuts' two render checks: 4 runs
+    together, 6 probed one after the other). Every job reads its results in the order a
+    probe of its own would take them, so it finds what it would alone."""
     steps = [_probe_steps(asked, mentioned, over_budget, depth, {} if w is None else w)
              for asked, w in jobs]
     roots: list = [()] * len(steps)

@@ -43,6 +43,7 @@ inputs, expects exactly one reply per request, and validates every byte it recei
 import io
 import json
 import os
+import re  # json imports it too
 import resource
 import struct
 import sys
@@ -308,8 +309,9 @@ def _install_seccomp(program):
 
 #: The header ``np.save`` writes for a numeric array in format 1.0, exactly (what the grader
 #: sends; the grader's reader of replies, ``protocol._canonical_header``, knows formats 1 and 2).
-_NPY_HEADER = (b"\x93NUMPY\x01\x00", rb"\{'descr': '([<>|][biuf][0-9]{1,2})', "
-               rb"'fortran_order': (False|True), 'shape': \(([0-9, ]*)\), \} *\n\Z")
+_NPY_MAGIC = b"\x93NUMPY\x01\x00"
+_NPY_HEADER = re.compile(rb"\{'descr': '([<>|][biuf][0-9]{1,2})', "
+                         rb"'fortran_order': (False|True), 'shape': \(([0-9, ]*)\), \} *\n\Z")
 
 
 def _load_array(blob, np):
@@ -317,12 +319,9 @@ def _load_array(blob, np):
     and writable), read without evaluating the header's text: NumPy's reader parses it with
     ``ast.literal_eval``, 40 us an array, where a module run decodes a few hundred. Any other
     header goes to ``np.load``."""
-    import re
-
-    magic, pattern = _NPY_HEADER
-    if blob[:8] == magic and len(blob) >= 10:
+    if blob[:8] == _NPY_MAGIC and len(blob) >= 10:
         (size,) = struct.unpack_from("<H", blob, 8)
-        match = re.compile(pattern).match(blob, 10, 10 + size)
+        match = _NPY_HEADER.match(blob, 10, 10 + size)
         if match is not None:
             descr, fortran, dims = match.groups()
             shape = tuple(int(d) for d in dims.split(b",") if d.strip())

@@ -133,8 +133,8 @@ def test_probes_of_several_checks_share_their_module_runs_and_find_what_each_fin
             return server.run_module(folder, module, calls, limits=engine.grading_limits())
 
         words = [{} for _ in jobs]
-        together = cause.probe_all(send, [(asked, w) for (asked, _), w in zip(jobs, words)],
-                                   mentioned, lambda: False)
+        paired = [(asked, w) for (asked, _), w in zip(jobs, words, strict=True)]
+        together = cause.probe_all(send, paired, mentioned, lambda: False)
         runs_together, sent[:] = len(sent), []
         alone, alone_words = [], []
         for asked, _ in jobs:

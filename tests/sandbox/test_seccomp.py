@@ -161,7 +161,7 @@ def test_the_tree_form_of_the_filter_gives_every_call_the_plain_forms_verdict():
         assert _verdict(program, number["clone"], arch, (0x11,) + (0,) * 5) == allow
         assert _verdict(program, number["getpid"], 0x40000003, (0,) * 6) == \
             seccomp.SCMP_ACT_KILL_PROCESS
-    if lib.seccomp_version is not None and _libseccomp_at_least(lib, 2, 5):
+    if hasattr(lib, "seccomp_version") and _libseccomp_at_least(lib, 2, 5):
         assert tree != plain  # the attribute took: the tree is what workers load
 
 
